@@ -1,0 +1,813 @@
+"""Typed, frozen configuration of a study: every assumption of SPEC §1 is one named value.
+
+A :class:`Config` is a tree of frozen dataclasses, one per TOML section::
+
+    [world]       arena, robot, time step, epoch length, starts      (paper §2.1)
+    [sensors]     IR response model, dark-wall factor, noise
+    [controller]  architecture, online learning, learning rates, genome range
+    [evolution]   (mu + lam) / (mu, lam) ES operators and budget     (paper §2.1)
+    [run]         seed, threads
+
+Every field carries its meaning and unit in ``field(metadata={"doc": ..., "unit": ...})``;
+:func:`to_toml` writes them as comments above each key, so a run directory's
+``config.toml`` documents itself. Values are validated when a section is constructed, so a
+``Config`` that exists is a valid one; loaders add the file (and, for TOML syntax errors, the
+line) to the :class:`ConfigError`.
+
+Layering, lowest first: a named preset (:data:`PRESETS`: ``paper``, ``nolfi1997``,
+``quick``), then a TOML file (which may name its own ``preset = "..."``), then
+``--set section.key=value`` overrides::
+
+    >>> cfg = load_config("quick", overrides=["evolution.generations=3", "sensors.model=curve"])
+    >>> cfg.evolution.generations, cfg.world.epoch_steps
+    (3, 100)
+    >>> from_toml(to_toml(cfg)) == cfg
+    True
+    >>> replace(cfg, **{"evolution.mu": 2}).evolution.mu
+    2
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import math
+import numbers
+import re
+import tomllib
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+__all__ = [
+    "ConfigError",
+    "WorldConfig",
+    "SensorConfig",
+    "ControllerConfig",
+    "EvolutionConfig",
+    "RunConfig",
+    "Config",
+    "SECTIONS",
+    "PRESETS",
+    "preset",
+    "validate",
+    "to_toml",
+    "from_toml",
+    "load_config",
+    "replace",
+    "with_overrides",
+    "config_hash",
+    "as_dict",
+    "from_dict",
+    "field_docs",
+]
+
+# TOML integers are 64-bit signed; keep every int inside that range so a config always
+# round-trips through any TOML reader.
+_INT_MIN, _INT_MAX = -(2**63), 2**63 - 1
+
+
+class ConfigError(ValueError):
+    """An invalid configuration: one line naming the key, the value and what is allowed.
+
+    ``str(err)`` is ``problem [in source[, line N]][; hint]``, e.g.
+    ``unknown key 'evolution.mutaton_rate' in run.toml; did you mean 'evolution.mutation_rate'?``.
+    The parts are kept as attributes (``key``, ``source``, ``line``) for programs.
+    """
+
+    def __init__(
+        self,
+        problem: str,
+        hint: str = "",
+        *,
+        key: str | None = None,
+        source: str | None = None,
+        line: int | None = None,
+    ) -> None:
+        self.problem = problem
+        self.hint = hint
+        self.key = key
+        self.source = source
+        self.line = line
+        super().__init__(self._compose())
+
+    def _compose(self) -> str:
+        text = self.problem
+        if self.source:
+            text += f" in {self.source}"
+            if self.line is not None:
+                text += f", line {self.line}"
+        if self.hint:
+            text += f"; {self.hint}"
+        return text
+
+    def located(self, source: str | None, line: int | None = None) -> ConfigError:
+        """The same error, attributed to ``source`` (kept if it already names one)."""
+        if self.source or not source:
+            return self
+        return ConfigError(self.problem, self.hint, key=self.key, source=source, line=line)
+
+
+# ---------------------------------------------------------------------------------------------
+# field declarations
+
+
+def _setting(
+    default: Any,
+    doc: str,
+    unit: str = "",
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A dataclass field with its documentation, unit and simple range/choice constraints."""
+    meta = {"doc": doc, "unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "choices": choices}
+    return field(default=default, metadata=meta)
+
+
+def _type_name(tp: Any) -> str:
+    if tp is bool:
+        return "a boolean (true/false)"
+    if tp is int:
+        return "an integer"
+    if tp is float:
+        return "a finite number"
+    if tp is str:
+        return "a string"
+    return "an array of finite numbers"
+
+
+def _allowed(tp: Any, meta: Mapping[str, Any]) -> str:
+    """Human description of what a field accepts, e.g. ``a finite number in [0, 1]``."""
+    if meta.get("choices"):
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    text = _type_name(tp)
+    lo = ("[", meta["ge"]) if meta.get("ge") is not None else ("(", meta.get("gt"))
+    hi = ("]", meta["le"]) if meta.get("le") is not None else (")", meta.get("lt"))
+    fmt = lambda v: repr(v) if not isinstance(v, float) or not v.is_integer() else str(int(v))
+    if lo[1] is not None and hi[1] is not None:
+        text += f" in {lo[0]}{fmt(lo[1])}, {fmt(hi[1])}{hi[0]}"
+    elif lo[1] is not None:
+        text += f" {'>=' if lo[0] == '[' else '>'} {fmt(lo[1])}"
+    elif hi[1] is not None:
+        text += f" {'<=' if hi[0] == ']' else '<'} {fmt(hi[1])}"
+    return text
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and not _is_bool_like(v)
+
+
+def _is_bool_like(v: Any) -> bool:
+    # numpy.bool_ is not a numbers.Real, but guard against any bool subclass-like scalar
+    return type(v).__name__ in ("bool", "bool_")
+
+
+def _coerce(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> Any:
+    """Type-check ``value`` for a field of type ``tp``; return it in canonical Python form."""
+
+    def bad_type() -> ConfigError:
+        return ConfigError(
+            f"invalid type for '{key}': {value!r} ({type(value).__name__})",
+            f"allowed: {_allowed(tp, meta)}",
+            key=key,
+        )
+
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        if _is_bool_like(value):
+            return bool(value)
+        raise bad_type()
+    if tp is int:
+        if not _is_int(value):
+            raise bad_type()
+        value = int(value)
+        if not _INT_MIN <= value <= _INT_MAX:
+            raise ConfigError(
+                f"invalid value for '{key}': {value!r}", "allowed: a 64-bit integer", key=key
+            )
+        return value
+    if tp is float:
+        if not _is_real(value):
+            raise bad_type()
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(
+                f"invalid value for '{key}': {value!r}",
+                f"allowed: {_allowed(tp, meta)}",
+                key=key,
+            )
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise bad_type()
+        return value
+    # tuple[float, ...]
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise bad_type()
+    items = []
+    for v in value:
+        if not _is_real(v) or not math.isfinite(float(v)):
+            raise bad_type()
+        items.append(float(v))
+    return tuple(items)
+
+
+def _check_range(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> None:
+    ok = True
+    if meta.get("choices") is not None and value not in meta["choices"]:
+        ok = False
+    if tp in (int, float):
+        if meta.get("ge") is not None and not value >= meta["ge"]:
+            ok = False
+        if meta.get("gt") is not None and not value > meta["gt"]:
+            ok = False
+        if meta.get("le") is not None and not value <= meta["le"]:
+            ok = False
+        if meta.get("lt") is not None and not value < meta["lt"]:
+            ok = False
+    if not ok:
+        raise ConfigError(
+            f"invalid value for '{key}': {value!r}", f"allowed: {_allowed(tp, meta)}", key=key
+        )
+
+
+def _fail(key: str, value: Any, allowed: str) -> ConfigError:
+    return ConfigError(f"invalid value for '{key}': {value!r}", f"allowed: {allowed}", key=key)
+
+
+class _Section:
+    """Mixin: type-checks, canonicalises and range-checks every field on construction."""
+
+    SECTION: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            key = f"{self.SECTION}.{f.name}"
+            tp = hints[f.name]
+            if tp not in (bool, int, float, str):
+                tp = tuple
+            value = _coerce(key, tp, f.metadata, getattr(self, f.name))
+            _check_range(key, tp, f.metadata, value)
+            object.__setattr__(self, f.name, value)
+        self._check()
+
+    def _check(self) -> None:
+        """Constraints between fields of the section."""
+
+
+# ---------------------------------------------------------------------------------------------
+# sections
+
+
+@dataclass(frozen=True)
+class WorldConfig(_Section):
+    """Arena, Khepera robot, time and epoch (paper §2.1; SPEC §1)."""
+
+    SECTION: ClassVar[str] = "world"
+
+    arena_width: float = _setting(0.60, "arena length along x (paper: 60 cm)", "m", gt=0.0)
+    arena_height: float = _setting(0.20, "arena width along y (paper: 20 cm)", "m", gt=0.0)
+    robot_radius: float = _setting(0.0275, "radius of the robot disc (Khepera I)", "m", gt=0.0)
+    wheel_base: float = _setting(0.053, "distance between the two wheels (Khepera I)", "m", gt=0.0)
+    time_step: float = _setting(0.1, "duration of one control step", "s", gt=0.0)
+    max_speed: float = _setting(
+        0.08, "wheel speed at motor output 1; output o in [0,1] drives (2o-1)*max_speed", "m/s",
+        gt=0.0,
+    )
+    target_radius: float = _setting(
+        0.02, "radius of the invisible target disc (paper: 2 cm)", "m", gt=0.0
+    )
+    epoch_steps: int = _setting(
+        500, "steps per epoch, T; reaching the target at 1-based step t scores T - t", "steps",
+        ge=1, le=100_000,
+    )
+    start_margin: float = _setting(
+        0.001, "at start the robot disc lies at least this far inside the walls", "m", ge=0.0
+    )
+    start_crash_steps: int = _setting(
+        5, "crashes within this many first steps of an epoch are also counted as start crashes",
+        "steps", ge=0,
+    )
+
+    def _check(self) -> None:
+        room = min(self.arena_width, self.arena_height)
+        if not 2.0 * (self.robot_radius + self.start_margin) < room:
+            raise _fail(
+                "world.robot_radius",
+                self.robot_radius,
+                f"2 * (robot_radius + start_margin) < min(arena_width, arena_height) = {room!r}",
+            )
+        if not 2.0 * self.target_radius <= room:
+            raise _fail(
+                "world.target_radius",
+                self.target_radius,
+                f"2 * target_radius <= min(arena_width, arena_height) = {room!r}",
+            )
+
+
+@dataclass(frozen=True)
+class SensorConfig(_Section):
+    """Infra-red sensor model (SPEC §1: IR response, dark walls, noise)."""
+
+    SECTION: ClassVar[str] = "sensors"
+
+    model: str = _setting(
+        "curve",
+        "IR response: 'curve' (parametric fit of the sampled table) or 'table' (the table itself)",
+        choices=("curve", "table"),
+    )
+    table_file: str = _setting(
+        "", "path to an EvoRobot .sample file; required when model = 'table'", "path"
+    )
+    dark_factor: float = _setting(
+        0.5, "dark walls are seen at this fraction of the range (distances divided by it)",
+        "1", gt=0.0, le=1.0,
+    )
+    noise_sigma: float = _setting(
+        0.03, "std of additive Gaussian noise per sensor, then clipped to [0,1]; 0 disables",
+        "sensor units", ge=0.0,
+    )
+    curve_params: tuple[float, ...] = _setting(
+        (), "parameters of the response curve; empty = anticipate.sensors.CURVE_PARAMS", "mixed"
+    )
+
+    def _check(self) -> None:
+        if self.model == "table" and not self.table_file:
+            raise _fail(
+                "sensors.table_file",
+                self.table_file,
+                "a non-empty path when sensors.model = 'table'",
+            )
+
+
+@dataclass(frozen=True)
+class ControllerConfig(_Section):
+    """Neural architecture and its online learning (paper §2.1, §3; SPEC §1)."""
+
+    SECTION: ClassVar[str] = "controller"
+
+    arch: str = _setting(
+        "aaa",
+        "architecture: 'reactive' (no learning), 'autoteaching' (Nolfi & Parisi 1997) or 'aaa'",
+        choices=("reactive", "autoteaching", "aaa"),
+    )
+    learning: bool = _setting(True, "whether the weights keep learning during life")
+    aaa_learning_rate: float = _setting(
+        0.1, "back-propagation step eta of the AAA architecture (assumption)", "1", ge=0.0
+    )
+    autoteaching_learning_rate: float = _setting(
+        0.2, "delta-rule step eta of the auto-teaching agent (assumption)", "1", ge=0.0
+    )
+    init_range: float = _setting(
+        1.0, "initial genes are uniform in [-init_range, init_range]", "1", gt=0.0
+    )
+    genome_bound: float = _setting(
+        10.0, "genes are limited to [-genome_bound, genome_bound] (paper: 10)", "1", gt=0.0
+    )
+
+    def _check(self) -> None:
+        if not self.init_range <= self.genome_bound:
+            raise _fail(
+                "controller.init_range",
+                self.init_range,
+                f"0 < init_range <= genome_bound ({self.genome_bound!r})",
+            )
+
+    @property
+    def learning_rate(self) -> float:
+        """The learning rate of ``arch`` (0 for ``reactive``); ``learning`` is not applied."""
+        return {
+            "aaa": self.aaa_learning_rate,
+            "autoteaching": self.autoteaching_learning_rate,
+            "reactive": 0.0,
+        }[self.arch]
+
+
+@dataclass(frozen=True)
+class EvolutionConfig(_Section):
+    """(mu + lam) or (mu, lam) evolution strategy and its budget (paper §2.1)."""
+
+    SECTION: ClassVar[str] = "evolution"
+
+    mu: int = _setting(20, "number of parents (paper: 20)", "individuals", ge=1)
+    lam: int = _setting(100, "number of offspring per generation (paper: 100)", "individuals", ge=1)
+    selection: str = _setting(
+        "plus", "'plus': parents compete with offspring; 'comma': only offspring survive",
+        choices=("plus", "comma"),
+    )
+    mutation: str = _setting(
+        "gaussian", "'gaussian': + N(0, sigma^2); 'uniform': + U(-amplitude, amplitude)",
+        choices=("gaussian", "uniform"),
+    )
+    mutation_rate: float = _setting(
+        0.1, "probability that a gene is mutated (paper: 10%)", "per gene", ge=0.0, le=1.0
+    )
+    mutation_sigma: float = _setting(
+        0.5, "std of Gaussian mutation (paper: 0.5)", "gene units", ge=0.0
+    )
+    mutation_amplitude: float = _setting(
+        1.0, "half-width of uniform mutation (Nolfi & Parisi: 1)", "gene units", ge=0.0
+    )
+    crossover_rate: float = _setting(
+        0.4, "probability of uniform crossover with a second, different parent (paper: 40%)",
+        "per offspring", ge=0.0, le=1.0,
+    )
+    generations: int = _setting(200, "number of generations", "generations", ge=0)
+    epochs: int = _setting(10, "epochs per life during evolution (paper: 10)", "epochs", ge=1)
+    reevaluate_parents: bool = _setting(
+        True, "plus selection: re-evaluate parents every generation (no stale lucky fitness)"
+    )
+    common_starts: bool = _setting(
+        True, "all individuals of a generation meet the same start draws"
+    )
+    first_colour: str = _setting(
+        "dark", "wall colour of generation 0; it alternates every generation",
+        choices=("dark", "white"),
+    )
+    final_lives: int = _setting(
+        10, "final re-evaluation: independent lives per individual of the last population "
+        "(colour alternates by life)", "lives", ge=1,
+    )
+    champion_by: str = _setting(
+        "mean", "champion = best 'mean' or best 'max' (as the paper) over the final lives",
+        choices=("mean", "max"),
+    )
+
+    def _check(self) -> None:
+        if self.selection == "comma" and not self.lam >= self.mu:
+            raise _fail(
+                "evolution.lam", self.lam, f"lam >= mu ({self.mu}) with selection = 'comma'"
+            )
+
+
+@dataclass(frozen=True)
+class RunConfig(_Section):
+    """Reproducibility and resources."""
+
+    SECTION: ClassVar[str] = "run"
+
+    seed: int = _setting(
+        1, "root of every random stream; a default run is reproducible", "1", ge=0
+    )
+    threads: int = _setting(0, "worker threads; 0 = all cores (results do not depend on it)", "1",
+                            ge=0)
+
+
+#: Section name -> dataclass, in TOML order.
+SECTIONS: dict[str, type[_Section]] = {
+    "world": WorldConfig,
+    "sensors": SensorConfig,
+    "controller": ControllerConfig,
+    "evolution": EvolutionConfig,
+    "run": RunConfig,
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole study configuration; the default is the ``paper`` preset."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    evolution: EvolutionConfig = field(default_factory=EvolutionConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def validate(cfg: Config) -> Config:
+    """Check that every section has the right class; return ``cfg``.
+
+    Field values are checked when each section is constructed, so this only guards against
+    sections of the wrong type (and re-checks cross-field constraints).
+    """
+    for name, cls in SECTIONS.items():
+        section = getattr(cfg, name)
+        if type(section) is not cls:
+            raise ConfigError(
+                f"invalid type for '{name}': {type(section).__name__}",
+                f"allowed: {cls.__name__}",
+                key=name,
+            )
+        section._check()
+    return cfg
+
+
+# ---------------------------------------------------------------------------------------------
+# presets
+
+_PAPER = Config()
+
+#: Named presets. ``paper``: SPEC §1 defaults (the paper's modified ES). ``nolfi1997``: the
+#: original (20,100)-ES of Nolfi & Parisi, uniform mutation of amplitude 1, no crossover.
+#: ``quick``: a tiny budget for smoke tests.
+PRESETS: dict[str, Config] = {
+    "paper": _PAPER,
+    "nolfi1997": dataclasses.replace(
+        _PAPER,
+        evolution=dataclasses.replace(
+            _PAPER.evolution,
+            selection="comma",
+            mutation="uniform",
+            mutation_amplitude=1.0,
+            crossover_rate=0.0,
+        ),
+    ),
+    "quick": dataclasses.replace(
+        _PAPER,
+        world=dataclasses.replace(_PAPER.world, epoch_steps=100),
+        evolution=dataclasses.replace(
+            _PAPER.evolution, generations=5, mu=4, lam=12, epochs=2, final_lives=2
+        ),
+    ),
+}
+
+
+def _suggest(word: str, candidates: Sequence[str]) -> str:
+    close = difflib.get_close_matches(word, list(candidates), n=1)
+    if close:
+        return f"did you mean {close[0]!r}?"
+    return "allowed: " + ", ".join(map(repr, candidates))
+
+
+def preset(name: str) -> Config:
+    """The named preset (see :data:`PRESETS`)."""
+    return _preset(name)
+
+
+def _preset(name: str) -> Config:
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ConfigError(
+            f"unknown preset {name!r}", _suggest(str(name), list(PRESETS)), key="preset"
+        )
+    return PRESETS[name]
+
+
+# ---------------------------------------------------------------------------------------------
+# dict / dotted-key access
+
+
+def _all_keys() -> list[str]:
+    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in dataclasses.fields(cls)]
+
+
+def _unknown_key(key: str, source: str | None) -> ConfigError:
+    keys = _all_keys()
+    name = key.rsplit(".", 1)[-1]
+    same_name = [k for k in keys if k.rsplit(".", 1)[-1] == name]
+    if same_name:
+        hint = f"did you mean {same_name[0]!r}?"
+    else:
+        close = difflib.get_close_matches(key, keys, n=1)
+        if not close:  # a misspelt key in the right section
+            section = key.split(".", 1)[0]
+            names = [k for k in keys if k.startswith(section + ".")]
+            close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
+        hint = f"did you mean {close[0]!r}?" if close else "see to_toml(Config()) for all keys"
+    return ConfigError(f"unknown key {key!r}", hint, key=key, source=source)
+
+
+def _field_names(cls: type) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls)}
+
+
+def as_dict(cfg: Config) -> dict[str, dict[str, Any]]:
+    """``{section: {key: value}}`` of plain Python values (tuples as lists)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in SECTIONS:
+        section = getattr(cfg, name)
+        out[name] = {
+            f.name: list(v) if isinstance(v := getattr(section, f.name), tuple) else v
+            for f in dataclasses.fields(section)
+        }
+    return out
+
+
+def from_dict(
+    d: Mapping[str, Any], source: str | None = "<dict>", base: Config | None = None
+) -> Config:
+    """Build a Config from ``{section: {key: value}}``; given keys override ``base``.
+
+    ``base`` defaults to the ``paper`` preset; a top-level ``preset = "name"`` replaces it.
+    """
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"invalid configuration {d!r}", "allowed: a table of sections",
+                          source=source)
+    if "preset" in d:
+        try:
+            base = _preset(d["preset"])
+        except ConfigError as err:
+            raise err.located(source) from None
+    cfg = base if base is not None else _PAPER
+    changes: dict[str, dict[str, Any]] = {}
+    for name, table in d.items():
+        if name == "preset":
+            continue
+        if name not in SECTIONS:
+            if isinstance(table, Mapping) or "." in name:
+                raise ConfigError(f"unknown section {name!r}", _suggest(name, list(SECTIONS)),
+                                  key=name, source=source)
+            raise _unknown_key(name, source)
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"invalid value for '{name}': {table!r}",
+                              f"allowed: a [{name}] table", key=name, source=source)
+        names = _field_names(SECTIONS[name])
+        for key, value in table.items():
+            if key not in names:
+                raise _unknown_key(f"{name}.{key}", source)
+            changes.setdefault(name, {})[key] = value
+    try:
+        sections = {
+            name: dataclasses.replace(getattr(cfg, name), **changes[name]) for name in changes
+        }
+        return dataclasses.replace(cfg, **sections)
+    except ConfigError as err:
+        raise err.located(source) from None
+
+
+def with_overrides(
+    cfg: Config, overrides: Mapping[str, Any], source: str | None = None
+) -> Config:
+    """``cfg`` with dotted keys replaced, e.g. ``{"evolution.generations": 5}``; validated."""
+    nested: dict[str, dict[str, Any]] = {}
+    for dotted, value in overrides.items():
+        section, sep, key = str(dotted).partition(".")
+        if not sep or section not in SECTIONS or "." in key:
+            raise _unknown_key(str(dotted), source)
+        nested.setdefault(section, {})[key] = value
+    return from_dict(nested, source=source, base=cfg)
+
+
+def replace(cfg: Config, **dotted: Any) -> Config:
+    """``replace(cfg, **{"evolution.generations": 5})``: a validated copy with those values."""
+    return with_overrides(cfg, dotted)
+
+
+def field_docs() -> dict[str, tuple[str, str]]:
+    """``{"section.key": (doc, unit)}`` for every setting."""
+    return {
+        f"{s}.{f.name}": (f.metadata["doc"], f.metadata["unit"])
+        for s, cls in SECTIONS.items()
+        for f in dataclasses.fields(cls)
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# TOML
+
+
+def _toml_string(s: str) -> str:
+    out = ['"']
+    for ch in s:
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ch in "\b\t\n\f\r":
+            out.append({"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)  # shortest round-trip repr; always valid TOML for finite floats
+    if isinstance(v, str):
+        return _toml_string(v)
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def to_toml(cfg: Config, comments: bool = True) -> str:
+    """The whole resolved config as TOML, sections in order; with comments, each key has a
+    ``# doc [unit]`` line above it. ``tomllib.loads`` reads it back exactly."""
+    lines: list[str] = []
+    if comments:
+        lines.append("# anticipate configuration (every value resolved; see SPEC §1)")
+        lines.append(f"# config_hash = {config_hash(cfg)}")
+        lines.append("")
+    for name in SECTIONS:
+        section = getattr(cfg, name)
+        if comments:
+            lines.append(f"# {type(section).__doc__.strip().splitlines()[0]}")
+        lines.append(f"[{name}]")
+        for f in dataclasses.fields(section):
+            if comments:
+                unit = f.metadata["unit"]
+                allowed = _allowed(typing.get_type_hints(type(section))[f.name], f.metadata)
+                allowed = allowed.replace("an array of finite numbers", "array of numbers")
+                lines.append(f"# {f.metadata['doc']}" + (f" [{unit}]" if unit else ""))
+                lines.append(f"#   allowed: {allowed}")
+            lines.append(f"{f.name} = {_toml_value(getattr(section, f.name))}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+_TOML_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
+
+
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        msg = str(err)
+        m = _TOML_POS.search(msg)
+        line = int(m.group(1)) if m else getattr(err, "lineno", None)
+        if m:
+            msg = f"{msg[: m.start()]} (column {m.group(2)})"
+        raise ConfigError("malformed TOML", msg, source=source, line=line) from None
+
+
+def from_toml(text: str, source: str = "<string>", base: Config | None = None) -> Config:
+    """Parse TOML text; keys given override ``base`` (default: the ``paper`` preset, or the
+    preset named by a top-level ``preset = "..."``)."""
+    return from_dict(_parse_toml(text, source), source=source, base=base)
+
+
+def _parse_override(item: str) -> tuple[str, Any]:
+    """``"section.key=value"`` -> (key, value); value is a TOML value or else a bare string."""
+    key, sep, raw = item.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key:
+        raise ConfigError(
+            f"malformed override {item!r}", "allowed: section.key=value", source="--set"
+        )
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    section, _, name = key.partition(".")
+    cls = SECTIONS.get(section)
+    is_str_field = cls is not None and typing.get_type_hints(cls).get(name) is str
+    if is_str_field and not isinstance(value, str):
+        value = raw  # a string field: `sensors.table_file=2024` means the text "2024"
+    return key, value
+
+
+def load_config(
+    preset: str = "paper",
+    file: str | Path | None = None,
+    overrides: Sequence[str] = (),
+) -> Config:
+    """Resolve a configuration: ``preset``, then ``file`` (TOML), then ``--set`` overrides.
+
+    Each override is ``"section.key=value"``; ``value`` is read as a TOML value
+    (``evolution.generations=50``, ``sensors.model="table"``) and, if that fails, as a bare
+    string (``sensors.model=table``); it is then type-checked against the field.
+    """
+    cfg = _preset(preset)
+    if file is not None:
+        path = Path(file)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as err:
+            raise ConfigError(f"cannot read config file {str(path)!r}", err.strerror or str(err),
+                              source=str(path)) from None
+        cfg = from_toml(text, source=str(path), base=cfg)
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    values: dict[str, Any] = {}
+    items: dict[str, str] = {}
+    for item in overrides:
+        key, value = _parse_override(item)
+        section, _, name = key.partition(".")
+        if section not in SECTIONS or name not in _field_names(SECTIONS[section]):
+            raise _unknown_key(key, f"--set {item}")
+        values[key], items[key] = value, item  # a later --set of the same key wins
+    if values:
+        # applied together, so that `model=table` and `table_file=...` may come in any order
+        try:
+            cfg = with_overrides(cfg, values)
+        except ConfigError as err:
+            item = items.get(err.key or "")
+            raise err.located(f"--set {item}" if item else "--set") from None
+    return validate(cfg)
+
+
+def config_hash(cfg: Config) -> str:
+    """First 12 hex digits of the sha256 of the canonical TOML (no comments)."""
+    return hashlib.sha256(to_toml(cfg, comments=False).encode("utf-8")).hexdigest()[:12]
