@@ -310,6 +310,14 @@ class WorldConfig(_Section):
                 self.robot_radius,
                 f"2 * (robot_radius + start_margin) < min(arena_width, arena_height) = {room!r}",
             )
+        turn = 2.0 * self.max_speed * self.time_step / self.wheel_base
+        if not turn <= 3.2:
+            raise _fail(
+                "world.max_speed",
+                self.max_speed,
+                f"2 * max_speed * time_step / wheel_base <= 3.2 rad (a step turns less than "
+                f"half a circle; now {turn:.3g})",
+            )
         if not 2.0 * self.target_radius <= room:
             raise _fail(
                 "world.target_radius",
@@ -351,6 +359,16 @@ class SensorConfig(_Section):
                 self.table_file,
                 "a non-empty path when sensors.model = 'table'",
             )
+        if self.curve_params:
+            allowed = ("() or 4 finite numbers (d_sat, d_max, decay, k_angle) in m with "
+                       "0 <= d_sat < d_max, decay > 0, k_angle >= 0 and d_max - d_sat <= 8 decay")
+            p = self.curve_params
+            if len(p) != 4 or not all(math.isfinite(v) for v in p):
+                raise _fail("sensors.curve_params", list(p), allowed)
+            d_sat, d_max, decay, k_angle = p
+            if not (0.0 <= d_sat < d_max and decay > 0.0 and k_angle >= 0.0
+                    and d_max - d_sat <= 8.0 * decay):
+                raise _fail("sensors.curve_params", list(p), allowed)
 
 
 @dataclass(frozen=True)

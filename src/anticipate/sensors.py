@@ -91,7 +91,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from anticipate._math import exp
+from anticipate._math import exp, exp_bounded
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
 SENSOR_ANGLES_DEG: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -165.0, 165.0)
@@ -137,10 +137,16 @@ def ir_curve(d: float, cos_a: float, sin_a: float, p: np.ndarray) -> float:
     """
     d_sat = p[0]
     d_max = p[1]
-    decay = p[2]
+    # loop-invariant terms: the compiler hoists them, the loop only multiplies
+    inv_decay = 1.0 / p[2]
+    x_sat = (d_max - d_sat) * inv_decay
+    inv_span = 1.0 / (exp_bounded(x_sat) - 1.0)
     d_eff = d + p[3] * (1.0 - cos_a)
-    v = (exp((d_max - d_eff) / decay) - 1.0) / (exp((d_max - d_sat) / decay) - 1.0)
-    v = min(max(v, 0.0), 1.0)
+    # v rises from 0 at x = 0 (d_eff = d_max) to 1 at x = x_sat (d_eff = d_sat) and is clipped
+    # outside, so clamping x first is exact and keeps exp on a short range (x_sat <= 8 is
+    # checked by the config: d_max - d_sat <= 8 decay lengths)
+    x = min(max((d_max - d_eff) * inv_decay, 0.0), x_sat)
+    v = 1.0 if x >= x_sat else min((exp_bounded(x) - 1.0) * inv_span, 1.0)
     return v if cos_a > 0.0 else 0.0
 
 

@@ -1,0 +1,189 @@
+"""AAA: Action, Anticipation, Adaptation (paper §3, Fig. 3, §4.1).
+
+The *agent* maps the 4 sensor inputs to 5 hidden units and 2 motor commands.  The *model*
+takes the agent's hidden layer and its motor commands and predicts, through 5 hidden units,
+the 4 sensor inputs of the next step.  At the next step the prediction error
+``E = 1/2 ||s_t - s^_t||^2`` is back-propagated through model and agent into all 101 weights
+(paper Fig. 3: weights 5, then 3 and 4, then 2, then 1), one gradient step of size ``lr``.
+No learning happens on an epoch's first step: the prediction made at the last step of the
+previous epoch is about a pose the robot no longer has.
+
+Genome layout (101 genes, every unit has a bias as its last input, paper §4.1):
+
+===========  =====  ==========================================================  ==========
+block        genes  rows x columns                                              paper
+===========  =====  ==========================================================  ==========
+``W1``       0-24   5 agent hidden x [s0, s1, s2, s3, 1]                        arrow 1
+``W2``       25-36  2 motors x [h0..h4, 1]                                      arrow 2
+``W3``       37-76  5 model hidden x [h0..h4, a0, a1, 1]                        arrows 3, 4
+``W5``       77-100 4 predicted inputs x [z0..z4, 1]                            arrow 5
+===========  =====  ==========================================================  ==========
+
+Gene index = block start + row * columns + column.  Every unit is a logistic sigmoid.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from anticipate.controllers.base import (
+    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, lane_row, layout,
+    sigmoid_layer,
+)
+
+NI, NH, NM, NZ, NP = 4, 5, 2, 5, 4  # inputs, agent hidden, motors, model hidden, predictions
+
+BLOCKS = layout(
+    Block("W1", NH, NI + 1, "agent hidden units", "[s0..s3, bias]"),
+    Block("W2", NM, NH + 1, "motors (left, right)", "[h0..h4, bias]"),
+    Block("W3", NZ, NH + NM + 1, "model hidden units", "[h0..h4, a0, a1, bias]"),
+    Block("W5", NP, NZ + 1, "predicted inputs (left, front, right, back)", "[z0..z4, bias]"),
+)
+O1, O2, O3, O5 = (b.start for b in BLOCKS)
+C1, C2, C3, C5 = (b.cols for b in BLOCKS)
+N_GENES = BLOCKS[-1].stop
+assert N_GENES == 101
+
+# scratch rows: the previous step's activations, then the back-propagated deltas
+X, H, A, Z, P = 0, NI, NI + NH, NI + NH + NM, NI + NH + NM + NZ
+DP = P + NP
+DZ = DP + NP
+DA = DZ + NZ
+DH = DA + NM
+ACC = DH + NH  # two accumulator rows
+N_STATE = ACC + 2
+SB = W0 + N_GENES  # first scratch row in the lane buffer
+# rows feeding each layer (absolute rows of the lane buffer)
+ROWS_X = tuple(SB + X + i for i in range(NI))
+ROWS_H = tuple(SB + H + j for j in range(NH))
+ROWS_HA = ROWS_H + tuple(SB + A + m for m in range(NM))
+ROWS_Z = tuple(SB + Z + q for q in range(NZ))
+
+_JIT = dict(inline="always", cache=True, error_model="numpy")
+
+
+@nb.njit(**_JIT)
+def forward(S):
+    """Agent and model forward pass on the inputs; every activation stays in the scratch rows
+    (the inputs are copied there: the next step learns from them)."""
+    for i in range(NI):
+        src = lane_row(S, R_IN0 + i)
+        dst = lane_row(S, SB + X + i)
+        for k in range(LANES):
+            dst[k] = src[k]
+    sigmoid_layer(S, NH, W0 + O1, C1, ROWS_X, SB + H, SB + ACC)    # arrow 1
+    sigmoid_layer(S, NM, W0 + O2, C2, ROWS_H, SB + A, SB + ACC)    # arrow 2
+    sigmoid_layer(S, NZ, W0 + O3, C3, ROWS_HA, SB + Z, SB + ACC)   # arrows 3 and 4
+    sigmoid_layer(S, NP, W0 + O5, C5, ROWS_Z, SB + P, SB + ACC)    # arrow 5
+    a0 = lane_row(S, SB + A)
+    a1 = lane_row(S, SB + A + 1)
+    o0 = lane_row(S, R_OUT0)
+    o1 = lane_row(S, R_OUT1)
+    for k in range(LANES):
+        o0[k] = a0[k]
+        o1[k] = a1[k]
+
+
+@nb.njit(**_JIT)
+def _backprop(S, n_from, d_from, w_start, n_cols, col, n_to, to, d_to):
+    """d_to_j = (sum_r W[r, col + j] d_from_r) * y_j (1 - y_j), y the activations ``to``."""
+    for j in range(n_to):
+        y = lane_row(S, SB + to + j)
+        d = lane_row(S, SB + d_to + j)
+        for k in range(LANES):  # robots innermost: the fan-out loop is unrolled inside
+            g = 0.0
+            for r in range(n_from):
+                g += S[(W0 + w_start + r * n_cols + col + j) * LANES + k] * S[(SB + d_from + r) * LANES + k]
+            d[k] = g * y[k] * (1.0 - y[k])
+
+
+@nb.njit(**_JIT)
+def _update(S, n_out, d_start, w_start, n_cols, in_rows, eta):
+    """W[j, i] -= eta d_j in_i for every robot (the bias input is 1)."""
+    e = lane_row(S, SB + ACC + 1)
+    for j in range(n_out):
+        d = lane_row(S, SB + d_start + j)
+        o = W0 + w_start + j * n_cols
+        for k in range(LANES):
+            e[k] = eta[k] * d[k]
+        for i in range(n_cols - 1):
+            wi = lane_row(S, o + i)
+            xi = lane_row(S, in_rows[i])
+            for k in range(LANES):
+                wi[k] -= e[k] * xi[k]
+        wb = lane_row(S, o + n_cols - 1)
+        for k in range(LANES):
+            wb[k] -= e[k]
+
+
+@nb.njit(**_JIT)
+def learn(S):
+    """One gradient step on E = 1/2 ||s - s^||^2 for every robot, s the current inputs and s^
+    the prediction kept from the previous step, with step size ``lr`` (0 on an epoch's first
+    step).  All deltas come from the old weights, then every weight moves by ``-lr dE/dw``
+    (tests/test_controllers.py checks this against finite differences for all 101 weights).
+    Writes E to ``R_ERR`` (0 on a first step)."""
+    err = lane_row(S, R_ERR)
+    first = lane_row(S, R_FIRST)
+    lr = lane_row(S, R_LR)
+    for k in range(LANES):
+        err[k] = 0.0
+    for r in range(NP):  # output deltas (arrow 5)
+        s = lane_row(S, R_IN0 + r)
+        p = lane_row(S, SB + P + r)
+        d = lane_row(S, SB + DP + r)
+        for k in range(LANES):
+            e = p[k] - s[k]
+            err[k] += 0.5 * e * e
+            d[k] = e * p[k] * (1.0 - p[k])
+    # model hidden deltas (arrows 3, 4), motor deltas (arrow 2), agent hidden (arrow 1)
+    _backprop(S, NP, DP, O5, C5, 0, NZ, Z, DZ)
+    _backprop(S, NZ, DZ, O3, C3, NH, NM, A, DA)
+    _backprop(S, NM, DA, O2, C2, 0, NH, H, DH)  # via the motors, kept in DH
+    # ... plus the direct path through the model's hidden-layer inputs
+    for j in range(NH):
+        h = lane_row(S, SB + H + j)
+        d = lane_row(S, SB + DH + j)
+        for k in range(LANES):
+            g = 0.0
+            for q in range(NZ):
+                g += S[(W0 + O3 + q * C3 + j) * LANES + k] * S[(SB + DZ + q) * LANES + k]
+            d[k] += g * h[k] * (1.0 - h[k])
+    eta = lane_row(S, SB + ACC)
+    for k in range(LANES):
+        eta[k] = lr[k] * (1.0 - first[k])
+        err[k] *= 1.0 - first[k]
+    _update(S, NP, DP, O5, C5, ROWS_Z, eta)
+    _update(S, NZ, DZ, O3, C3, ROWS_HA, eta)
+    _update(S, NM, DA, O2, C2, ROWS_H, eta)
+    _update(S, NH, DH, O1, C1, ROWS_X, eta)
+
+
+@nb.njit(**_JIT)
+def step(S):
+    """Learn from the last prediction (not on an epoch's first step), then act."""
+    learn(S)
+    forward(S)
+
+
+def predict_reference(genome: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Plain-numpy forward pass (motors, predicted inputs) for tests and analysis."""
+    m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
+    sig = lambda v: 1.0 / (1.0 + np.exp(-v))  # noqa: E731
+    h = sig(m["W1"] @ np.append(s, 1.0))
+    a = sig(m["W2"] @ np.append(h, 1.0))
+    z = sig(m["W3"] @ np.concatenate([h, a, [1.0]]))
+    p = sig(m["W5"] @ np.append(z, 1.0))
+    return a, p
+
+
+CONTROLLER = Controller(
+    name="aaa",
+    blocks=BLOCKS,
+    n_state=N_STATE,
+    step=step,
+    learns=True,
+    description="agent 4-5-2 + model [h, a] -> 5 -> 4 predicted inputs; "
+                "back-propagation of the prediction error into all 101 weights (paper §3-4)",
+)

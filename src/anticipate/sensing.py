@@ -1,0 +1,92 @@
+"""What the robot senses in the arena: 8 IR sensors against 4 walls, noise, pair means.
+
+Geometry (SPEC §1): sensor i sits on the body rim at angle ``phi_i`` from the heading and
+looks outward along that direction.  For each of the 4 walls the sensor's distance to the
+wall line and the angle between its axis and the wall normal go into the single-wall
+response of :mod:`anticipate.sensors`; the 4 contributions are summed and clipped to 1, as
+EvoRobot does, so in a corner both walls count.  Dark walls: distances are divided by the
+colour factor ``rho`` (0.5: a dark wall is seen at half the range).  Noise: additive
+Gaussian, then clipped to [0, 1].  The network sees the 4 pair means (left, front, right,
+back) of paper §4.1.
+
+Everything here is scalar and libm-free (for the default curve model) so that the kernel's
+loop over robots vectorises, and the Gymnasium environment calls the very same functions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from anticipate.rng import counter, normal_pair
+from anticipate.sensors import SENSOR_ANGLES, ir_curve, table_reading
+
+SENSOR_COS = np.cos(SENSOR_ANGLES)
+SENSOR_SIN = np.sin(SENSOR_ANGLES)
+
+#: sensor models, as the kernel's integer flag
+MODEL_CURVE = 0
+MODEL_TABLE = 1
+MODELS = {"curve": MODEL_CURVE, "table": MODEL_TABLE}
+
+#: wall colours, as stored per epoch
+DARK = 0
+WHITE = 1
+COLOURS = ("dark", "white")
+
+_JIT = dict(inline="always", cache=True, error_model="numpy")
+
+
+@nb.njit(**_JIT)
+def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
+    """Reading of sensor i (before noise) with the parametric curve model."""
+    dx = c * SENSOR_COS[i] - s * SENSOR_SIN[i]
+    dy = s * SENSOR_COS[i] + c * SENSOR_SIN[i]
+    px = x + radius * dx
+    py = y + radius * dy
+    v = (ir_curve(px * inv_rho, -dx, -dy, p)               # wall x = 0
+         + ir_curve((width - px) * inv_rho, dx, dy, p)     # wall x = W
+         + ir_curve(py * inv_rho, -dy, dx, p)              # wall y = 0
+         + ir_curve((height - py) * inv_rho, dy, -dx, p))  # wall y = H
+    return min(v, 1.0)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def table_sensor(i, x, y, th, inv_rho, width, height, radius, values, first, step):
+    """Reading of sensor i (before noise) from a sampled EvoRobot table (not vectorised)."""
+    v = (table_reading(values, first, step, (x - radius) * inv_rho, wrap(math.pi - th), i)
+         + table_reading(values, first, step, (width - x - radius) * inv_rho, wrap(-th), i)
+         + table_reading(values, first, step, (y - radius) * inv_rho, wrap(-0.5 * math.pi - th), i)
+         + table_reading(values, first, step, (height - y - radius) * inv_rho,
+                         wrap(0.5 * math.pi - th), i))
+    return min(v, 1.0)
+
+
+@nb.njit(inline="always", cache=True)
+def wrap(a):
+    """Angle into (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@nb.njit(**_JIT)
+def add_noise(v, z, sigma):
+    """Additive Gaussian noise ``sigma * z``, then clipped to [0, 1]."""
+    return min(max(v + sigma * z, 0.0), 1.0)
+
+
+@nb.njit(**_JIT)
+def noise_normals(key, epoch, step, table):
+    """The 8 standard normals of one robot at one step (streams 0..3 of the counter)."""
+    z0, z1 = normal_pair(key, counter(epoch, step, 0), table)
+    z2, z3 = normal_pair(key, counter(epoch, step, 1), table)
+    z4, z5 = normal_pair(key, counter(epoch, step, 2), table)
+    z6, z7 = normal_pair(key, counter(epoch, step, 3), table)
+    return z0, z1, z2, z3, z4, z5, z6, z7
+
+
+@nb.njit(**_JIT)
+def pair_means(r0, r1, r2, r3, r4, r5, r6, r7):
+    """The 4 network inputs: left (0,1), front (2,3), right (4,5), back (6,7)."""
+    return 0.5 * (r0 + r1), 0.5 * (r2 + r3), 0.5 * (r4 + r5), 0.5 * (r6 + r7)
