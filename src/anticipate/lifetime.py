@@ -511,3 +511,17 @@ def run_lives(
     fitness = np.where(outcome == TARGET, params.epoch_steps - when, 0).astype(np.int32)
     return Lives(outcome, when, fitness, err_mean, wnorm, final_w,
                  traces[: len(trace)], int(when.sum(dtype=np.int64)))
+
+
+def start_state(controller: Controller, params: KernelParams, start_key: int, epoch: int,
+                colour: int) -> tuple[float, float, float, float, float]:
+    """The start pose and target ``(x, y, th, target_x, target_y)`` the kernel draws for
+    ``epoch`` of a life with ``start_key``: the same compiled draw, for the Gymnasium
+    environment and for tests."""
+    kernel = compiled_kernel(controller, sensing.MODELS[params.sensor_model])
+    start_epoch = kernel.py_func.__globals__["RUN_UNIT"].py_func.__globals__["_start_epoch"]
+    fp, _, _, _ = params.arrays()
+    S = np.zeros(W0 * LANES)
+    colours = np.full((1, epoch + 1), colour, dtype=np.int8)
+    start_epoch(S, 0, 0, epoch, np.array([start_key], dtype=np.uint64), colours, fp)
+    return tuple(float(S[ix(r, 0)]) for r in (R_X, R_Y, R_TH, R_TX, R_TY))
