@@ -154,6 +154,8 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
     elif any(out.iterdir()) and not force:
         raise RunError(f"{out} is not empty and holds no anticipate run; "
                        "choose another --out, or pass --force")
+    for stale in out.glob(".*.tmp"):  # left by a run killed in the middle of a write
+        stale.unlink(missing_ok=True)
     atomic_write_text(cfg_path, config_toml)
     return out
 

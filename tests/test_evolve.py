@@ -1,0 +1,124 @@
+"""`anticipate evolve`: run directories, determinism, kill-and-resume, final re-evaluation."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anticipate import config as config_mod
+from anticipate import experiments, runs
+from anticipate.cli import main
+
+QUICK = ["--preset", "quick", "--set", "evolution.generations=8", "--quiet"]
+FILES = ("config.toml", "generations.csv", "checkpoint.npz", "reevaluation.csv", "champion.npz")
+
+
+def _evolve(out: Path, *extra: str) -> int:
+    return main(["evolve", "--arch", "aaa", "--seed", "3", "--out", str(out), *QUICK, *extra])
+
+
+def _bytes(d: Path) -> dict[str, bytes]:
+    return {f: (d / f).read_bytes() for f in FILES}
+
+
+def test_same_seed_gives_byte_identical_files(tmp_path):
+    """Two runs with the same seed write byte-identical generations.csv and champion.npz."""
+    assert _evolve(tmp_path / "a") == 0
+    assert _evolve(tmp_path / "b") == 0
+    assert _bytes(tmp_path / "a") == _bytes(tmp_path / "b")
+    rows = runs.read_csv(tmp_path / "a" / "generations.csv")
+    assert list(rows["generation"]) == list(range(8))
+    assert list(rows["colour"]) == ["dark", "white"] * 4
+    assert np.all(rows["evaluations"] == 12 + 4)
+
+
+def test_other_seed_differs(tmp_path):
+    """A different seed gives a different run."""
+    assert _evolve(tmp_path / "a") == 0
+    assert main(["evolve", "--arch", "aaa", "--seed", "4", "--out", str(tmp_path / "b"), *QUICK]) == 0
+    assert (tmp_path / "a/generations.csv").read_bytes() != (tmp_path / "b/generations.csv").read_bytes()
+
+
+def test_stopped_and_resumed_run_is_byte_identical(tmp_path):
+    """A run stopped after 3 generations and resumed equals an uninterrupted run."""
+    cfg = config_mod.load_config("quick", overrides=["evolution.generations=8", "run.seed=3"])
+    experiments.evolve(cfg, tmp_path / "full", progress=False)
+    assert experiments.evolve(cfg, tmp_path / "cut", progress=False, stop_after=3) is None
+    assert not (tmp_path / "cut" / "champion.npz").exists()
+    assert len(runs.read_csv(tmp_path / "cut" / "generations.csv")["generation"]) == 3
+    experiments.evolve(cfg, tmp_path / "cut", resume=True, progress=False)
+    assert _bytes(tmp_path / "full") == _bytes(tmp_path / "cut")
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "anticipate.cli", *args]
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.35, 0.6])
+def test_sigkill_at_any_moment_then_resume_is_byte_identical(tmp_path, fraction):
+    """A subprocess killed with SIGKILL part-way (at a moment unrelated to generation ends)
+    and resumed gives byte-identical files to an uninterrupted run."""
+    args = ["--preset", "quick", "--set", "evolution.generations=120", "--set", "evolution.lam=60",
+            "--set", "evolution.epochs=3", "--set", "world.epoch_steps=500", "--quiet"]
+    ref = tmp_path / "ref"
+    subprocess.run(_cli("evolve", "--arch", "autoteaching", "--seed", "9", "--out", str(ref), *args),
+                   check=True)
+    # generation 0 also loads the compiled kernel: time the loop by its typical generation
+    per_gen = [float(line.split(",")[1]) for line in (ref / "timing.csv").read_text().splitlines()[1:]]
+    loop_s = float(np.median(per_gen)) * len(per_gen)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(_cli("evolve", "--arch", "autoteaching", "--seed", "9", "--out", str(out), *args))
+    deadline = time.time() + 120
+    while not (out / "checkpoint.npz").exists() and time.time() < deadline:
+        time.sleep(0.002)
+    time.sleep(fraction * loop_s)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / "champion.npz").exists(), "the run finished before the kill: make it longer"
+    r = subprocess.run(_cli("evolve", "--resume", str(out), "--quiet"), capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert _bytes(ref) == _bytes(out)
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_champion_is_the_best_mean_of_the_reevaluation(tmp_path):
+    """champion.npz holds the individual with the best mean fitness over its re-evaluation
+    lives, its architecture, config and hash; loading checks all of them."""
+    assert _evolve(tmp_path / "a") == 0
+    champ = runs.load_champion(tmp_path / "a")
+    table = runs.read_csv(tmp_path / "a" / "reevaluation.csv")
+    assert champ.score == pytest.approx(table["mean"].max())
+    assert champ.arch == "aaa" and champ.genome.shape == (101,)
+    assert champ.config_hash == config_mod.config_hash(champ.config)
+    assert np.all(np.abs(champ.genome) <= 10.0)
+    with pytest.raises(runs.RunError, match="is an 'aaa' controller, not 'reactive'"):
+        runs.load_champion(tmp_path / "a", arch="reactive")
+
+
+def test_evolution_improves_fitness(tmp_path):
+    """Over 30 generations the best fitness of an adaptive architecture rises well above
+    generation 0's (a short version of the paper's Fig. 1-left / 4-left)."""
+    cfg = config_mod.load_config("paper", overrides=["evolution.generations=30", "run.seed=2",
+                                                     "controller.arch=autoteaching"])
+    res = experiments.evolve(cfg, tmp_path / "r", progress=False)
+    best = res.rows[:, 2]
+    assert best[-10:].mean() > best[:2].mean() + 500
+
+
+def test_refuses_to_mix_runs(tmp_path, capsys):
+    """An output directory holding another run is refused unless --force; the same run needs
+    --resume."""
+    assert _evolve(tmp_path / "a") == 0
+    capsys.readouterr()
+    assert main(["evolve", "--arch", "aaa", "--seed", "5", "--out", str(tmp_path / "a"), *QUICK]) == 2
+    assert "holds a different run" in capsys.readouterr().err
+    assert _evolve(tmp_path / "a") == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert _evolve(tmp_path / "a", "--force") == 0
