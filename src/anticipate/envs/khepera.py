@@ -1,0 +1,449 @@
+"""The Khepera arena of the paper (§2.1) as a Gymnasium environment, on the kernel's physics.
+
+Every physical computation here is a call into :mod:`anticipate.world` and
+:mod:`anticipate.sensing`, the very functions the compiled lifetime kernel inlines: there is no
+second physics, so a controller tried here behaves as it does in ``anticipate evolve``
+(tests/test_env.py replays kernel traces through this class to 1e-6 m).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numba as nb
+import numpy as np
+from gymnasium import spaces
+
+from anticipate import sensing, sensors, world
+from anticipate.config import Config, preset
+
+#: outcome names in ``info["outcome"]`` (the kernel's, plus "running" before an episode ends)
+OUTCOMES = ("running", "target", "crash", "timeout")
+OBSERVATIONS = ("pairs", "raw")
+MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target (as the kernel)
+RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
+RENDER_BORDER = 0.01  # m of frame drawn around the arena
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, out):
+    """The 8 readings of the curve model (before noise): ``sensing.curve_sensor`` per sensor."""
+    for i in range(8):
+        out[i] = sensing.curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, step, out):
+    """The 8 readings of the sampled-table model (before noise): ``sensing.table_sensor``."""
+    for i in range(8):
+        out[i] = sensing.table_sensor(i, x, y, th, inv_rho, width, height, radius,
+                                      values, first, step)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _noisy(r, z, sigma, out_raw, out_pairs):
+    """Noise on each reading (``sensing.add_noise``), then the 4 pair means."""
+    for i in range(8):
+        out_raw[i] = sensing.add_noise(r[i], z[i], sigma)
+    a, b, c, d = sensing.pair_means(out_raw[0], out_raw[1], out_raw[2], out_raw[3],
+                                    out_raw[4], out_raw[5], out_raw[6], out_raw[7])
+    out_pairs[0] = a
+    out_pairs[1] = b
+    out_pairs[2] = c
+    out_pairs[3] = d
+
+
+class KheperaArenaEnv(gym.Env):
+    """A simulated Khepera I looking for an invisible target in a 60 x 20 cm arena.
+
+    ## Description
+
+    The arena of "Robustness in the long run: Auto-teaching vs Anticipation in Evolutionary
+    Robotics" (PPSN 2004, §2.1), with the assumptions of SPEC §1 where the paper is silent.
+    A disc-shaped differential-drive robot (radius 2.75 cm, wheel base 5.3 cm) senses the
+    four walls with 8 infra-red proximity sensors and must reach a target disc of radius 2 cm
+    that it cannot see.  All walls have one colour at a time: *white* walls are seen up to
+    ~4 cm from the body, *dark* walls at half that range.  The physics is the compiled
+    kernel's own (:mod:`anticipate.world`, :mod:`anticipate.sensing`), called step by step.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: the wheel speeds as fractions of the maximum speed.
+
+    | Num | Action            | Min | Max | Unit                                  |
+    |-----|-------------------|-----|-----|---------------------------------------|
+    | 0   | left wheel speed  | -1  | 1   | fraction of ``max_speed`` (0.08 m/s)  |
+    | 1   | right wheel speed | -1  | 1   | fraction of ``max_speed`` (0.08 m/s)  |
+
+    Wheel speed ``v = a * max_speed`` m/s; a network's motor output ``o`` in [0, 1] is
+    ``a = 2 o - 1`` (``world.wheel_speeds``).  Actions outside [-1, 1] are clipped.  Any float
+    dtype is accepted: float64 actions are used as they are (the kernel computes in float64).
+
+    ## Observation Space
+
+    ``Box(0, 1, (4,), float32)``: the 4 pair means of the IR sensors, the network inputs of
+    the paper (§4.1).  Sensor units: 0 = nothing in range, 1 = saturated (a white wall
+    straight ahead within ~1.7 cm of the sensor).  ``info["inputs"]`` holds the same values in
+    float64, the precision the kernel's controllers see.
+
+    | Num | Observation                                  | Min | Max | Unit         |
+    |-----|----------------------------------------------|-----|-----|--------------|
+    | 0   | left:  mean of sensors 0, 1 (+90, +45 deg)   | 0   | 1   | sensor units |
+    | 1   | front: mean of sensors 2, 3 (+10, -10 deg)   | 0   | 1   | sensor units |
+    | 2   | right: mean of sensors 4, 5 (-45, -90 deg)   | 0   | 1   | sensor units |
+    | 3   | back:  mean of sensors 6, 7 (-165, +165 deg) | 0   | 1   | sensor units |
+
+    With ``observation="raw"``: ``Box(0, 1, (8,), float32)``, sensor i at its rim angle
+    (+90, +45, +10, -10, -45, -90, -165, +165 degrees counter-clockwise from the heading).
+    Each reading has additive Gaussian noise of std ``noise_sigma`` and is clipped to [0, 1];
+    the noise comes from the environment's ``np_random`` (Gymnasium seeding), not the kernel's
+    counter-based streams, so only noise-free runs are the kernel's bit for bit.
+
+    ## Rewards
+
+    The paper's epoch fitness, given once: ``epoch_steps - t`` (500 - t) on the step t
+    (1-based) the robot centre enters the target, 0 on every other step.  A crash scores 0.
+    The return of an episode is therefore the epoch fitness of the kernel.
+
+    ## Starting State
+
+    Robot centre uniform with its disc at least 1 mm inside the walls, heading uniform in
+    [-pi, pi); target centre uniform with the target disc inside the arena; a draw with the
+    robot centre already inside the target is drawn again (SPEC §1 "starts").  Drawn from
+    ``np_random``.  ``options={"start": (x, y, th, target_x, target_y)}`` (m, m, rad, m, m)
+    sets it exactly, e.g. from :func:`anticipate.lifetime.start_state` to start where the
+    kernel started a given (life, epoch).
+
+    ## Episode End
+
+    Tests after each move, in the kernel's order: the robot disc touches a wall -> *crash*,
+    ``terminated``; else the robot centre is strictly inside the target -> *target*,
+    ``terminated``; else step ``epoch_steps`` (500) is reached -> *timeout*, ``truncated``
+    (both by the environment itself and by ``max_episode_steps=500`` of the registration).
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import anticipate.envs
+    env = gym.make("anticipate/KheperaArena-v0", render_mode="rgb_array",
+                   observation="pairs", wall_colour="dark", noise_sigma=None, config=None)
+    obs, info = env.reset(seed=1, options={"wall_colour": "white"})
+    ```
+
+    * ``render_mode``: ``None``, ``"rgb_array"`` (an H x W x 3 uint8 frame, 1 px a mm) or
+      ``"human"`` (a matplotlib window, updated at every step).
+    * ``observation``: ``"pairs"`` (4 pair means, default) or ``"raw"`` (the 8 sensors).
+    * ``wall_colour``: ``"dark"`` (default) or ``"white"``; ``reset(options={"wall_colour":
+      ...})`` overrides it for that episode only.
+    * ``noise_sigma``: std of the sensor noise (sensor units); ``None`` takes the config's
+      (0.03); 0 turns the noise off.
+    * ``config``: an :class:`anticipate.config.Config` or a preset name (default
+      ``"paper"``): its ``world`` and ``sensors`` sections give every physical value (arena,
+      robot, time step 0.1 s, max speed, target, epoch length, sensor model, dark factor,
+      curve parameters, table file).  With an ``epoch_steps`` other than 500 also pass
+      ``max_episode_steps=epoch_steps`` to ``gym.make`` (the registration's limit is 500).
+
+    ## Information
+
+    ``info`` of ``reset`` and ``step``: ``pose`` (x m, y m, th rad) float64, ``target``
+    (x m, y m), ``sensors`` (the 8 noisy readings, float64), ``inputs`` (the 4 pair means,
+    float64: feed these to a kernel controller, see :class:`anticipate.envs.ControllerAgent`),
+    ``step`` (steps taken this episode), ``outcome`` (``"running"``, ``"target"``,
+    ``"crash"`` or ``"timeout"``), ``wall_colour`` (``"dark"`` or ``"white"``).
+
+    ## Version History
+
+    * v0: initial version (issue 6): the physics of the compiled lifetime kernel of
+      ``anticipate`` 0.1.0.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        observation: str = "pairs",
+        wall_colour: str = "dark",
+        noise_sigma: float | None = None,
+        config: Config | str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r}; allowed: None, "
+                             + ", ".join(map(repr, self.metadata["render_modes"])))
+        if observation not in OBSERVATIONS:
+            raise ValueError(f"observation {observation!r}; allowed: 'pairs', 'raw'")
+        _check_colour(wall_colour)
+        cfg = preset(config or "paper") if isinstance(config, (str, type(None))) else config
+        if not isinstance(cfg, Config):
+            raise TypeError("config must be a Config or a preset name, got "
+                            f"{type(config).__name__}")
+        w, sc = cfg.world, cfg.sensors
+        self.config = cfg
+        self.render_mode = render_mode
+        self.observation = observation
+        self.wall_colour = wall_colour
+
+        # physical constants, from the config (SPEC §1)
+        self.width = w.arena_width  # m, along x
+        self.height = w.arena_height  # m, along y
+        self.robot_radius = w.robot_radius  # m
+        self.wheel_base = w.wheel_base  # m
+        self.time_step = w.time_step  # s between steps
+        self.max_speed = w.max_speed  # m/s at action 1
+        self.target_radius = w.target_radius  # m
+        self.start_margin = w.start_margin  # m between the robot disc and the walls at start
+        self.epoch_steps = w.epoch_steps  # steps: the episode (epoch) length T
+        self.noise_sigma = float(sc.noise_sigma if noise_sigma is None else noise_sigma)
+        if not (math.isfinite(self.noise_sigma) and self.noise_sigma >= 0.0):
+            raise ValueError(f"noise_sigma {noise_sigma!r}; allowed: a number >= 0")
+        self.dark_factor = sc.dark_factor  # dark-wall distances are divided by it
+        self.sensor_model = sc.model
+        self.curve_params = tuple(float(v) for v in (sc.curve_params or sensors.CURVE_PARAMS))
+        self._table = sensors.load_sample(sc.table_file) if sc.model == "table" else None
+
+        n_obs = 4 if observation == "pairs" else 8
+        self.observation_space = spaces.Box(0.0, 1.0, (n_obs,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+
+        # state of the episode: pose with its carried (cos, sin), target, time
+        self._x = self._y = self._th = 0.0
+        self._c, self._s = 1.0, 0.0
+        self._tx = self._ty = 0.0
+        self._t = 0
+        self._colour = wall_colour
+        self._outcome = "running"
+        self._r = np.zeros(8)  # readings before noise
+        self._raw = np.zeros(8)  # readings after noise (what the robot senses)
+        self._pairs = np.zeros(4)
+        self._z = np.zeros(8)
+        self._trail: list[tuple[float, float]] = []
+        self._fig = None
+        self._artists: dict[str, Any] = {}
+
+    # ----------------------------------------------------------------------------------------
+    # Gymnasium API
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"wall_colour", "start"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: 'wall_colour', "
+                             "'start'")
+        colour = options.get("wall_colour", self.wall_colour)
+        _check_colour(colour)
+        self._colour = colour
+        if options.get("start") is not None:
+            x, y, th, tx, ty = self._checked_start(options["start"])
+        else:
+            x, y, th, tx, ty = self._draw_start()
+        self._x, self._y, self._th = x, y, th
+        self._c, self._s = math.cos(th), math.sin(th)  # as the kernel at an epoch's start
+        self._tx, self._ty = tx, ty
+        self._t = 0
+        self._outcome = "running"
+        self._trail = [(x, y)]
+        self._sense()
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), self._info()
+
+    def step(self, action):
+        if self._outcome != "running":
+            raise RuntimeError("step() after the episode ended; call reset() first")
+        a = np.asarray(action)
+        if a.shape != (2,):
+            raise ValueError(f"action of shape {a.shape}; expected (2,)")
+        a = np.clip(a.astype(np.float64), -1.0, 1.0)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action {action!r} is not finite")
+        # motor output o -> (2 o - 1) max_speed in the kernel; here a = 2 o - 1 directly
+        v_left = float(a[0]) * self.max_speed
+        v_right = float(a[1]) * self.max_speed
+        self._x, self._y, self._th, self._c, self._s = world.move(
+            self._x, self._y, self._th, self._c, self._s, v_left, v_right,
+            self.time_step, self.wheel_base)
+        self._t += 1
+        self._trail.append((self._x, self._y))
+        terminated = truncated = False
+        reward = 0.0
+        if world.touches_wall(self._x, self._y, self.robot_radius, self.width, self.height):
+            self._outcome, terminated = "crash", True
+        elif world.in_target(self._x, self._y, self._tx, self._ty, self.target_radius):
+            self._outcome, terminated = "target", True
+            reward = float(self.epoch_steps - self._t)
+        elif self._t >= self.epoch_steps:
+            self._outcome, truncated = "timeout", True
+        self._sense()
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), reward, terminated, truncated, self._info()
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode; pass render_mode='rgb_array' or "
+                            "'human' to the constructor")
+            return None
+        if self._fig is None:
+            self._build_figure()
+        self._update_figure()
+        if self.render_mode == "rgb_array":
+            self._fig.canvas.draw()
+            return np.asarray(self._fig.canvas.buffer_rgba())[..., :3].copy()
+        import matplotlib.pyplot as plt
+
+        self._fig.canvas.draw_idle()
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if self._fig is not None:
+            if self.render_mode == "human":
+                import matplotlib.pyplot as plt
+
+                plt.close(self._fig)
+            self._fig = None
+            self._artists = {}
+
+    # ----------------------------------------------------------------------------------------
+    # the world, through the kernel's functions
+
+    def _draw_start(self) -> tuple[float, float, float, float, float]:
+        """SPEC §1 starts, from ``np_random`` (``world.start_pose``, ``world.target_position``)."""
+        for _ in range(MAX_START_ATTEMPTS):
+            u = self.np_random.random(5)
+            x, y, th = world.start_pose(u[0], u[1], u[2], self.width, self.height,
+                                        self.robot_radius, self.start_margin)
+            tx, ty = world.target_position(u[3], u[4], self.width, self.height,
+                                           self.target_radius)
+            if not world.in_target(x, y, tx, ty, self.target_radius):
+                break
+        return float(x), float(y), float(th), float(tx), float(ty)
+
+    def _checked_start(self, start) -> tuple[float, float, float, float, float]:
+        try:
+            x, y, th, tx, ty = (float(v) for v in start)
+        except (TypeError, ValueError):
+            raise ValueError(f"options['start'] = {start!r}; expected (x, y, th, target_x, "
+                             "target_y) in m, m, rad, m, m") from None
+        if not all(math.isfinite(v) for v in (x, y, th, tx, ty)):
+            raise ValueError(f"options['start'] = {start!r} is not finite")
+        if world.touches_wall(x, y, self.robot_radius, self.width, self.height):
+            raise ValueError(f"options['start']: a robot at ({x}, {y}) touches a wall of the "
+                             f"{self.width} x {self.height} m arena")
+        return x, y, th, tx, ty
+
+    def _sense(self) -> None:
+        """Readings at the current pose, noise, pair means: the kernel's ``_sense``."""
+        inv_rho = 1.0 / self.dark_factor if self._colour == "dark" else 1.0
+        if self._table is None:
+            _curve_readings(self._x, self._y, self._c, self._s, inv_rho, self.width,
+                            self.height, self.robot_radius, self.curve_params, self._r)
+        else:
+            tb = self._table
+            _table_readings(self._x, self._y, self._th, inv_rho, self.width, self.height,
+                            self.robot_radius, np.ascontiguousarray(tb.values),
+                            tb.first_distance, tb.distance_step, self._r)
+        self._z[:] = self.np_random.standard_normal(8)
+        _noisy(self._r, self._z, self.noise_sigma, self._raw, self._pairs)
+
+    def _obs(self) -> np.ndarray:
+        src = self._pairs if self.observation == "pairs" else self._raw
+        return src.astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        return {
+            "pose": np.array([self._x, self._y, self._th]),
+            "target": np.array([self._tx, self._ty]),
+            "sensors": self._raw.copy(),
+            "inputs": self._pairs.copy(),
+            "step": self._t,
+            "outcome": self._outcome,
+            "wall_colour": self._colour,
+        }
+
+    # ----------------------------------------------------------------------------------------
+    # rendering (matplotlib; Agg for rgb_array, the interactive backend for human)
+
+    def _build_figure(self) -> None:
+        from matplotlib.collections import LineCollection
+        from matplotlib.patches import Circle, Rectangle
+
+        b = RENDER_BORDER
+        size = ((self.width + 2 * b) * RENDER_PX_PER_M / 100.0,
+                (self.height + 2 * b) * RENDER_PX_PER_M / 100.0)
+        if self.render_mode == "human":
+            import matplotlib.pyplot as plt
+
+            fig = plt.figure(figsize=size, dpi=100)
+            plt.ion()
+            fig.show()
+        else:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+
+            fig = Figure(figsize=size, dpi=100)
+            FigureCanvasAgg(fig)
+        ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        ax.set_xlim(-b, self.width + b)
+        ax.set_ylim(-b, self.height + b)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        # the walls: the frame around the arena in the wall colour; the floor inside, to scale
+        walls = Rectangle((-b, -b), self.width + 2 * b, self.height + 2 * b,
+                          facecolor="#222222", edgecolor="none", zorder=0)
+        ax.add_patch(walls)
+        floor = Rectangle((0.0, 0.0), self.width, self.height, facecolor="#d9d4c7",
+                          edgecolor="#555555", linewidth=0.8, zorder=1)
+        ax.add_patch(floor)
+        target = Circle((0.0, 0.0), self.target_radius, facecolor="#b8e6b8",
+                        edgecolor="#1a7f1a", linestyle="--", linewidth=1.5, zorder=2)
+        ax.add_patch(target)
+        (trail,) = ax.plot([], [], color="#4a6fa5", linewidth=1, alpha=0.7, zorder=3)
+        rays_range = LineCollection([], colors="#bbbbbb", linewidths=0.8, zorder=4)
+        rays = LineCollection([], colors="#d62728", linewidths=2.5, zorder=5)
+        for c in (rays_range, rays):
+            ax.add_collection(c)
+            c.set_clip_path(floor)  # a ray ends at the wall
+        body = Circle((0.0, 0.0), self.robot_radius, facecolor="#5b8bd0", edgecolor="#1f3f73",
+                      linewidth=1.5, alpha=0.9, zorder=6)
+        ax.add_patch(body)
+        (heading,) = ax.plot([], [], color="white", linewidth=2.5, zorder=7)
+        text = ax.text(0.004, self.height - 0.004, "", fontsize=8, va="top", ha="left",
+                       family="monospace", zorder=8)
+        self._fig = fig
+        self._artists = dict(walls=walls, target=target, trail=trail, rays_range=rays_range,
+                             rays=rays, body=body, heading=heading, text=text)
+
+    def _update_figure(self) -> None:
+        a = self._artists
+        dark = self._colour == "dark"
+        a["walls"].set_facecolor("#222222" if dark else "#ffffff")
+        a["target"].center = (self._tx, self._ty)
+        xs, ys = zip(*self._trail)
+        a["trail"].set_data(xs, ys)
+        a["body"].center = (self._x, self._y)
+        a["heading"].set_data([self._x, self._x + self.robot_radius * self._c],
+                              [self._y, self._y + self.robot_radius * self._s])
+        # rays from the rim: grey to the range at which a wall still reads > 0, red in
+        # proportion to the reading
+        reach = self.curve_params[1] * (self.dark_factor if dark else 1.0)
+        full, seen = [], []
+        for i in range(8):
+            ang = self._th + float(sensors.SENSOR_ANGLES[i])
+            dx, dy = math.cos(ang), math.sin(ang)
+            px, py = self._x + self.robot_radius * dx, self._y + self.robot_radius * dy
+            full.append([(px, py), (px + reach * dx, py + reach * dy)])
+            r = float(self._raw[i]) * reach
+            seen.append([(px, py), (px + r * dx, py + r * dy)])
+        a["rays_range"].set_segments(full)
+        a["rays"].set_segments(seen)
+        a["text"].set_text(f"t={self._t:3d}  {self._colour} walls  {self._outcome}")
+
+
+def _check_colour(colour: str) -> None:
+    if colour not in sensing.COLOURS:
+        raise ValueError(f"wall_colour {colour!r}; allowed: 'dark', 'white'")
