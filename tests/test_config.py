@@ -113,8 +113,8 @@ def test_toml_strings_with_special_characters_round_trip():
 
 def test_curve_params_tuple_round_trip():
     """A non-empty curve_params tuple round-trips and ints are stored as floats."""
-    cfg = replace(Config(), **{"sensors.curve_params": [1, 2.5, -3e-7]})
-    assert cfg.sensors.curve_params == (1.0, 2.5, -3e-7)
+    cfg = replace(Config(), **{"sensors.curve_params": [0, 0.04, 0.011, 3e-7]})
+    assert cfg.sensors.curve_params == (0.0, 0.04, 0.011, 3e-7)
     assert all(type(v) is float for v in cfg.sensors.curve_params)
     assert from_toml(to_toml(cfg)) == cfg
 
@@ -161,7 +161,7 @@ def test_load_config_layers_preset_file_overrides(tmp_path):
         ("sensors.table_file=data/khepera-wall.sample", "sensors.table_file",
          "data/khepera-wall.sample"),
         ("sensors.table_file=2024", "sensors.table_file", "2024"),
-        ("sensors.curve_params=[1.0, 2]", "sensors.curve_params", (1.0, 2.0)),
+        ("sensors.curve_params=[0.01, 0.04, 0.01, 0]", "sensors.curve_params", (0.01, 0.04, 0.01, 0.0)),
     ],
 )
 def test_set_overrides(item, key, expected):
@@ -331,3 +331,10 @@ def test_config_error_is_value_error():
     assert issubclass(ConfigError, ValueError)
     with pytest.raises(ValueError):
         ControllerConfig(arch="none")
+
+
+@pytest.mark.parametrize("params", ["[1.0, 2.0]", "[0.04, 0.01, 0.01, 0.0]", "[0.0, 0.1, 0.001, 0.0]"])
+def test_bad_curve_params_are_refused(params):
+    """curve_params must be 4 numbers with 0 <= d_sat < d_max and d_max - d_sat <= 8 decay."""
+    with pytest.raises(ConfigError, match="sensors.curve_params.*d_sat, d_max, decay, k_angle"):
+        load_config(overrides=[f"sensors.curve_params={params}"])

@@ -7,14 +7,11 @@ import pytest
 
 from anticipate import controllers
 from anticipate.controllers import aaa, autoteaching, reactive
-from anticipate.controllers.base import LANES, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, buffer_rows
+from anticipate.controllers.base import LANES, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, new_buffer
 
 
 def _buffer(ctrl, genomes):
-    S = np.zeros(buffer_rows(ctrl.n_genes, ctrl.n_state) * LANES)
-    for k, g in enumerate(genomes):
-        S[(W0 + np.arange(ctrl.n_genes)) * LANES + k] = g
-    return S
+    return new_buffer(ctrl, np.asarray(genomes))
 
 
 def _set_inputs(S, k, s):

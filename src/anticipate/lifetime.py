@@ -39,7 +39,7 @@ import numpy as np
 from anticipate import _math, rng, sensing, sensors, world
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, ix,
+    LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, ix,
 )
 from anticipate.rng import counter, uniform
 from anticipate.rng import NORMAL_TABLE
@@ -76,7 +76,7 @@ MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
 # rows of the lane buffer that belong to the kernel (controllers.base: genes start at W0)
 R_IN1, R_IN2, R_IN3 = R_IN0 + 1, R_IN0 + 2, R_IN0 + 3
 (R_X, R_Y, R_TH, R_C, R_S, R_TX, R_TY, R_IRHO, R_ERRSUM, R_T, R_EPOCH, R_EVENT,
- R_RAW) = range(R_FIRST + 1, R_FIRST + 14)
+ R_RAW) = range(R_LANES + 1, R_LANES + 14)
 assert R_RAW + 8 <= W0
 
 EV_NONE, EV_TARGET, EV_CRASH, EV_TIMEOUT = 0, 1, 2, 3
@@ -125,7 +125,7 @@ def _weight_norm(S, k, n_genes):
 
 def _sense(S, nkey, width, height, radius, sigma, p):
     """Sensors, noise and pair means of every robot: a SIMD loop."""
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         t = S[ix(R_T, k)] + 1.0
         x = S[ix(R_X, k)]
         y = S[ix(R_Y, k)]
@@ -180,7 +180,7 @@ def _sense(S, nkey, width, height, radius, sigma, p):
 def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
     """Move every robot by its motor outputs, then the crash and target tests: a SIMD loop."""
     n_events = 0
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         vl, vr = wheel_speeds(S[ix(R_OUT0, k)], S[ix(R_OUT1, k)], vmax)
         x, y, th, c, s = move(S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_C, k)],
                               S[ix(R_S, k)], vl, vr, dt, base)
@@ -225,6 +225,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
     slot = np.full(LANES, -1, dtype=np.int64)
     nxt = lo
     active = 0
+    S[ix(R_LANES, 0)] = min(LANES, hi - lo)
     for k in range(LANES):
         if nxt < hi:
             life[k] = nxt
@@ -491,7 +492,7 @@ def run_lives(
     final_w = np.zeros_like(genomes)
     threads = threads or default_threads()
     if unit <= 0:  # enough tasks to balance the threads, each filling its lanes
-        unit = max(LANES, -(-n // (4 * threads)))
+        unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
     kernel = compiled_kernel(controller, int(ip[I_MODEL]))
     fresh = announce and not kernel.signatures and not _is_cached(kernel)
     if fresh:

@@ -28,7 +28,7 @@ import numba as nb
 import numpy as np
 
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, lane_row, layout,
+    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, active_lanes, lane_row, layout,
     sigmoid_layer,
 )
 
@@ -70,7 +70,7 @@ def forward(S):
     for i in range(NI):
         src = lane_row(S, R_IN0 + i)
         dst = lane_row(S, SB + X + i)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             dst[k] = src[k]
     sigmoid_layer(S, NH, W0 + O1, C1, ROWS_X, SB + H, SB + ACC)    # arrow 1
     sigmoid_layer(S, NM, W0 + O2, C2, ROWS_H, SB + A, SB + ACC)    # arrow 2
@@ -80,7 +80,7 @@ def forward(S):
     a1 = lane_row(S, SB + A + 1)
     o0 = lane_row(S, R_OUT0)
     o1 = lane_row(S, R_OUT1)
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         o0[k] = a0[k]
         o1[k] = a1[k]
 
@@ -91,7 +91,7 @@ def _backprop(S, n_from, d_from, w_start, n_cols, col, n_to, to, d_to):
     for j in range(n_to):
         y = lane_row(S, SB + to + j)
         d = lane_row(S, SB + d_to + j)
-        for k in range(LANES):  # robots innermost: the fan-out loop is unrolled inside
+        for k in range(active_lanes(S)):  # robots innermost: the fan-out loop is unrolled inside
             g = 0.0
             for r in range(n_from):
                 g += S[(W0 + w_start + r * n_cols + col + j) * LANES + k] * S[(SB + d_from + r) * LANES + k]
@@ -105,15 +105,15 @@ def _update(S, n_out, d_start, w_start, n_cols, in_rows, eta):
     for j in range(n_out):
         d = lane_row(S, SB + d_start + j)
         o = W0 + w_start + j * n_cols
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             e[k] = eta[k] * d[k]
         for i in range(n_cols - 1):
             wi = lane_row(S, o + i)
             xi = lane_row(S, in_rows[i])
-            for k in range(LANES):
+            for k in range(active_lanes(S)):
                 wi[k] -= e[k] * xi[k]
         wb = lane_row(S, o + n_cols - 1)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             wb[k] -= e[k]
 
 
@@ -127,13 +127,13 @@ def learn(S):
     err = lane_row(S, R_ERR)
     first = lane_row(S, R_FIRST)
     lr = lane_row(S, R_LR)
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         err[k] = 0.0
     for r in range(NP):  # output deltas (arrow 5)
         s = lane_row(S, R_IN0 + r)
         p = lane_row(S, SB + P + r)
         d = lane_row(S, SB + DP + r)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             e = p[k] - s[k]
             err[k] += 0.5 * e * e
             d[k] = e * p[k] * (1.0 - p[k])
@@ -145,13 +145,13 @@ def learn(S):
     for j in range(NH):
         h = lane_row(S, SB + H + j)
         d = lane_row(S, SB + DH + j)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             g = 0.0
             for q in range(NZ):
                 g += S[(W0 + O3 + q * C3 + j) * LANES + k] * S[(SB + DZ + q) * LANES + k]
             d[k] += g * h[k] * (1.0 - h[k])
     eta = lane_row(S, SB + ACC)
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         eta[k] = lr[k] * (1.0 - first[k])
         err[k] *= 1.0 - first[k]
     _update(S, NP, DP, O5, C5, ROWS_Z, eta)

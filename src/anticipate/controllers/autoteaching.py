@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
+    LANES, R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
 
 NI, NM = 4, 2
@@ -47,23 +47,23 @@ def step(S):
     sigmoid_layer(S, NM, W0 + OT, C, ROWS_IN, SB + T, SB + ACC)   # teacher: t
     lr = lane_row(S, R_LR)
     err = lane_row(S, R_ERR)
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         err[k] = 0.0
     for m in range(NM):
         o = lane_row(S, R_OUT0 + m)
         t = lane_row(S, SB + T + m)
         d = lane_row(S, SB + ACC)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             e = t[k] - o[k]
             err[k] += 0.5 * e * e
             d[k] = lr[k] * e * o[k] * (1.0 - o[k])
         for i in range(NI):
             w = lane_row(S, W0 + OA + m * C + i)
             x = lane_row(S, R_IN0 + i)
-            for k in range(LANES):
+            for k in range(active_lanes(S)):
                 w[k] += d[k] * x[k]
         wb = lane_row(S, W0 + OA + m * C + NI)
-        for k in range(LANES):
+        for k in range(active_lanes(S)):
             wb[k] += d[k]
 
 

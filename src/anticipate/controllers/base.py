@@ -10,13 +10,14 @@ a flat float64 array of rows of ``LANES`` values, robot index last (value ``row`
   each robot from ``R_LR`` (0 when learning is off) and ``R_FIRST`` (1 on an epoch's first
   step, else 0); it writes the two motor outputs in [0, 1] to ``R_OUT0``, ``R_OUT1`` and a
   per-step learning error for monitoring to ``R_ERR`` (AAA: prediction error; auto-teaching:
-  agent-teacher distance; 0 for the reactive control).
+  agent-teacher distance; 0 for the reactive control).  Only the first ``active_lanes(S)``
+  lanes (value 0 of row ``R_LANES``) are in use.
 - Gene ``g`` of every robot is row ``W0 + g``; the step may change it (online learning) and
   the weights carry over from epoch to epoch of one life.
 - The controller's own scratch (activations kept from the previous step) is the ``n_state``
   rows after its genes, zero at the start of each life.
 
-Each computation is a short loop over the robots (``for k in range(LANES)``), innermost, on
+Each computation is a short loop over the robots (``for k in range(active_lanes(S))``), innermost, on
 rows of one buffer with compile-time offsets: the compiler proves the rows never overlap and
 turns every such loop into SIMD code.
 
@@ -41,13 +42,20 @@ LANES = 64
 #: rows of the lane buffer reserved for the kernel; genes start here
 W0 = 32
 #: kernel rows a controller reads and writes (the others are the kernel's business)
-R_IN0, R_OUT0, R_OUT1, R_ERR, R_LR, R_FIRST = 0, 4, 5, 6, 7, 8
+R_IN0, R_OUT0, R_OUT1, R_ERR, R_LR, R_FIRST, R_LANES = 0, 4, 5, 6, 7, 8, 9
 
 
 @nb.njit(inline="always", cache=True)
 def ix(row: int, k: int) -> int:
     """Index of (row, robot k) in a lane buffer."""
     return row * LANES + k
+
+
+@nb.njit(inline="always", cache=True)
+def active_lanes(S: np.ndarray) -> int:
+    """How many of the LANES lanes are in use (the kernel keeps it in row R_LANES): loops run
+    over these only, so a small batch (a few champions) costs a few lanes, not LANES."""
+    return np.int64(S[R_LANES * LANES])
 
 
 @nb.njit(inline="always", cache=True)
@@ -66,7 +74,7 @@ def sigmoid_layer(S, n_out, w_row, n_cols, in_rows, out_row, acc_row):
     for j in range(n_out):
         o = w_row + j * n_cols
         out = lane_row(S, out_row + j)
-        for k in range(LANES):  # robots innermost: the fan-in loop is unrolled inside
+        for k in range(active_lanes(S)):  # robots innermost: the fan-in loop is unrolled inside
             acc = S[(o + n_cols - 1) * LANES + k]
             for i in range(n_cols - 1):
                 acc += S[(o + i) * LANES + k] * S[in_rows[i] * LANES + k]
@@ -76,6 +84,21 @@ def sigmoid_layer(S, n_out, w_row, n_cols, in_rows, out_row, acc_row):
 def buffer_rows(n_genes: int, n_state: int) -> int:
     """Rows of the lane buffer for a controller."""
     return W0 + n_genes + n_state
+
+
+def new_buffer(controller: "Controller", genomes: np.ndarray) -> np.ndarray:
+    """A zeroed lane buffer holding ``genomes`` (one a lane, at most LANES) in its gene rows,
+    with ``active_lanes`` set to their number: for driving a controller outside the kernel."""
+    genomes = np.atleast_2d(np.asarray(genomes, dtype=np.float64))
+    n = genomes.shape[0]
+    if not 1 <= n <= LANES or genomes.shape[1] != controller.n_genes:
+        raise ValueError(f"need 1..{LANES} genomes of {controller.n_genes} genes, got {genomes.shape}")
+    S = np.zeros(buffer_rows(controller.n_genes, controller.n_state) * LANES)
+    rows = W0 + np.arange(controller.n_genes)
+    for k in range(n):
+        S[rows * LANES + k] = genomes[k]
+    S[R_LANES * LANES] = n
+    return S
 
 
 @dataclass(frozen=True)

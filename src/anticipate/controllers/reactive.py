@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_IN0, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
+    LANES, R_ERR, R_IN0, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2
@@ -43,7 +43,7 @@ def step(S):
     sigmoid_layer(S, NH, W0 + O1, C1, ROWS_IN, SB + H, SB + ACC)
     sigmoid_layer(S, NM, W0 + O2, C2, ROWS_H, R_OUT0, SB + ACC)
     err = lane_row(S, R_ERR)
-    for k in range(LANES):
+    for k in range(active_lanes(S)):
         err[k] = 0.0
 
 

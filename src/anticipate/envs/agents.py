@@ -16,7 +16,7 @@ from anticipate import controllers
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, buffer_rows,
+    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, new_buffer,
 )
 
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
@@ -61,13 +61,11 @@ class ControllerAgent:
             learning_rate = ControllerConfig(arch=self.controller.name).learning_rate
         self.learning_rate = float(learning_rate)
         self.learning = bool(learning)
-        self._S = np.zeros(buffer_rows(self.controller.n_genes, self.controller.n_state) * LANES)
         self.reset()
 
     def reset(self) -> None:
         """Start a new life: the genome's weights, zero scratch (the kernel's life start)."""
-        self._S[:] = 0.0
-        self._S[(W0 + np.arange(self.controller.n_genes)) * LANES] = self.genome
+        self._S = new_buffer(self.controller, self.genome)
 
     def act(self, inputs, first: bool = False) -> np.ndarray:
         """One controller step on the 4 network inputs (pair means in [0, 1]).
