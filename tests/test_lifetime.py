@@ -137,3 +137,19 @@ def test_bad_inputs_are_refused():
     with pytest.raises(ValueError, match="trace"):
         run_lives(REACTIVE, np.zeros((2, 37)), np.zeros(1, np.int8), life_keys(1, 2), life_keys(1, 2),
                   KernelParams(), trace=[(5, 0)])
+
+
+def test_a_life_run_in_segments_equals_the_life_run_at_once():
+    """Running epochs 0-3 and then 4-9 from the final weights (epoch0 = 4) gives exactly the
+    outcomes and weights of one 10-epoch life: learning state carries only in the weights."""
+    n = 12
+    g = np.random.default_rng(8).uniform(-3, 3, (n, AAA.n_genes))
+    colours = np.resize(np.array([DARK, WHITE], np.int8), 10)
+    sk, nk = life_keys(21, n), life_keys(22, n)
+    p = KernelParams(learning_rate=0.1)
+    whole = run_lives(AAA, g, colours, sk, nk, p)
+    a = run_lives(AAA, g, colours[:4], sk, nk, p)
+    b = run_lives(AAA, a.final_weights, colours[4:], sk, nk, p, epoch0=4)
+    assert np.array_equal(np.hstack([a.outcome, b.outcome]), whole.outcome)
+    assert np.array_equal(np.hstack([a.step, b.step]), whole.step)
+    assert np.array_equal(b.final_weights, whole.final_weights)

@@ -59,8 +59,8 @@ F_WIDTH, F_HEIGHT, F_RADIUS, F_BASE, F_DT, F_VMAX, F_TRADIUS, F_MARGIN, F_SIGMA,
     F_TABLE_FIRST, F_TABLE_STEP = range(13)
 N_FPARAMS = 13
 # integer parameters
-I_STEPS, I_MODEL = range(2)
-N_IPARAMS = 2
+I_STEPS, I_MODEL, I_EPOCH0 = range(3)
+N_IPARAMS = 3
 
 #: fields of a trace row (one row a step of a traced epoch)
 TRACE_FIELDS = ("step", "x", "y", "th", "target_x", "target_y",
@@ -88,17 +88,19 @@ EV_NONE, EV_TARGET, EV_CRASH, EV_TIMEOUT = 0, 1, 2, 3
 # an architecture.
 # --------------------------------------------------------------------------------------------
 
-def _start_epoch(S, k, life, epoch, start_keys, colours, fp):
-    """Draw the start pose and target of (life, epoch) into lane k (scalar code, libm ok)."""
+def _start_epoch(S, k, life, epoch, epoch0, start_keys, colours, fp):
+    """Draw the start pose and target of (life, epoch) into lane k (scalar code, libm ok);
+    the draw is keyed by the absolute epoch ``epoch0 + epoch``."""
     key = start_keys[life]
+    ea = epoch0 + epoch
     width, height = fp[F_WIDTH], fp[F_HEIGHT]
     for attempt in range(MAX_START_ATTEMPTS):
-        x, y, th = start_pose(uniform(key, counter(epoch, attempt, 0)),
-                              uniform(key, counter(epoch, attempt, 1)),
-                              uniform(key, counter(epoch, attempt, 2)),
+        x, y, th = start_pose(uniform(key, counter(ea, attempt, 0)),
+                              uniform(key, counter(ea, attempt, 1)),
+                              uniform(key, counter(ea, attempt, 2)),
                               width, height, fp[F_RADIUS], fp[F_MARGIN])
-        gx, gy = target_position(uniform(key, counter(epoch, attempt, 3)),
-                                 uniform(key, counter(epoch, attempt, 4)),
+        gx, gy = target_position(uniform(key, counter(ea, attempt, 3)),
+                                 uniform(key, counter(ea, attempt, 4)),
                                  width, height, fp[F_TRADIUS])
         if not in_target(x, y, gx, gy, fp[F_TRADIUS]):
             break
@@ -123,7 +125,7 @@ def _weight_norm(S, k, n_genes):
     return math.sqrt(acc)
 
 
-def _sense(S, nkey, width, height, radius, sigma, p):
+def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
     """Sensors, noise and pair means of every robot: a SIMD loop."""
     for k in range(active_lanes(S)):
         t = S[ix(R_T, k)] + 1.0
@@ -150,7 +152,7 @@ def _sense(S, nkey, width, height, radius, sigma, p):
             r5 = S[ix(R_RAW + 5, k)]
             r6 = S[ix(R_RAW + 6, k)]
             r7 = S[ix(R_RAW + 7, k)]
-        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(nkey[k], np.int64(S[ix(R_EPOCH, k)]),
+        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(nkey[k], epoch0 + np.int64(S[ix(R_EPOCH, k)]),
                                                        np.int64(t), NORMAL_TABLE)
         r0 = add_noise(r0, z0, sigma)
         r1 = add_noise(r1, z1, sigma)
@@ -200,9 +202,9 @@ def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
     return n_events
 
 
-def _simd_step(S, nkey, n_steps, width, height, radius, base, dt, vmax, tradius, sigma, p):
+def _simd_step(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax, tradius, sigma, p):
     """One time step of all LANES robots of a lane buffer (SPEC §1 step order)."""
-    SENSE(S, nkey, width, height, radius, sigma, p)  # noqa: F821
+    SENSE(S, nkey, epoch0, width, height, radius, sigma, p)  # noqa: F821
     STEP(S)  # noqa: F821  the controller: learn and act
     return ACT(S, n_steps, width, height, radius, base, dt, vmax, tradius)  # noqa: F821
 
@@ -214,6 +216,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
     n_genes = genomes.shape[1]
     n_epochs = colours.shape[1]
     n_steps = ip[I_STEPS]
+    epoch0 = ip[I_EPOCH0]
     width, height, radius = fp[F_WIDTH], fp[F_HEIGHT], fp[F_RADIUS]
     base, dt, vmax, tradius = fp[F_BASE], fp[F_DT], fp[F_VMAX], fp[F_TRADIUS]
     sigma = fp[F_SIGMA]
@@ -233,7 +236,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
             S[ix(R_LR, k)] = fp[F_LR]
             for g in range(n_genes):
                 S[ix(W0 + g, k)] = genomes[nxt, g]
-            _start_epoch(S, k, nxt, 0, start_keys, colours, fp)
+            _start_epoch(S, k, nxt, 0, epoch0, start_keys, colours, fp)
             slot[k] = trace_slot[nxt, 0]
             nxt += 1
             active += 1
@@ -249,7 +252,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
                     S[ix(R_RAW + i, k)] = table_sensor(
                         i, S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_IRHO, k)],
                         width, height, radius, table_values, tfirst, tstep)
-        n_events = SIMD_STEP(S, nkey, n_steps, width, height, radius, base, dt, vmax,  # noqa: F821
+        n_events = SIMD_STEP(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax,  # noqa: F821
                              tradius, sigma, p)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(LANES):
@@ -307,7 +310,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
                     active -= 1
                     continue
             slot[k] = trace_slot[li, e]
-            _start_epoch(S, k, li, e, start_keys, colours, fp)
+            _start_epoch(S, k, li, e, epoch0, start_keys, colours, fp)
 
 
 def _kernel(unit, genomes, colours, start_keys, noise_keys, fp, ip, p, table_values, n_state,
@@ -459,6 +462,7 @@ def run_lives(
     threads: int = 0,
     unit: int = 0,
     announce: bool = True,
+    epoch0: int = 0,
 ) -> Lives:
     """Live ``len(genomes)`` lives of ``colours.shape[1]`` epochs each.
 
@@ -467,6 +471,9 @@ def run_lives(
     life l's start draws and sensor noise (equal start keys = the same starts).  ``trace``
     lists (life, epoch) pairs whose every step is recorded.  ``threads`` 0 means all cores;
     ``unit`` (lives per parallel task, 0 = automatic) changes speed only, never results.
+    ``epoch0``: the absolute index of the first epoch, for a life run in segments (start
+    draws and noise are keyed by the absolute epoch, so segments of a life run one after the
+    other, each from the previous one's final weights, equal the life run in one go).
     """
     genomes = np.ascontiguousarray(genomes, dtype=np.float64)
     if genomes.ndim != 2 or genomes.shape[1] != controller.n_genes:
@@ -478,6 +485,7 @@ def run_lives(
     start_keys = np.ascontiguousarray(start_keys, dtype=np.uint64).reshape(n)
     noise_keys = np.ascontiguousarray(noise_keys, dtype=np.uint64).reshape(n)
     fp, ip, curve, values = params.arrays()
+    ip[I_EPOCH0] = epoch0
     trace = list(trace or [])
     trace_slot = np.full((n, n_epochs), -1, dtype=np.int64)
     for b, (li, e) in enumerate(trace):
@@ -524,5 +532,5 @@ def start_state(controller: Controller, params: KernelParams, start_key: int, ep
     fp, _, _, _ = params.arrays()
     S = np.zeros(W0 * LANES)
     colours = np.full((1, epoch + 1), colour, dtype=np.int8)
-    start_epoch(S, 0, 0, epoch, np.array([start_key], dtype=np.uint64), colours, fp)
+    start_epoch(S, 0, 0, epoch, 0, np.array([start_key], dtype=np.uint64), colours, fp)
     return tuple(float(S[ix(r, 0)]) for r in (R_X, R_Y, R_TH, R_TX, R_TY))
