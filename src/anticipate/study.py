@@ -1,0 +1,422 @@
+"""After evolution: long lives, adaptation scenarios, trajectories, the whole protocol (SPEC §2).
+
+- :func:`long_lives`: champions live N epochs, learning on (or frozen), the wall colour
+  following a schedule (:mod:`anticipate.schedule`); run in resumable segments of epochs.
+- :func:`trajectories`: the paper's Fig. 6, the same start points before and after an
+  adaptation period.
+- :func:`reproduce`: SPEC §2 end to end, resumable, then :func:`plot_study` and the summary.
+
+Random streams: long lives use start keys (seed, LONG_STARTS, life) and noise keys
+(seed, LONG_NOISE, life), so the learning-on life and its frozen control meet the same
+starts; trajectories use (seed, TRAJECTORY_STARTS) for their start points.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from anticipate import config as config_mod
+from anticipate import controllers, lifetime, runs, stats
+from anticipate.experiments import LONG_NOISE, LONG_STARTS, Progress, evolve, kernel_params
+from anticipate.rng import life_keys
+from anticipate.schedule import COLOURS, DARK, WHITE, parse_schedule
+
+TRAJECTORY_STARTS = 7
+LIFE_COLUMNS = ["epoch", "colour", "outcome", "step", "fitness", "prediction_error", "weight_norm"]
+
+
+# ------------------------------------------------------------------------------ long lives
+
+def long_lives(
+    champions: list[runs.Champion], epochs: int, schedule: str, out_npz: str | Path, *,
+    seed: int = 0, learning: bool = True, segment: int = 1000, progress: bool = True,
+    label: str = "long life",
+) -> dict[str, np.ndarray]:
+    """Live every champion ``epochs`` epochs; returns and stores (atomically, in ``out_npz``)
+    ``outcome``, ``step``, ``fitness``, ``error``, ``weight_norm`` [life, epoch], ``colour``
+    [epoch] and ``final_weights`` [life, gene].
+
+    Work goes in segments of ``segment`` epochs; after each, ``out_npz + '.partial.npz'``
+    holds what is done, so an interrupted call resumes where it stopped and gives the same
+    bits.  All champions must share an architecture and world/sensor settings (the first
+    champion's config is used).
+    """
+    out_npz = Path(out_npz)
+    if out_npz.exists():
+        return runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
+    out_npz.parent.mkdir(parents=True, exist_ok=True)
+    if not champions:
+        raise runs.RunError("no champion to live a long life")
+    cfg = champions[0].config
+    ctrl = controllers.get(champions[0].arch)
+    for c in champions:
+        if c.arch != ctrl.name:
+            raise runs.RunError(f"long lives of mixed architectures ({c.arch} and {ctrl.name})")
+    colours = parse_schedule(schedule).colours(epochs)
+    params = kernel_params(cfg, learning=learning)
+    n = len(champions)
+    start_keys = life_keys((seed, LONG_STARTS), n)
+    noise_keys = life_keys((seed, LONG_NOISE), n)
+    partial = out_npz.with_name(out_npz.name + ".partial.npz")
+    fields = ("outcome", "step", "fitness", "error", "weight_norm")
+    if partial.exists():
+        d = runs.load_npz(partial, (*fields, "weights", "done", "schedule"), "partial long life")
+        if str(d["schedule"]) != schedule or d["outcome"].shape[0] != n:
+            raise runs.RunError(f"{partial} belongs to another long life; delete it to start over")
+        done = int(d["done"])
+        acc = {k: [d[k]] for k in fields}
+        weights = d["weights"]
+    else:
+        done = 0
+        acc = {k: [] for k in fields}
+        weights = np.stack([c.genome for c in champions])
+    bar = Progress(epochs, label, progress)
+    while done < epochs:
+        stop = min(epochs, done + segment)
+        res = lifetime.run_lives(ctrl, weights, colours[done:stop], start_keys, noise_keys,
+                                 params, threads=cfg.run.threads, epoch0=done)
+        for k, v in zip(fields, (res.outcome, res.step, res.fitness, res.error, res.weight_norm)):
+            acc[k].append(v)
+        weights = res.final_weights
+        done = stop
+        merged = {k: np.concatenate(v, axis=1) for k, v in acc.items()}
+        acc = {k: [v] for k, v in merged.items()}
+        runs.save_npz(partial, {**merged, "weights": weights, "done": np.array(done),
+                                "schedule": np.array(schedule)})
+        crashes = int((merged["outcome"] == lifetime.CRASH).sum())
+        bar.update(done, f"{n} lives, {crashes} crashes so far")
+    bar.close()
+    d = runs.load_npz(partial, fields, "partial long life")
+    table = {k: d[k] for k in fields}
+    table.update(colour=colours, final_weights=d["weights"], schedule=np.array(schedule),
+                 learning=np.array(learning))
+    runs.save_npz(out_npz, table)
+    partial.unlink(missing_ok=True)
+    return table
+
+
+def write_life_table(table: dict[str, np.ndarray], life: int, path: str | Path) -> None:
+    """One life's per-epoch table as CSV (LIFE_COLUMNS)."""
+    rows = [[e, COLOURS[int(table["colour"][e])], lifetime.OUTCOMES[int(table["outcome"][life, e])],
+             int(table["step"][life, e]), int(table["fitness"][life, e]),
+             float(table["error"][life, e]), float(table["weight_norm"][life, e])]
+            for e in range(table["outcome"].shape[1])]
+    runs.write_csv(path, LIFE_COLUMNS, rows)
+
+
+def life_summary(table: dict[str, np.ndarray], start_crash_steps: int = 5) -> list[dict]:
+    """Per life: crashes, targets, first crash, crashes by colour, start crashes."""
+    s = stats.crash_summary(table["outcome"], table["colour"], start_crash_steps, table["step"])
+    return stats.per_run_rows(s)
+
+
+def longrun(champion_path: str | Path, epochs: int, schedule: str, out: str | Path, *,
+            seed: int = 0, learning: bool = True, force: bool = False,
+            progress: bool = True) -> dict:
+    """``anticipate longrun``: one champion's long life into ``out`` (life.npz, life.csv,
+    summary.json)."""
+    champ = runs.load_champion(champion_path)
+    parse_schedule(schedule).colours(epochs)  # fail early on a bad or too short schedule
+    out = Path(out)
+    ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist()[:3],
+                        "epochs": epochs, "schedule": schedule, "seed": seed, "learning": learning})
+    marker = out / "longrun.json"
+    out.mkdir(parents=True, exist_ok=True)
+    if marker.exists() and marker.read_text() != ident:
+        if not force:
+            raise runs.RunError(f"{out} holds another long life; choose another --out or --force")
+        for f in ("life.npz", "life.npz.partial.npz", "life.csv", "summary.json"):
+            (out / f).unlink(missing_ok=True)
+    runs.atomic_write_text(marker, ident)
+    table = long_lives([champ], epochs, schedule, out / "life.npz", seed=seed, learning=learning,
+                       progress=progress, label=f"longrun {champ.arch}")
+    write_life_table(table, 0, out / "life.csv")
+    summary = life_summary(table, champ.config.world.start_crash_steps)[0]
+    summary.update(architecture=champ.arch, epochs=epochs, schedule=schedule, learning=learning,
+                   champion=str(champion_path))
+    runs.atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return summary
+
+
+# ------------------------------------------------------------------------------ trajectories
+
+def trajectories(champion: runs.Champion, starts: int, adapt: str, out_npz: str | Path, *,
+                 seed: int = 0, progress: bool = True) -> dict[str, np.ndarray]:
+    """Fig. 6: from ``starts`` start points, one epoch with the genome's weights and one after
+    adapting along the schedule ``adapt`` (e.g. ``white:100``), each in dark and white walls.
+
+    Stores ``traces_{initial,adapted}_{dark,white}`` [start, step, field] (fields
+    :data:`lifetime.TRACE_FIELDS`) and the outcomes; the adapted weights come from a learning
+    life along ``adapt`` (its own start draws).
+    """
+    out_npz = Path(out_npz)
+    if out_npz.exists():
+        return runs.load_npz(out_npz, ("traces_initial_dark",), "trajectories")
+    out_npz.parent.mkdir(parents=True, exist_ok=True)
+    cfg = champion.config
+    ctrl = controllers.get(champion.arch)
+    sched = parse_schedule(adapt)
+    n_adapt = sched.covered_epochs
+    if n_adapt is None:
+        raise runs.RunError(f"--adapt {adapt!r} must be a fixed number of epochs, e.g. white:100")
+    params = kernel_params(cfg)
+    adapt_life = lifetime.run_lives(ctrl, champion.genome[None], sched.colours(n_adapt),
+                                    life_keys((seed, LONG_STARTS, 1), 1),
+                                    life_keys((seed, LONG_NOISE, 1), 1), params,
+                                    threads=cfg.run.threads)
+    keys = life_keys((seed, TRAJECTORY_STARTS), starts)
+    result: dict[str, np.ndarray] = {"adapt": np.array(adapt),
+                                     "adapted_weights": adapt_life.final_weights[0]}
+    for when, w in (("initial", champion.genome), ("adapted", adapt_life.final_weights[0])):
+        for colour in (DARK, WHITE):
+            genomes = np.repeat(w[None], starts, axis=0)
+            r = lifetime.run_lives(ctrl, genomes, np.array([colour], np.int8), keys, keys, params,
+                                   trace=[(i, 0) for i in range(starts)], threads=cfg.run.threads)
+            name = f"{when}_{COLOURS[colour]}"
+            result[f"traces_{name}"] = r.traces
+            result[f"outcome_{name}"] = r.outcome[:, 0]
+    runs.save_npz(out_npz, result)
+    return result
+
+
+def trajectory_panels(t: dict[str, np.ndarray], adapt: str) -> dict[str, list[dict]]:
+    """The two panels of Fig. 6 in the form :func:`plots.plot_trajectories` takes."""
+    ix, iy = lifetime.TRACE_FIELDS.index("x"), lifetime.TRACE_FIELDS.index("y")
+    panels = {}
+    for when, title in (("initial", "first epoch (genome's weights)"),
+                        ("adapted", f"after {adapt} of adaptation")):
+        trajs = []
+        for colour in (DARK, WHITE):
+            name = f"{when}_{COLOURS[colour]}"
+            for i, tr in enumerate(t[f"traces_{name}"]):
+                ok = np.isfinite(tr[:, ix])
+                trajs.append(dict(x=tr[ok, ix], y=tr[ok, iy], colour=colour,
+                                  crashed=bool(t[f"outcome_{name}"][i] == lifetime.CRASH),
+                                  label=COLOURS[colour]))
+        panels[title] = trajs
+    return panels
+
+
+# ------------------------------------------------------------------------------ reproduce
+
+@dataclass(frozen=True)
+class Scale:
+    """How big a reproduction is (SPEC §2)."""
+
+    name: str
+    preset: str           # the config preset evolution runs with
+    runs: int             # independent runs per architecture (paper: 11)
+    long_epochs: int      # long life, switching colour every `switch` epochs (paper: 1000)
+    extended_epochs: int  # for champions that never crash (paper: 50,000)
+    switch: int           # epochs between colour changes in the long life (paper: 10)
+    phase: int            # epochs of the adaptation phases (paper: 100)
+    scenario_epochs: int  # length of the adaptation scenarios (paper: 1000)
+    starts: int           # trajectory start points (Fig. 6)
+    window: int           # crash-rate window for Fig. 5 (epochs)
+
+
+SCALES = {
+    "paper": Scale("paper", "paper", 11, 1000, 50_000, 10, 100, 1000, 4, 50),
+    "quick": Scale("quick", "quick", 2, 100, 400, 10, 20, 100, 3, 10),
+}
+
+
+def scenarios(scale: Scale) -> dict[str, str]:
+    """The adaptation scenarios of paper §4.3 (Fig. 5) and the reverse one (SPEC §2.3)."""
+    p = scale.phase
+    return {
+        "white_then_dark": f"white:{p},dark:{scale.scenario_epochs - p}",
+        "white_then_alternate": f"white:{p},alternate:{p}",
+        "dark_then_alternate": f"dark:{p},alternate:{p}",
+    }
+
+
+def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | None = None,
+              overrides: list[str] = (), progress: bool = True) -> Path:
+    """SPEC §2 end to end into ``out``; rerunning skips what is finished."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    n_runs = n_runs or scale.runs
+    for a in archs:
+        controllers.get(a)
+    base = config_mod.load_config(scale.preset, overrides=list(overrides))
+    plan = {"scale": scale.__dict__, "archs": archs, "runs": n_runs, "overrides": list(overrides),
+            "config_hash": config_mod.config_hash(base)}
+    plan_path = out / "reproduce.json"
+    if plan_path.exists() and json.loads(plan_path.read_text()) != plan:
+        raise runs.RunError(f"{out} holds a reproduction with other settings "
+                            f"({plan_path}); choose another --out")
+    runs.atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
+    t0 = time.perf_counter()
+    say = (lambda m: print(f"[{time.perf_counter() - t0:6.1f} s] {m}", file=sys.stderr, flush=True)) \
+        if progress else (lambda m: None)
+
+    # 1. evolve every (arch, seed); each run directory resumes on its own
+    champions: dict[str, list[runs.Champion]] = {}
+    for a in archs:
+        champions[a] = []
+        for seed in range(1, n_runs + 1):
+            d = out / "evolve" / a / f"seed{seed:02d}"
+            if not (d / "champion.npz").exists():
+                cfg = config_mod.load_config(scale.preset, overrides=[
+                    *overrides, f"controller.arch={a}", f"run.seed={seed}"])
+                say(f"evolve {a} seed {seed}")
+                evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
+            champions[a].append(runs.load_champion(d))
+    # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
+    long_schedule = f"alternate:{scale.switch}"
+    for a in archs:
+        say(f"long lives {a}: {scale.long_epochs} epochs, {long_schedule}")
+        table = long_lives(champions[a], scale.long_epochs, long_schedule,
+                           out / "longlife" / f"{a}.npz", progress=progress, label=f"long life {a}")
+        if controllers.get(a).learns:
+            long_lives(champions[a], scale.long_epochs, long_schedule, out / "frozen" / f"{a}.npz",
+                       learning=False, progress=progress, label=f"frozen control {a}")
+        free = [i for i in range(len(champions[a])) if not (table["outcome"][i] == lifetime.CRASH).any()]
+        ext = out / "extended" / f"{a}.npz"
+        if free:
+            say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
+            long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule, ext,
+                       progress=progress, label=f"extended {a}")
+            runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
+    # 4. adaptation scenarios (adaptive architectures only)
+    for a in archs:
+        if not controllers.get(a).learns:
+            continue
+        for name, sched in scenarios(scale).items():
+            say(f"scenario {a} {name}: {sched}")
+            long_lives(champions[a], scale.scenario_epochs, sched,
+                       out / "scenarios" / f"{a}__{name}.npz", progress=progress,
+                       label=f"{name} {a}")
+    # 5. trajectories of each architecture's best champion (by re-evaluation score)
+    for a in archs:
+        best = max(champions[a], key=lambda c: c.score)
+        trajectories(best, scale.starts, f"white:{scale.phase}", out / "trajectories" / f"{a}.npz")
+    say("figures and summary")
+    plot_study(out)
+    say(f"done: {out / 'summary.md'}")
+    return out
+
+
+# ------------------------------------------------------------------------------ figures, summary
+
+def _load_dir(d: Path, pattern: str) -> dict[str, dict[str, np.ndarray]]:
+    return {p.name[: -len(".npz")]: runs.load_npz(p, ("outcome",), "table")
+            for p in sorted(d.glob(pattern)) if not p.name.endswith(".partial.npz")}
+
+
+def plot_study(out: str | Path) -> list[Path]:
+    """Every figure and summary.md / summary.csv of a reproduction, from its stored tables."""
+    from anticipate import plots
+
+    out = Path(out)
+    if not (out / "reproduce.json").exists():
+        raise runs.RunError(f"{out} holds no reproduction (no reproduce.json)")
+    plan = json.loads((out / "reproduce.json").read_text())
+    scale = Scale(**plan["scale"])
+    epoch_steps = config_mod.load_config(scale.preset, overrides=plan["overrides"]).world.epoch_steps
+    fig = out / "figures"
+    written: list[Path] = []
+    captions: list[tuple[str, str]] = []
+
+    # on-line fitness (Fig. 1-left, 4-left)
+    curves, plateau = {}, {}
+    for a in plan["archs"]:
+        best, mean = [], []
+        for d in sorted((out / "evolve" / a).glob("seed*")):
+            if (d / "generations.csv").exists():
+                g = runs.read_csv(d / "generations.csv")
+                best.append(g["best"])
+                mean.append(g["mean"])
+        if best:
+            n = min(len(b) for b in best)
+            curves[a] = {"best": np.array([b[:n] for b in best]), "mean": np.array([m[:n] for m in mean])}
+            plateau[a] = float(curves[a]["best"][:, -max(1, n // 10):].mean())
+    if curves:
+        p = plots.plot_online_fitness(curves, fig / "online_fitness", title="On-line fitness (mean over runs)")
+        written += p
+        captions.append((str(p[0].relative_to(out)), "On-line fitness: best (solid) and mean (dotted) "
+                         "fitness per generation, mean over runs with min-max band (paper Fig. 1-left, 4-left)."))
+
+    long = _load_dir(out / "longlife", "*.npz")
+    frozen = _load_dir(out / "frozen", "*.npz")
+    extended = _load_dir(out / "extended", "*.npz")
+    crashes = {a: stats.crashes_per_1000(t["outcome"]) * t["outcome"].shape[1] / 1000.0
+               for a, t in long.items()}
+    # lifetime bars: least disastrous and typical auto-teaching, worst AAA (Fig. 1-right, 2, 4-right)
+    for a, t in long.items():
+        c = (t["outcome"] == lifetime.CRASH).sum(axis=1)
+        order = np.argsort(c, kind="stable")
+        picks = {"least_crashes": int(order[0]), "median": int(order[len(order) // 2]),
+                 "most_crashes": int(order[-1])}
+        for what, i in picks.items():
+            stem = fig / f"lifetime_{a}_{what}"
+            title = f"{a}, run {i + 1} ({what.replace('_', ' ')}: {int(c[i])} crashes)"
+            p = plots.plot_lifetime_bars(t["outcome"][i], t["step"][i], t["colour"], stem, title,
+                                         epoch_steps=epoch_steps)
+            written += p
+            captions.append((str(p[0].relative_to(out)), f"Long life of the {a} champion with the "
+                             f"{what.replace('_', ' ')}: target step (+) or crash step (-) per epoch, "
+                             f"wall colour along the axis (paper Fig. 1-right, 2, 4-right)."))
+    # crash rate in the scenarios (Fig. 5)
+    scen = _load_dir(out / "scenarios", "*.npz")
+    by_arch: dict[str, dict[str, np.ndarray]] = {}
+    for key, t in scen.items():
+        a, name = key.split("__")
+        by_arch.setdefault(a, {})[name] = stats.crash_rate(t["outcome"], scale.window)
+    for a, rates in by_arch.items():
+        p = plots.plot_crash_rate(rates, scale.window, fig / f"crash_rate_{a}",
+                                  title=f"Crash rate of the {a} champions in the adaptation scenarios")
+        written += p
+        captions.append((str(p[0].relative_to(out)), f"Crash rate per {scale.window} epochs, mean over "
+                         f"{a} champions, in each adaptation scenario (paper Fig. 5)."))
+    # trajectories (Fig. 6)
+    for pth in sorted((out / "trajectories").glob("*.npz")):
+        t = runs.load_npz(pth, ("traces_initial_dark",), "trajectories")
+        p = plots.plot_trajectories(trajectory_panels(t, str(t["adapt"])), fig / f"trajectories_{pth.stem}",
+                                    title=f"{pth.stem}: best champion, same start points")
+        written += p
+        captions.append((str(p[0].relative_to(out)), f"Trajectories of the best {pth.stem} champion from "
+                         "the same start points, dark walls thick, white thin, red cross at a crash "
+                         "(paper Fig. 6)."))
+
+    # the summary
+    rows = stats.architecture_table(crashes)
+    for a, t in frozen.items():
+        rows += stats.architecture_table({f"{a} (learning frozen)": (t["outcome"] == lifetime.CRASH).sum(axis=1)})
+    u = p_value = None
+    if "autoteaching" in crashes and "aaa" in crashes:
+        u, p_value = stats.mann_whitney(crashes["autoteaching"], crashes["aaa"])
+    extra = []
+    for a, t in extended.items():
+        c = (t["outcome"] == lifetime.CRASH).sum(axis=1)
+        extra.append((f"{a}: crash-free champions run {t['outcome'].shape[1]} epochs, crash-free at the end",
+                      f"{int((c == 0).sum())} of {len(c)}", "8 of 8 (AAA)" if a == "aaa" else "—"))
+    for key, t in scen.items():
+        c = (t["outcome"] == lifetime.CRASH)
+        n_ep = c.shape[1]
+        first, last = c[:, : n_ep // 5].mean(), c[:, -n_ep // 5:].mean()
+        extra.append((f"{key.replace('__', ': ')}: crash rate first vs last fifth",
+                      f"{first:.3f} -> {last:.3f}", "decreasing (AAA, §4.3)" if key.startswith("aaa") else "—"))
+    cfg_note = (f"{plan['config_hash']} (preset {scale.preset!r}"
+                + (f" with {', '.join(plan['overrides'])}" if plan["overrides"] else "")
+                + "; each run sets controller.arch and run.seed)")
+    md = stats.summary_markdown(rows, p_value, cfg_note, captions, u_statistic=u,
+                                n_epochs=scale.long_epochs, online_plateau=plateau or None,
+                                extra_rows=extra)
+    runs.atomic_write_text(out / "summary.md", md)
+    header = ["architecture", "n_runs", "mean", "median", "min", "max", "crash_free_runs"]
+    runs.write_csv(out / "summary.csv", header, [[r[h] for h in header] for r in rows])
+    for a, t in long.items():
+        per = life_summary(t)
+        if per:
+            keys = list(per[0])
+            runs.write_csv(out / "longlife" / f"{a}.csv", ["run", *keys],
+                           [[i + 1, *[r[k] for k in keys]] for i, r in enumerate(per)])
+    return written + [out / "summary.md", out / "summary.csv"]

@@ -1,0 +1,107 @@
+"""Long lives, trajectories, `reproduce --scale quick` end to end, `plot` from stored tables."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from anticipate import config as config_mod
+from anticipate import experiments, lifetime, runs, study
+from anticipate.cli import main
+from anticipate.schedule import DARK, WHITE
+
+
+@pytest.fixture(scope="module")
+def champion(tmp_path_factory):
+    """A small evolved AAA champion (quick preset)."""
+    d = tmp_path_factory.mktemp("champ")
+    cfg = config_mod.load_config("quick", overrides=["run.seed=4", "world.epoch_steps=200"])
+    experiments.evolve(cfg, d / "run", progress=False)
+    return d / "run" / "champion.npz"
+
+
+def test_long_life_follows_its_schedule_epoch_by_epoch(champion, tmp_path):
+    """`longrun --schedule white:30,alternate:20` writes one row per epoch whose colour is
+    white for epochs 0-29, then dark 30-49, white 50-69, dark 70-89, ..."""
+    assert main(["longrun", str(champion), "--epochs", "110", "--schedule", "white:30,alternate:20",
+                 "--out", str(tmp_path / "l"), "--quiet"]) == 0
+    t = runs.read_csv(tmp_path / "l" / "life.csv")
+    expected = ["white"] * 30 + (["dark"] * 20 + ["white"] * 20) * 2
+    assert list(t["colour"]) == expected
+    assert list(t["epoch"]) == list(range(110))
+    assert set(t["outcome"]) <= {"target", "crash", "timeout"}
+    s = json.loads((tmp_path / "l" / "summary.json").read_text())
+    assert s["crashes"] == int(np.sum(t["outcome"] == "crash"))
+    assert s["crashes_dark"] + s["crashes_white"] == s["crashes"]
+    hit = t["outcome"] == "target"
+    assert np.all(t["fitness"][hit] == 200 - t["step"][hit]) and np.all(t["fitness"][~hit] == 0)
+
+
+def test_interrupted_long_life_resumes_to_the_same_bits(champion, tmp_path):
+    """A long life stopped after its first segments and resumed equals one run straight."""
+    c = runs.load_champion(champion)
+    whole = study.long_lives([c], 60, "alternate:10", tmp_path / "a.npz", segment=60, progress=False)
+    part = study.long_lives([c], 60, "alternate:10", tmp_path / "b.npz", segment=25, progress=False)
+    for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
+        assert np.array_equal(whole[k], part[k]), k
+
+
+def test_frozen_control_keeps_the_genome(champion, tmp_path):
+    """With learning frozen the weights stay the genome's for the whole life."""
+    c = runs.load_champion(champion)
+    t = study.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False, progress=False)
+    assert np.array_equal(t["final_weights"][0], c.genome)
+
+
+def test_trajectories_share_their_start_points(champion, tmp_path):
+    """Fig. 6: initial and adapted trajectories, dark and white, start from the same points."""
+    assert main(["trajectories", str(champion), "--starts", "3", "--adapt", "white:20",
+                 "--out", str(tmp_path / "t")]) == 0
+    t = runs.load_npz(tmp_path / "t" / "trajectories.npz", ("traces_initial_dark",), "trajectories")
+    ix = lifetime.TRACE_FIELDS.index("x")
+    first = [t[f"traces_{w}_{c}"][:, 0, ix] for w in ("initial", "adapted") for c in ("dark", "white")]
+    # the first recorded pose is one step from the common start: within one step's travel
+    for f in first[1:]:
+        assert np.all(np.abs(f - first[0]) <= 2 * 0.008 + 1e-12)
+    assert (tmp_path / "t" / "trajectories.png").stat().st_size > 0
+
+
+def test_bad_schedule_and_champion_are_one_line_errors(champion, tmp_path, capsys):
+    """A bad schedule string or a corrupted champion file: exit 2 and a message naming it."""
+    assert main(["longrun", str(champion), "--schedule", "purple:10", "--out", str(tmp_path / "x")]) == 2
+    assert "purple" in capsys.readouterr().err
+    bad = tmp_path / "champion.npz"
+    bad.write_bytes(champion.read_bytes()[:200])
+    assert main(["longrun", str(bad), "--out", str(tmp_path / "y")]) == 2
+    assert "truncated or corrupted" in capsys.readouterr().err
+
+
+def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
+    """`reproduce --scale quick` writes every table, figure and the summary; `plot` redraws
+    all figures from the stored tables alone (the evolution runs' champions removed)."""
+    out = tmp_path / "q"
+    assert main(["reproduce", "--scale", "quick", "--out", str(out), "--runs", "2",
+                 "--archs", "autoteaching,aaa", "--quiet"]) == 0
+    for f in ("summary.md", "summary.csv", "reproduce.json", "longlife/aaa.npz",
+              "longlife/autoteaching.npz", "frozen/aaa.npz", "trajectories/aaa.npz",
+              "scenarios/aaa__white_then_dark.npz", "scenarios/autoteaching__dark_then_alternate.npz",
+              "figures/online_fitness.png", "figures/crash_rate_aaa.png",
+              "figures/trajectories_aaa.png", "figures/lifetime_aaa_most_crashes.svg"):
+        assert (out / f).exists(), f
+    md = (out / "summary.md").read_text()
+    assert "Mann-Whitney" in md and "≈400" in md
+    t = runs.load_npz(out / "longlife" / "aaa.npz", ("outcome", "colour"), "table")
+    assert list(t["colour"][:20]) == [DARK] * 10 + [WHITE] * 10
+    # rerunning skips what is finished
+    before = (out / "longlife" / "aaa.npz").stat().st_mtime_ns
+    assert main(["reproduce", "--scale", "quick", "--out", str(out), "--runs", "2",
+                 "--archs", "autoteaching,aaa", "--quiet"]) == 0
+    assert (out / "longlife" / "aaa.npz").stat().st_mtime_ns == before
+    # plot from the tables alone
+    shutil.rmtree(out / "figures")
+    (out / "summary.md").unlink()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "figures" / "online_fitness.png").exists() and (out / "summary.md").exists()
