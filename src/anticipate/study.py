@@ -394,6 +394,19 @@ def plot_study(out: str | Path) -> list[Path]:
     if "autoteaching" in crashes and "aaa" in crashes:
         u, p_value = stats.mann_whitney(crashes["autoteaching"], crashes["aaa"])
     extra = []
+    start_steps = config_mod.load_config(scale.preset, overrides=plan["overrides"]).world.start_crash_steps
+    for a, t in long.items():
+        crash = t["outcome"] == lifetime.CRASH
+        late = crash & (t["step"] > start_steps)
+        few = int((crash.sum(axis=1) <= 10 * scale.long_epochs // 1000).sum())
+        extra.append((f"{a}: champions with at most {10 * scale.long_epochs // 1000} crashes in "
+                      f"{scale.long_epochs} epochs", f"{few} of {crash.shape[0]}",
+                      "8 of 11 never crash; 3 crash on dark walls after 700-800 epochs (§4.2)"
+                      if a == "aaa" else "—"))
+        extra.append((f"{a}: median crashes after the first {start_steps} steps of an epoch "
+                      "(start crashes excluded)", f"{float(np.median(late.sum(axis=1))):g}",
+                      "≈0 (AAA: 'apart from a few crashes due to starting positions', §4.2)"
+                      if a == "aaa" else "—"))
     for a, t in extended.items():
         c = (t["outcome"] == lifetime.CRASH).sum(axis=1)
         extra.append((f"{a}: crash-free champions run {t['outcome'].shape[1]} epochs, crash-free at the end",
@@ -416,7 +429,7 @@ def plot_study(out: str | Path) -> list[Path]:
     for a, t in long.items():
         per = life_summary(t)
         if per:
-            keys = list(per[0])
+            keys = [k for k in per[0] if k != "run"]
             runs.write_csv(out / "longlife" / f"{a}.csv", ["run", *keys],
                            [[i + 1, *[r[k] for k in keys]] for i, r in enumerate(per)])
     return written + [out / "summary.md", out / "summary.csv"]
