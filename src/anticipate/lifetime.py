@@ -336,7 +336,8 @@ _COMPILED: dict[str, object] = {}
 def _source_tag(controller: Controller) -> str:
     """A hash of every source the kernel is built from, so a changed file recompiles."""
     h = hashlib.sha256()
-    for mod in (_math, rng, world, sensors, sensing, sys.modules[__name__],
+    from anticipate.controllers import base
+    for mod in (_math, rng, world, sensors, sensing, base, sys.modules[__name__],
                 sys.modules[controller.step.py_func.__module__]):
         h.update(inspect.getsource(mod).encode())
     return h.hexdigest()[:10]
