@@ -803,7 +803,8 @@ def load_config(
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as err:
-            raise ConfigError(f"cannot read config file {str(path)!r}", err.strerror or str(err),
+            raise ConfigError(f"cannot read config file ({err.strerror or err})",
+                              "allowed: the path of a readable TOML file",
                               source=str(path)) from None
         cfg = from_toml(text, source=str(path), base=cfg)
     if isinstance(overrides, str):
@@ -822,6 +823,9 @@ def load_config(
             cfg = with_overrides(cfg, values)
         except ConfigError as err:
             item = items.get(err.key or "")
+            if not item:  # a constraint between keys: name the --set items of its section
+                section = (err.key or "").partition(".")[0]
+                item = ", ".join(v for k, v in items.items() if k.partition(".")[0] == section)
             raise err.located(f"--set {item}" if item else "--set") from None
     return validate(cfg)
 

@@ -49,7 +49,11 @@ def kernel_params(cfg: config_mod.Config, learning: bool | None = None) -> Kerne
         try:
             table = sensors.load_sample(s.table_file)
         except sensors.SampleFileError as e:
-            raise runs.RunError(f"sensors.table_file: {e}") from None
+            if e.line == 0:  # not readable at all
+                why = str(e).split(": line 0: ", 1)[-1]
+                raise runs.RunError(f"sensors.table_file {e.path}: {why}; allowed: the path of "
+                                    "a readable EvoRobot .sample file") from None
+            raise runs.RunError(f"malformed sensors.table_file {e}") from None
     return KernelParams(
         arena_width=w.arena_width, arena_height=w.arena_height, robot_radius=w.robot_radius,
         wheel_base=w.wheel_base, time_step=w.time_step, max_speed=w.max_speed,
@@ -155,6 +159,25 @@ def _write_generations(out: Path, rows: np.ndarray) -> None:
     runs.write_csv(out / "generations.csv", GENERATION_COLUMNS, table)
 
 
+def _read_timing(path: Path, generations: int) -> list[str]:
+    """The rows of timing.csv for the first ``generations`` generations (those a resumed run
+    keeps; a row for a generation the checkpoint does not hold is dropped)."""
+    try:
+        lines = path.read_text().splitlines()[1:]
+    except OSError:
+        return []
+    keep = []
+    for line in lines:
+        g, _, sec = line.partition(",")
+        if g.isdigit() and int(g) == len(keep) and int(g) < generations and sec:
+            keep.append(line)
+    return keep
+
+
+def _timing_text(rows: list[str]) -> str:
+    return "\n".join(["generation,seconds", *rows]) + "\n"
+
+
 def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
            force: bool = False, progress: bool = True,
            stop_after: int | None = None) -> EvolveResult | None:
@@ -166,6 +189,7 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
     ``stop_after`` stops after that many generations (a test hook; returns None).
     """
     ctrl = controllers.get(cfg.controller.arch)
+    kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
     cfg_toml = config_mod.to_toml(cfg)
     cfg_hash = config_mod.config_hash(cfg)
     out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force)
@@ -185,11 +209,10 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
     else:
         es = EvolutionStrategy.from_config(cfg, ctrl.n_genes)
         rows = []
-        (out / "timing.csv").unlink(missing_ok=True)
     _write_generations(out, np.array(rows).reshape(-1, len(GENERATION_COLUMNS)))
     timing = out / "timing.csv"
-    if not timing.exists():
-        timing.write_text("generation,seconds\n")
+    times = _read_timing(timing, len(rows))
+    runs.atomic_write_text(timing, _timing_text(times))
     bar = Progress(ev.generations, f"evolve {cfg.controller.arch} seed {cfg.run.seed}", progress)
     done_now = 0
     while es.generation < ev.generations:
@@ -203,10 +226,11 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
         m = es.tell(X, fitness)
         colour = generation_colour(cfg, g)
         rows.append([g, colour, m["best"], m["mean"], m["median"], m["std"], m["evaluations"]])
-        runs.save_npz(ckpt, _checkpoint_arrays(es.state, rows, cfg_hash))
-        _write_generations(out, np.array(rows))
-        with timing.open("a") as f:
-            f.write(f"{g},{time.perf_counter() - t0:.6f}\n")
+        times.append(f"{g},{time.perf_counter() - t0:.6f}")
+        with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
+            runs.save_npz(ckpt, _checkpoint_arrays(es.state, rows, cfg_hash))
+            _write_generations(out, np.array(rows))
+            runs.atomic_write_text(timing, _timing_text(times))
         done_now += 1
         bar.update(g + 1, f"{COLOURS[colour]:5s} best {m['best']:6.0f} mean {m['mean']:7.1f}")
     bar.close()

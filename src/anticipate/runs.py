@@ -17,17 +17,26 @@ a complete previous or a complete new version.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import io
 import os
+import signal
 import tempfile
+import threading
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterator, Mapping
 
 import numpy as np
 
 from anticipate import config as config_mod
+
+
+_UMASK = os.umask(0o022)  # read the process's umask (and put it back at once)
+os.umask(_UMASK)
 
 
 class RunError(Exception):
@@ -35,25 +44,81 @@ class RunError(Exception):
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file and a rename; on failure the previous
-    version of ``path`` is left intact and a :class:`RunError` says why."""
+    """Write ``data`` to ``path`` via a temporary file and a rename; on failure (a full or
+    read-only disk, a Ctrl-C in the middle) the previous version of ``path`` is left intact,
+    the temporary file is removed, and a :class:`RunError` says so."""
     path = Path(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as e:
-        raise RunError(f"cannot write in {path.parent}: {e.strerror}") from None
+        raise RunError(f"cannot write in {path.parent} ({e.strerror}); "
+                       f"{_previous(path)}; {_fix(e)}") from None
     try:
         with os.fdopen(fd, "wb") as f:
+            # mkstemp makes the file private (0600): give it the mode a plain open() would
+            try:
+                mode = path.stat().st_mode & 0o777
+            except OSError:
+                mode = 0o666 & ~_UMASK
+            os.fchmod(f.fileno(), mode)
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except OSError as e:
+    except BaseException as e:  # OSError, or KeyboardInterrupt between write and rename
         try:
             os.unlink(tmp)
         except OSError:
             pass
-        raise RunError(f"could not write {path} ({e.strerror}); its previous version is intact") from None
+        if not isinstance(e, OSError):
+            raise
+        raise RunError(f"could not write {path} ({e.strerror}); {_previous(path)}; "
+                       f"{_fix(e)}") from None
+
+
+def _previous(path: Path) -> str:
+    return "its previous version is intact" if path.exists() else "nothing was written there"
+
+
+def _fix(e: OSError) -> str:
+    """What the user can do about a failed write."""
+    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+        return "free some disk space and rerun the command (finished work is kept)"
+    if e.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return "choose a writable --out"
+    return "check the disk and rerun the command (finished work is kept)"
+
+
+@contextlib.contextmanager
+def deferred_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) and SIGTERM until the block ends, then act on them as usual.
+
+    For a group of writes that belong together (checkpoint.npz, generations.csv and
+    timing.csv of one generation): an interrupt then lands before or after the group, never
+    inside it.  (SIGKILL cannot be held; each file is still atomic on its own and a resumed
+    run rewrites the others from the checkpoint.)  Outside the main thread it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    previous = {}
+    for sig in signums:
+        try:
+            previous[sig] = signal.signal(sig, lambda signum, frame: pending.append(signum))
+        except (ValueError, OSError):  # pragma: no cover
+            pass
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(pending):
+            handler = previous.get(sig)
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), sig)
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:
@@ -76,18 +141,34 @@ def load_npz(path: str | Path, required: tuple[str, ...], what: str) -> dict[str
     """Load an ``.npz`` written by :func:`save_npz`; a missing, truncated or corrupted file, or
     one without the ``required`` arrays, is a :class:`RunError` naming the file."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise RunError(f"{what} {path} does not exist")
+    if not path.is_file():
+        raise RunError(f"{what} {path} is not a file")
+    if not zipfile.is_zipfile(path):
+        raise RunError(f"{what} {path} is truncated or corrupted (not an .npz archive); "
+                       "rerun or resume the command that wrote it")
     try:
         with np.load(path, allow_pickle=False) as f:
             data = {k: f[k] for k in f.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-        raise RunError(f"{what} {path} is truncated or corrupted ({e}); "
+    except ValueError as e:
+        if "allow_pickle" in str(e):
+            raise RunError(f"{what} {path} holds pickled Python objects: not a file anticipate "
+                           "wrote") from None
+        raise RunError(f"{what} {path} is truncated or corrupted ({_first_sentence(e)}); "
+                       "rerun or resume the command that wrote it") from None
+    except (OSError, zipfile.BadZipFile, EOFError, KeyError, zlib.error) as e:
+        raise RunError(f"{what} {path} is truncated or corrupted ({_first_sentence(e)}); "
                        "rerun or resume the command that wrote it") from None
     missing = [k for k in required if k not in data]
     if missing:
         raise RunError(f"{what} {path} lacks {', '.join(missing)}: not a file anticipate wrote")
     return data
+
+
+def _first_sentence(e: BaseException) -> str:
+    text = str(e).strip().split(". ")[0].rstrip(".")
+    return text[:120] or type(e).__name__
 
 
 def write_csv(path: str | Path, header: list[str], rows: list[list[Any]]) -> None:
@@ -121,6 +202,23 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
 # Run directories
 # --------------------------------------------------------------------------------------------
 
+def is_temp_file(path: Path) -> bool:
+    """A temporary file of :func:`atomic_write_bytes` (``.NAME.RANDOM.tmp``)."""
+    return path.name.startswith(".") and path.name.endswith(".tmp") and path.is_file()
+
+
+def remove_temp_files(directory: str | Path, recursive: bool = False) -> int:
+    """Remove the temporary files a command killed in the middle of a write left in
+    ``directory``; returns how many.  (Only for a directory no other process writes now.)"""
+    d = Path(directory)
+    n = 0
+    for p in (d.rglob(".*.tmp") if recursive else d.glob(".*.tmp")):
+        if is_temp_file(p):
+            p.unlink(missing_ok=True)
+            n += 1
+    return n
+
+
 def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool) -> Path:
     """Create or check a run directory for a run with ``config_toml``.
 
@@ -138,26 +236,44 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
     except OSError as e:
         raise RunError(f"cannot create output directory {out}: {e.strerror}") from None
     if not os.access(out, os.W_OK):
-        raise RunError(f"output directory {out} is not writable")
+        raise RunError(f"output directory {out} is not writable; choose a writable --out")
     if cfg_path.exists():
-        same = cfg_path.read_text() == config_toml
+        stored = cfg_path.read_text()
+        same = stored == config_toml
         if force:
             for name in ("checkpoint.npz", "champion.npz", "generations.csv", "timing.csv",
                          "reevaluation.csv"):
                 (out / name).unlink(missing_ok=True)
         elif not same:
-            raise RunError(f"{out} holds a different run (its config.toml differs); "
+            raise RunError(f"{out} holds a different run (its config.toml differs"
+                           f"{_differing(stored, config_toml)}); "
                            "choose another --out, or pass --force to overwrite it")
         elif not resume:
             raise RunError(f"{out} already holds this run; pass --resume to continue it "
                            "(or --force to start it over)")
-    elif any(out.iterdir()) and not force:
+    elif any(not is_temp_file(p) for p in out.iterdir()) and not force:
         raise RunError(f"{out} is not empty and holds no anticipate run; "
                        "choose another --out, or pass --force")
-    for stale in out.glob(".*.tmp"):  # left by a run killed in the middle of a write
-        stale.unlink(missing_ok=True)
+    remove_temp_files(out)
     atomic_write_text(cfg_path, config_toml)
     return out
+
+
+def config_differences(a: config_mod.Config, b: config_mod.Config) -> list[str]:
+    """The dotted keys whose values differ between two configs."""
+    da, db = config_mod.as_dict(a), config_mod.as_dict(b)
+    return [f"{s}.{k}" for s in da for k in da[s] if da[s][k] != db[s][k]]
+
+
+def _differing(stored_toml: str, config_toml: str) -> str:
+    """`` in key, key`` for a message, or nothing when the stored config does not parse."""
+    try:
+        keys = config_differences(config_mod.from_toml(stored_toml), config_mod.from_toml(config_toml))
+    except config_mod.ConfigError:
+        return ""
+    if not keys:
+        return ""
+    return " in " + ", ".join(keys[:4]) + (f" and {len(keys) - 4} more" if len(keys) > 4 else "")
 
 
 def stored_config(run_dir: str | Path) -> config_mod.Config:
@@ -193,9 +309,11 @@ def save_champion(path: str | Path, champ: Champion) -> None:
     })
 
 
-def load_champion(path: str | Path, arch: str | None = None) -> Champion:
+def load_champion(path: str | Path, arch: str | None = None,
+                  config: config_mod.Config | None = None) -> Champion:
     """Load a ``champion.npz`` (or the one inside a run directory); checks it is complete, that
-    its genome fits its architecture and, if ``arch`` is given, that it is of that kind."""
+    its genome fits its architecture and, if ``arch`` is given, that it is of that kind; if
+    ``config`` is given, that it was evolved with that configuration."""
     from anticipate import controllers
 
     path = Path(path)
@@ -208,7 +326,8 @@ def load_champion(path: str | Path, arch: str | None = None) -> Champion:
     except ValueError as e:
         raise RunError(f"champion {path}: {e}") from None
     if arch is not None and a != arch:
-        raise RunError(f"champion {path} is an {a!r} controller, not {arch!r}")
+        raise RunError(f"champion {path} is an {a!r} controller, not {arch!r}; "
+                       f"pass a champion of architecture {arch!r}")
     genome = np.asarray(d["genome"], dtype=np.float64)
     if genome.shape != (ctrl.n_genes,):
         raise RunError(f"champion {path}: genome has shape {genome.shape}, an {a} genome has "
@@ -218,5 +337,10 @@ def load_champion(path: str | Path, arch: str | None = None) -> Champion:
     if config_mod.config_hash(cfg) != h:
         raise RunError(f"champion {path}: its config does not match its config hash {h} "
                        "(the file was altered)")
+    if config is not None and h != config_mod.config_hash(config):
+        keys = config_differences(cfg, config)
+        raise RunError(f"champion {path} was evolved with another config (hash {h}, this command "
+                       f"needs {config_mod.config_hash(config)}; they differ in "
+                       f"{', '.join(keys[:4]) or 'comments only'}); pass a champion of this config")
     return Champion(genome, a, cfg, h, np.asarray(d["scores"]), float(d["score"]),
                     int(d["seed"]), str(path))
