@@ -17,8 +17,12 @@ after saying how to resume.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
+import shlex
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -28,10 +32,38 @@ from anticipate import config as config_mod
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
 class UserError(Exception):
     """Raised for problems the user can fix; printed as one line."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a job scheduler's stop) is handled like Ctrl-C: finish the write in progress,
+    say how to resume, exit 143."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line ``error: ...`` (exit 2), like every other."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"error: {message} (see: {self.prog} --help)\n")
+
+
+def check_count(name: str, value: int | None, lo: int, hi: int | None = None) -> None:
+    """A command-line integer ``name`` must lie in [lo, hi]; else a one-line UserError."""
+    if value is None:
+        return
+    if value < lo or (hi is not None and value > hi):
+        allowed = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
+        raise UserError(f"invalid value for {name}: {value}; allowed: {allowed}")
+
+
+def resume_command(argv: list[str], drop: tuple[str, ...] = ("--force",)) -> str:
+    """The command line that resumes an interrupted command: the same one, without ``--force``
+    (which would start it over)."""
+    return shlex.join(["anticipate", *[a for a in argv if a not in drop]])
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:
@@ -65,10 +97,14 @@ def cmd_config_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_arch(arch: str) -> str:
+def _check_arch(arch: str, flag: str = "--arch") -> str:
     from anticipate import controllers
     if arch not in controllers.REGISTRY:
-        raise UserError(f"unknown architecture {arch!r}; allowed: {', '.join(controllers.ARCHITECTURES)}")
+        import difflib
+        close = difflib.get_close_matches(arch, list(controllers.ARCHITECTURES), n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        raise UserError(f"unknown architecture {arch!r} in {flag}; {hint}"
+                        f"allowed: {', '.join(controllers.ARCHITECTURES)}")
     return arch
 
 
@@ -76,27 +112,38 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     from anticipate import experiments, runs
 
     if args.resume:
+        given = [f for f, v in (("--arch", args.arch), ("--seed", args.seed), ("--out", args.out),
+                                ("--preset", args.preset), ("--config", args.config),
+                                ("--threads", args.threads), ("--force", args.force or None))
+                 if v is not None] + (["--set"] if args.overrides else [])
+        if given:
+            raise UserError(f"--resume DIR continues the run stored in DIR; {', '.join(given)} "
+                            "cannot change it (allowed with --resume: --quiet)")
         out = Path(args.resume)
         cfg = runs.stored_config(out)
         resume = True
     else:
         if not args.out:
             raise UserError("evolve needs --out DIR (or --resume DIR)")
-        extra = []
+        cfg = _load(args)
+        flags = {}
         if args.arch:
-            extra.append(f"controller.arch={_check_arch(args.arch)}")
+            flags["controller.arch"] = ("--arch", _check_arch(args.arch))
         if args.seed is not None:
-            extra.append(f"run.seed={args.seed}")
+            flags["run.seed"] = ("--seed", args.seed)
         if args.threads is not None:
-            extra.append(f"run.threads={args.threads}")
-        cfg = _load(args, extra)
+            flags["run.threads"] = ("--threads", args.threads)
+        for key, (flag, value) in flags.items():
+            try:
+                cfg = config_mod.with_overrides(cfg, {key: value}, source=f"{flag} {value}")
+            except config_mod.ConfigError as e:
+                raise e.located(f"{flag} {value}") from None
         out = Path(args.out)
         resume = False
     try:
         res = experiments.evolve(cfg, out, resume=resume, force=args.force, progress=not args.quiet)
     except KeyboardInterrupt:
-        print(f"\ninterrupted: the last completed generation is in {out}/checkpoint.npz; "
-              f"resume with: anticipate evolve --resume {out}", file=sys.stderr)
+        print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}", file=sys.stderr)
         return EXIT_INTERRUPTED
     c = res.champion
     print(f"champion: {c.arch} seed {c.seed}, re-evaluation {cfg.evolution.champion_by} "
@@ -104,10 +151,34 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evolve_state(out: Path, generations: int) -> str:
+    """What an interrupted evolve left on disk, and how to go on."""
+    from anticipate import runs
+
+    if not (out / "config.toml").exists():
+        return "nothing was written yet; rerun the command"
+    resume = f"resume with: {resume_command(['evolve', '--resume', str(out)])}"
+    ckpt = out / "checkpoint.npz"
+    if not ckpt.exists():
+        return f"no generation was completed yet; {resume}"
+    try:
+        done = int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
+    except runs.RunError:
+        done = None
+    what = f"{done} of {generations} generations" if done is not None else "the last completed generation"
+    if done == generations:
+        what += " (the final re-evaluation was not finished)"
+    return f"{what} are in {ckpt}; {resume}"
 def cmd_bench(args: argparse.Namespace) -> int:
     from anticipate import controllers, lifetime
     from anticipate.rng import life_keys
 
+    from anticipate.rng import MAX_STEPS
+
+    check_count("--robots", args.robots, 1)
+    check_count("--steps", args.steps, 1, MAX_STEPS - 1)
+    check_count("--repeats", args.repeats, 1)
+    check_count("--threads", args.threads, 0)
     archs = [args.arch] if args.arch else list(controllers.ARCHITECTURES)
     results = []
     for arch in archs:
@@ -141,7 +212,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 # ----------------------------------------------------------------------------- parser
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="anticipate", description=__doc__.split("\n\n")[0])
+    ap = _Parser(prog="anticipate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -180,19 +251,78 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command ``argv`` (default: ``sys.argv[1:]``); returns the exit code: 0 done,
+    2 a mistake the user can fix (one line ``error: ...`` on stderr), 130 interrupted (Ctrl-C),
+    143 terminated (SIGTERM)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     ap = build_parser()
-    args = ap.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
-    except _user_errors() as e:
-        if args.debug:
-            raise
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        args = ap.parse_args(argv)
+    except SystemExit as e:  # --help, or a usage error (already printed as one line)
+        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    args.argv = argv
+    with _sigterm_as_interrupt() as term:
+        try:
+            rc = int(args.func(args) or 0)
+        except _user_errors() as e:
+            if args.debug:
+                raise
+            print(f"error: {e}", file=sys.stderr)
+            rc = EXIT_USAGE
+        except OSError as e:  # a disk or permission problem outside the atomic writers
+            if args.debug:
+                raise
+            print(f"error: {_os_error(e)}", file=sys.stderr)
+            rc = EXIT_USAGE
+        except KeyboardInterrupt:
+            print("\ninterrupted", file=sys.stderr)
+            rc = EXIT_INTERRUPTED
+    if rc == EXIT_INTERRUPTED and term.fired:
+        rc = EXIT_TERMINATED
+    return rc
+
+
+def _os_error(e: OSError) -> str:
+    where = f" {e.filename}" if e.filename else ""
+    what = e.strerror or str(e)
+    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+        fix = "free some disk space and rerun the command (finished work is kept)"
+    elif e.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        fix = "choose a path you can write (e.g. another --out)"
+    elif e.errno in (errno.ENOENT, errno.ENOTDIR):
+        fix = "check the path"
+    else:
+        fix = "check the disk and the path"
+    return f"cannot access{where} ({what}); {fix}"
+
+
+class _sigterm_as_interrupt:
+    """While a command runs, SIGTERM raises :class:`Terminated` (a KeyboardInterrupt), so the
+    write in progress completes or is undone and the command says how to resume."""
+
+    def __init__(self) -> None:
+        self.fired = False
+        self.previous = None
+
+    def _handler(self, signum, frame) -> None:
+        self.fired = True
+        raise Terminated()
+
+    def __enter__(self) -> "_sigterm_as_interrupt":
+        if threading.current_thread() is threading.main_thread():
+            try:
+                self.previous = signal.signal(signal.SIGTERM, self._handler)
+            except (ValueError, OSError):  # pragma: no cover - no signals here
+                self.previous = None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGTERM, self.previous)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m anticipate.cli`: run the imported module, so that its UserError is the one
+    # the other modules raise
+    from anticipate.cli import main as _main
+    sys.exit(_main())

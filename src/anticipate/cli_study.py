@@ -1,13 +1,25 @@
-"""The study commands of ``anticipate``: longrun, trajectories, reproduce, plot (SPEC §2)."""
+"""The study commands of ``anticipate``: longrun, trajectories, reproduce, plot (SPEC §2).
+
+Every value and file is checked before any work starts (a bad one is a one-line ``error:``,
+exit 2). An output directory is accepted when it is new, empty, or holds this command's own
+earlier output (rerunning the same command resumes it); anything else needs ``--force``.
+Ctrl-C (or SIGTERM) keeps what is finished and prints the command that resumes.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 EXIT_INTERRUPTED = 130
+
+#: the most epochs of one long life (its tables hold ~25 bytes per epoch and life)
+MAX_EPOCHS = 10_000_000
 
 
 def _interrupted(what: str, how: str) -> int:
@@ -15,32 +27,124 @@ def _interrupted(what: str, how: str) -> int:
     return EXIT_INTERRUPTED
 
 
+def _checks():
+    from anticipate.cli import UserError, check_count, resume_command
+    return UserError, check_count, resume_command
+
+
+def _champion(path: str, arch: str | None):
+    from anticipate import runs
+    from anticipate.cli import _check_arch
+
+    if arch is not None:
+        _check_arch(arch)
+    return runs.load_champion(path, arch=arch)
+
+
+def _schedule(text: str, flag: str, epochs: int | None = None):
+    from anticipate.schedule import ScheduleError, parse_schedule
+
+    try:
+        s = parse_schedule(text)
+        if epochs is not None:
+            s.colours(epochs)
+    except ScheduleError as e:
+        raise ScheduleError(f"{flag}: {e}") from None
+    return s
+
+
+def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
+                recursive: bool = False) -> Path:
+    """Check an output directory before work starts: create it (or say why it cannot be),
+    check it can be written, and refuse one that holds something other than this command's
+    own files (``own``: the names that mark them) unless ``force``."""
+    from anticipate.runs import RunError, is_temp_file, remove_temp_files
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise RunError(f"--out {out} exists and is not a directory; choose a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
+                       "directory") from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
+    except OSError as e:
+        raise RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
+                       "directory") from None
+    os.close(fd)
+    os.unlink(probe)
+    names = {p.name for p in out.iterdir() if not is_temp_file(p)}
+    if names and not names & set(own) and not force:
+        raise RunError(f"--out {out} is not empty and holds no {what}; choose another --out, "
+                       "or pass --force to write there anyway")
+    remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
+    return out
+
+
+# ------------------------------------------------------------------------------------ longrun
+
 def cmd_longrun(args: argparse.Namespace) -> int:
     from anticipate import study
 
-    if args.epochs < 1:
-        from anticipate.cli import UserError
-        raise UserError(f"--epochs must be >= 1, got {args.epochs}")
+    UserError, check_count, resume_command = _checks()
+    check_count("--epochs", args.epochs, 1, MAX_EPOCHS)
+    check_count("--seed", args.seed, 0)
+    _champion(args.champion, args.arch)
+    _schedule(args.schedule, "--schedule", args.epochs)
+    out = prepare_out(args.out, ("longrun.json", "life.npz", "life.npz.partial.npz"), args.force,
+                      "long life")
     try:
-        s = study.longrun(args.champion, args.epochs, args.schedule, args.out, seed=args.seed,
+        s = study.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                           learning=not args.frozen, force=args.force, progress=not args.quiet)
     except KeyboardInterrupt:
-        return _interrupted(f"the finished segments are in {args.out}/life.npz.partial.npz",
-                            " ".join(["anticipate", *sys.argv[1:]]))
+        return _interrupted(_longrun_state(out, args.epochs), resume_command(args.argv))
     print(f"{s['architecture']}: {s['crashes']} crashes, {s['targets']} targets in {args.epochs} "
-          f"epochs ({args.schedule}); first crash at epoch {s['first_crash_epoch']} -> {args.out}")
+          f"epochs ({args.schedule}); first crash at epoch {s['first_crash_epoch']} -> {out}")
     return 0
 
+
+def _longrun_state(out: Path, epochs: int) -> str:
+    from anticipate import runs
+
+    if (out / "life.npz").exists():
+        return f"the whole life is in {out / 'life.npz'} (its tables were not all written)"
+    partial = out / "life.npz.partial.npz"
+    if not partial.exists():
+        return "no segment of the life was finished yet"
+    try:
+        done = int(runs.load_npz(partial, ("done",), "partial long life")["done"])
+    except runs.RunError:
+        return f"the finished segments are in {partial}"
+    return f"{done} of {epochs} epochs are in {partial}"
+
+
+# ------------------------------------------------------------------------------- trajectories
 
 def cmd_trajectories(args: argparse.Namespace) -> int:
     from anticipate import plots, runs, study
 
-    champ = runs.load_champion(args.champion)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    npz = out / "trajectories.npz"
-    if npz.exists() and args.force:
+    UserError, check_count, _ = _checks()
+    check_count("--starts", args.starts, 1, 200)
+    check_count("--seed", args.seed, 0)
+    champ = _champion(args.champion, args.arch)
+    sched = _schedule(args.adapt, "--adapt")
+    if sched.covered_epochs is None:
+        raise UserError(f"--adapt {args.adapt!r} must be a fixed number of epochs, e.g. white:100 "
+                        "(no open-ended alternate)")
+    out = prepare_out(args.out, ("trajectories.json", "trajectories.npz"), args.force, "trajectories")
+    npz, marker = out / "trajectories.npz", out / "trajectories.json"
+    ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist(),
+                        "starts": args.starts, "adapt": args.adapt, "seed": args.seed})
+    if npz.exists() and (not marker.exists() or marker.read_text() != ident):
+        if not args.force:
+            raise runs.RunError(f"--out {out} holds trajectories of another champion or other "
+                                "settings; choose another --out, or pass --force to replace them")
         npz.unlink()
+    elif npz.exists() and args.force:
+        npz.unlink()
+    runs.atomic_write_text(marker, ident)
     t = study.trajectories(champ, args.starts, args.adapt, npz, seed=args.seed)
     paths = plots.plot_trajectories(study.trajectory_panels(t, args.adapt), out / "trajectories",
                                     title=f"{champ.arch} champion: the same {args.starts} start points")
@@ -48,45 +152,88 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    from anticipate import study
-    from anticipate.cli import UserError
+# ---------------------------------------------------------------------------------- reproduce
 
+#: what a reproduction writes in its --out (removed by ``reproduce --force``)
+REPRODUCE_PARTS = ("reproduce.json", "summary.md", "summary.csv", "evolve", "longlife", "frozen",
+                   "extended", "scenarios", "trajectories", "figures")
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from anticipate import config as config_mod
+    from anticipate import controllers, experiments, runs, study
+
+    UserError, check_count, resume_command = _checks()
     archs = [a.strip() for a in args.archs.split(",") if a.strip()]
+    if not archs:
+        raise UserError(f"--archs {args.archs!r} names no architecture; allowed: a comma-separated "
+                        f"list of {', '.join(controllers.ARCHITECTURES)}")
     if args.scale not in study.SCALES:
-        raise UserError(f"unknown scale {args.scale!r}; allowed: {', '.join(study.SCALES)}")
-    if args.runs is not None and args.runs < 1:
-        raise UserError(f"--runs must be >= 1, got {args.runs}")
-    from anticipate import controllers
+        raise UserError(f"unknown scale {args.scale!r} in --scale; allowed: {', '.join(study.SCALES)}")
+    check_count("--runs", args.runs, 1, 10_000)
+    from anticipate.cli import _check_arch
     for a in archs:
-        if a not in controllers.REGISTRY:
-            raise UserError(f"unknown architecture {a!r} in --archs; allowed: {', '.join(controllers.ARCHITECTURES)}")
-    out = args.out or f"runs/{args.scale}"
+        _check_arch(a, "--archs")
+    scale = study.SCALES[args.scale]
+    n_runs = args.runs or scale.runs
+    # every run's config, and its sensor table, before any work
+    config_mod.load_config(scale.preset, overrides=args.overrides)  # the --set items as given
+    configs = {}
+    for a in archs:
+        for seed in range(1, n_runs + 1):
+            cfg = config_mod.load_config(scale.preset, overrides=[
+                *args.overrides, f"controller.arch={a}", f"run.seed={seed}"])
+            configs[a, seed] = cfg
+    experiments.kernel_params(next(iter(configs.values())))
+    out = Path(args.out or f"runs/{args.scale}")
+    if args.force and out.is_dir():
+        for name in REPRODUCE_PARTS:
+            p = out / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                p.unlink(missing_ok=True)
+    out = prepare_out(out, REPRODUCE_PARTS, args.force, "reproduction", recursive=True)
+    # champions already there must be those this reproduction would evolve
+    for (a, seed), cfg in configs.items():
+        d = out / "evolve" / a / f"seed{seed:02d}"
+        if (d / "champion.npz").exists():
+            runs.load_champion(d, arch=a, config=cfg)
     try:
-        study.reproduce(out, study.SCALES[args.scale], archs, args.runs, args.overrides,
-                        progress=not args.quiet)
+        study.reproduce(out, scale, archs, args.runs, args.overrides, progress=not args.quiet)
     except KeyboardInterrupt:
-        return _interrupted(f"finished work is kept in {out}",
-                            f"anticipate reproduce --out {out} --scale {args.scale}")
-    print(f"summary -> {Path(out) / 'summary.md'}")
+        return _interrupted(f"finished runs, lives and tables are kept in {out} (each evolution "
+                            "run has its checkpoint.npz, each long life its .partial.npz)",
+                            resume_command(args.argv))
+    print(f"summary -> {out / 'summary.md'}")
     return 0
 
+
+# --------------------------------------------------------------------------------------- plot
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from anticipate import plots, runs, study
 
     d = Path(args.dir)
+    if not d.exists():
+        raise runs.RunError(f"{d} does not exist; allowed: a reproduce, longrun or trajectories "
+                            "output directory")
+    if not d.is_dir():
+        raise runs.RunError(f"{d} is not a directory; allowed: a reproduce, longrun or "
+                            "trajectories output directory")
     if (d / "reproduce.json").exists():
         paths = study.plot_study(d)
     elif (d / "life.npz").exists():
-        t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour"), "long-life table")
+        t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"), "long-life table")
         paths = plots.plot_lifetime_bars(t["outcome"][0], t["step"][0], t["colour"], d / "lifetime",
                                          title=f"long life ({t['schedule']})")
     elif (d / "trajectories.npz").exists():
-        t = runs.load_npz(d / "trajectories.npz", ("traces_initial_dark",), "trajectories")
+        t = runs.load_npz(d / "trajectories.npz", ("traces_initial_dark", "adapt"), "trajectories")
         paths = plots.plot_trajectories(study.trajectory_panels(t, str(t["adapt"])), d / "trajectories")
     else:
-        raise runs.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or trajectories.npz)")
+        raise runs.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or "
+                            "trajectories.npz); allowed: a reproduce, longrun or trajectories "
+                            "output directory")
     for p in paths:
         print(p)
     return 0
@@ -100,6 +247,7 @@ def add_commands(sub, add_config_args) -> None:
                    help="wall colours, e.g. alternate:10, white:100,dark:900, white:100,alternate:100")
     p.add_argument("--seed", type=int, default=0, help="seed of the start draws and noise")
     p.add_argument("--frozen", action="store_true", help="learning off: the genome's weights all life")
+    p.add_argument("--arch", help="refuse a champion of another architecture")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--force", action="store_true", help="replace another long life in --out")
     p.add_argument("--quiet", action="store_true")
@@ -110,8 +258,9 @@ def add_commands(sub, add_config_args) -> None:
     p.add_argument("--starts", type=int, default=4, help="start points (default 4)")
     p.add_argument("--adapt", default="white:100", help="adaptation schedule (default white:100)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--arch", help="refuse a champion of another architecture")
     p.add_argument("--out", required=True)
-    p.add_argument("--force", action="store_true", help="recompute")
+    p.add_argument("--force", action="store_true", help="recompute, replacing what --out holds")
     p.set_defaults(func=cmd_trajectories)
 
     p = sub.add_parser("reproduce", help="the paper's whole protocol (SPEC §2)")
@@ -122,6 +271,8 @@ def add_commands(sub, add_config_args) -> None:
                    help="comma-separated architectures (default autoteaching,aaa,reactive)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a setting of every evolution run")
+    p.add_argument("--force", action="store_true",
+                   help="start over: delete the reproduction already in --out")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 
