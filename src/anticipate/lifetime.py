@@ -376,8 +376,7 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE):
 
 def _is_cached(kernel) -> bool:
     try:
-        cache = kernel._cache
-        return os.path.exists(os.path.join(cache._cache_path, cache._index_name))
+        return os.path.exists(kernel._cache._cache_file._index_path)
     except AttributeError:  # numba internals moved: just say nothing
         return True
 
