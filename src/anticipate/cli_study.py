@@ -95,6 +95,7 @@ def cmd_longrun(args: argparse.Namespace) -> int:
     _schedule(args.schedule, "--schedule", args.epochs)
     out = prepare_out(args.out, ("longrun.json", "life.npz", "life.npz.partial.npz"), args.force,
                       "long life")
+    _remove_stale_partials(out)
     try:
         s = study.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                           learning=not args.frozen, force=args.force, progress=not args.quiet)
@@ -205,8 +206,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return _interrupted(f"finished runs, lives and tables are kept in {out} (each evolution "
                             "run has its checkpoint.npz, each long life its .partial.npz)",
                             resume_command(args.argv))
+    _remove_stale_partials(out, recursive=True)
     print(f"summary -> {out / 'summary.md'}")
     return 0
+
+
+def _remove_stale_partials(d: Path, recursive: bool = False) -> None:
+    """A ``X.npz.partial.npz`` beside a finished ``X.npz`` is left by a kill between the two
+    writes at the end of a long life; the finished table is the one that counts."""
+    for p in (d.rglob("*.npz.partial.npz") if recursive else d.glob("*.npz.partial.npz")):
+        if p.with_name(p.name[: -len(".partial.npz")]).exists():
+            p.unlink(missing_ok=True)
 
 
 # --------------------------------------------------------------------------------------- plot
