@@ -366,6 +366,18 @@ def test_output_directory_holding_another_long_life_or_trajectories(run_dir, tmp
                  "--force"]) == 0
 
 
+def test_damaged_long_life_needs_force(run_dir, tmp_path, capsys):
+    """A finished life.npz damaged on disk is named; --force starts the long life over."""
+    out = tmp_path / "l"
+    argv = ["longrun", str(run_dir), "--epochs", "10", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    good = (out / "life.npz").read_bytes()
+    (out / "life.npz").write_bytes(good[:100])
+    expect(capsys, argv, "long-life table", "life.npz", "truncated or corrupted")
+    assert main([*argv, "--force"]) == 0
+    assert (out / "life.npz").read_bytes() == good
+
+
 def test_output_directory_that_cannot_be_made_or_written(run_dir, tmp_path, capsys, monkeypatch):
     """Tests run as root, where permissions do not stop writes: a path under a regular file
     cannot be made, and a refused temporary file stands for a read-only disk."""

@@ -85,6 +85,9 @@ def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
 
 # ------------------------------------------------------------------------------------ longrun
 
+#: what a long life writes in its --out (removed by ``longrun --force``)
+LONGRUN_FILES = ("longrun.json", "life.npz", "life.npz.partial.npz", "life.csv", "summary.json")
+
 def cmd_longrun(args: argparse.Namespace) -> int:
     from anticipate import study
 
@@ -93,8 +96,10 @@ def cmd_longrun(args: argparse.Namespace) -> int:
     check_count("--seed", args.seed, 0)
     _champion(args.champion, args.arch)
     _schedule(args.schedule, "--schedule", args.epochs)
-    out = prepare_out(args.out, ("longrun.json", "life.npz", "life.npz.partial.npz"), args.force,
-                      "long life")
+    out = prepare_out(args.out, LONGRUN_FILES, args.force, "long life")
+    if args.force:  # start over, whatever --out holds of a long life
+        for name in LONGRUN_FILES:
+            (out / name).unlink(missing_ok=True)
     _remove_stale_partials(out)
     try:
         s = study.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
@@ -259,7 +264,7 @@ def add_commands(sub, add_config_args) -> None:
     p.add_argument("--frozen", action="store_true", help="learning off: the genome's weights all life")
     p.add_argument("--arch", help="refuse a champion of another architecture")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--force", action="store_true", help="replace another long life in --out")
+    p.add_argument("--force", action="store_true", help="start over: replace the long life --out holds")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_longrun)
 
