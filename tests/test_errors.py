@@ -218,7 +218,7 @@ def test_truncated_checkpoint(run_dir, tmp_path, capsys):
     data = (d / "checkpoint.npz").read_bytes()
     (d / "checkpoint.npz").write_bytes(data[: len(data) // 2])
     expect(capsys, ["evolve", "--resume", str(d), "--quiet"], "checkpoint", "checkpoint.npz",
-           "truncated or corrupted", "rerun or resume")
+           "truncated or corrupted", "delete it and resume again to start this run over")
 
 
 def test_corrupted_checkpoint(run_dir, tmp_path, capsys):
@@ -235,7 +235,11 @@ def test_checkpoint_of_another_run(run_dir, tmp_path, capsys):
     cfg = config_mod.load_config("quick", overrides=["evolution.generations=3", "run.seed=5"])
     experiments.evolve(cfg, other, progress=False, stop_after=1)
     shutil.copy(other / "checkpoint.npz", d / "checkpoint.npz")
-    expect(capsys, ["evolve", "--resume", str(d), "--quiet"], "belongs to another config")
+    expect(capsys, ["evolve", "--resume", str(d), "--quiet"], "belongs to another config",
+           "delete it and resume again")
+    (d / "checkpoint.npz").unlink()  # as the message says: the run starts over
+    assert main(["evolve", "--resume", str(d), "--quiet"]) == 0
+    assert (d / "champion.npz").read_bytes() == (run_dir / "champion.npz").read_bytes()
 
 
 def test_missing_truncated_corrupted_champion(champion, tmp_path, capsys):
@@ -373,7 +377,8 @@ def test_damaged_long_life_needs_force(run_dir, tmp_path, capsys):
     assert main(argv) == 0
     good = (out / "life.npz").read_bytes()
     (out / "life.npz").write_bytes(good[:100])
-    expect(capsys, argv, "long-life table", "life.npz", "truncated or corrupted")
+    expect(capsys, argv, "long-life table", "life.npz", "truncated or corrupted",
+           "pass --force to compute the long life again")
     assert main([*argv, "--force"]) == 0
     assert (out / "life.npz").read_bytes() == good
 
@@ -384,7 +389,8 @@ def test_output_directory_that_cannot_be_made_or_written(run_dir, tmp_path, caps
     f = tmp_path / "file"
     f.write_text("x")
     bad = str(f / "sub")
-    expect(capsys, ["evolve", "--out", bad, *QUICK], "cannot create output directory", "Not a directory")
+    expect(capsys, ["evolve", "--out", bad, *QUICK], "cannot create output directory", "Not a directory",
+           "choose a writable --out")
     expect(capsys, ["evolve", "--out", str(f), *QUICK], "exists and is not a directory")
     expect(capsys, ["longrun", str(run_dir), "--out", bad], "cannot create --out", "writable directory")
     expect(capsys, ["trajectories", str(run_dir), "--out", bad], "cannot create --out")

@@ -101,6 +101,14 @@ def cmd_longrun(args: argparse.Namespace) -> int:
         for name in LONGRUN_FILES:
             (out / name).unlink(missing_ok=True)
     _remove_stale_partials(out)
+    from anticipate import runs
+    for name in ("life.npz", "life.npz.partial.npz"):  # damaged on disk: say how to recover
+        if (out / name).exists():
+            try:
+                runs.load_npz(out / name, ("outcome",), "long-life table")
+            except runs.RunError as e:
+                raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; pass --force to "
+                                    "compute the long life again") from None
     try:
         s = study.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                           learning=not args.frozen, force=args.force, progress=not args.quiet)

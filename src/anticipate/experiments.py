@@ -195,15 +195,21 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
     out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force)
     ckpt = out / "checkpoint.npz"
     ev = cfg.evolution
+    start_over = ("delete it and resume again to start this run over from generation 0, "
+                  "or restore the run's own checkpoint")
     if resume and ckpt.exists():
-        d = runs.load_npz(ckpt, ("rows", "config_hash", "es_parents", "es_generation"), "checkpoint")
+        try:
+            d = runs.load_npz(ckpt, ("rows", "config_hash", "es_parents", "es_generation"),
+                              "checkpoint")
+        except runs.RunError as e:
+            raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; {start_over}") from None
         if str(d["config_hash"]) != cfg_hash:
             raise runs.RunError(f"checkpoint {ckpt} belongs to another config "
-                                f"(hash {d['config_hash']}, this run {cfg_hash})")
+                                f"(hash {d['config_hash']}, this run {cfg_hash}); {start_over}")
         state = ESState.from_arrays({k[3:]: v for k, v in d.items() if k.startswith("es_")})
         if state.parents.shape != (ev.mu, ctrl.n_genes):
             raise runs.RunError(f"checkpoint {ckpt} holds parents of shape {state.parents.shape}, "
-                                f"this run needs {(ev.mu, ctrl.n_genes)}")
+                                f"this run needs {(ev.mu, ctrl.n_genes)}; {start_over}")
         es = EvolutionStrategy.from_state(ev, state, cfg.controller.genome_bound)
         rows = d["rows"].tolist()
     else:

@@ -230,11 +230,12 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
     out = Path(out)
     cfg_path = out / "config.toml"
     if out.exists() and not out.is_dir():
-        raise RunError(f"output {out} exists and is not a directory")
+        raise RunError(f"output {out} exists and is not a directory; choose a directory for --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise RunError(f"cannot create output directory {out}: {e.strerror}") from None
+        raise RunError(f"cannot create output directory {out} ({e.strerror}); "
+                       "choose a writable --out") from None
     if not os.access(out, os.W_OK):
         raise RunError(f"output directory {out} is not writable; choose a writable --out")
     if cfg_path.exists():
