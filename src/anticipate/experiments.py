@@ -40,6 +40,22 @@ STARTS, NOISE, REEVAL_STARTS, REEVAL_NOISE, LONG_STARTS, LONG_NOISE = range(1, 7
 GENERATION_COLUMNS = ["generation", "colour", "best", "mean", "median", "std", "evaluations"]
 
 
+_TABLES: dict[tuple, sensors.SampleTable] = {}
+
+
+def _load_table(path: str) -> sensors.SampleTable:
+    """A sample table, read once per process (keyed by path, size and modification time)."""
+    import os
+    try:
+        st = os.stat(path)
+        key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+    except OSError:
+        return sensors.load_sample(path)  # let the loader say what is wrong
+    if key not in _TABLES:
+        _TABLES[key] = sensors.load_sample(path)
+    return _TABLES[key]
+
+
 def kernel_params(cfg: config_mod.Config, learning: bool | None = None) -> KernelParams:
     """The kernel's view of a config; ``learning`` overrides ``controller.learning``."""
     w, s, c = cfg.world, cfg.sensors, cfg.controller
@@ -47,7 +63,7 @@ def kernel_params(cfg: config_mod.Config, learning: bool | None = None) -> Kerne
     table = None
     if s.model == "table":
         try:
-            table = sensors.load_sample(s.table_file)
+            table = _load_table(s.table_file)
         except sensors.SampleFileError as e:
             if e.line == 0:  # not readable at all
                 why = str(e).split(": line 0: ", 1)[-1]

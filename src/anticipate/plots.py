@@ -20,6 +20,7 @@ Codes: wall colour ``DARK = 0``, ``WHITE = 1``; outcome ``TIMEOUT = 0``, ``TARGE
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -62,9 +63,14 @@ def _paths(stem) -> tuple[Path, Path]:
 def _save(fig: Figure, stem) -> list[Path]:
     png, svg = _paths(stem)
     png.parent.mkdir(parents=True, exist_ok=True)
+    from anticipate.runs import atomic_write_bytes  # lazy: keeps this module light
+
     with matplotlib.rc_context({"svg.hashsalt": "anticipate", "svg.fonttype": "none"}):
-        fig.savefig(png, dpi=DPI, metadata={"Software": None})
-        fig.savefig(svg, metadata={"Date": None})
+        for path, kw in ((png, dict(format="png", dpi=DPI, metadata={"Software": None})),
+                         (svg, dict(format="svg", metadata={"Date": None}))):
+            buf = io.BytesIO()  # rendered in memory, then written atomically: never half a file
+            fig.savefig(buf, **kw)
+            atomic_write_bytes(path, buf.getvalue())
     return [png, svg]
 
 

@@ -13,6 +13,7 @@ starts; trajectories use (seed, TRAJECTORY_STARTS) for their start points.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 import time
@@ -48,7 +49,9 @@ def long_lives(
     champion's config is used).
     """
     out_npz = Path(out_npz)
+    partial = out_npz.with_name(out_npz.name + ".partial.npz")
     if out_npz.exists():
+        partial.unlink(missing_ok=True)  # left by a kill between the two last writes
         return runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
     out_npz.parent.mkdir(parents=True, exist_ok=True)
     if not champions:
@@ -63,11 +66,14 @@ def long_lives(
     n = len(champions)
     start_keys = life_keys((seed, LONG_STARTS), n)
     noise_keys = life_keys((seed, LONG_NOISE), n)
-    partial = out_npz.with_name(out_npz.name + ".partial.npz")
     fields = ("outcome", "step", "fitness", "error", "weight_norm")
+    # what this long life is: a partial file of another one must not be continued
+    ident = hashlib.sha256(np.stack([c.genome for c in champions]).tobytes()
+                           + repr((epochs, schedule, seed, learning,
+                                   [c.config_hash for c in champions])).encode()).hexdigest()[:16]
     if partial.exists():
-        d = runs.load_npz(partial, (*fields, "weights", "done", "schedule"), "partial long life")
-        if str(d["schedule"]) != schedule or d["outcome"].shape[0] != n:
+        d = runs.load_npz(partial, (*fields, "weights", "done", "schedule", "ident"), "partial long life")
+        if str(d["ident"]) != ident:
             raise runs.RunError(f"{partial} belongs to another long life; delete it to start over")
         done = int(d["done"])
         acc = {k: [d[k]] for k in fields}
@@ -88,7 +94,7 @@ def long_lives(
         merged = {k: np.concatenate(v, axis=1) for k, v in acc.items()}
         acc = {k: [v] for k, v in merged.items()}
         runs.save_npz(partial, {**merged, "weights": weights, "done": np.array(done),
-                                "schedule": np.array(schedule)})
+                                "schedule": np.array(schedule), "ident": np.array(ident)})
         crashes = int((merged["outcome"] == lifetime.CRASH).sum())
         bar.update(done, f"{n} lives, {crashes} crashes so far")
     bar.close()
@@ -124,7 +130,7 @@ def longrun(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
     champ = runs.load_champion(champion_path)
     parse_schedule(schedule).colours(epochs)  # fail early on a bad or too short schedule
     out = Path(out)
-    ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist()[:3],
+    ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist(),
                         "epochs": epochs, "schedule": schedule, "seed": seed, "learning": learning})
     marker = out / "longrun.json"
     out.mkdir(parents=True, exist_ok=True)
@@ -268,7 +274,9 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                     *overrides, f"controller.arch={a}", f"run.seed={seed}"])
                 say(f"evolve {a} seed {seed}")
                 evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
-            champions[a].append(runs.load_champion(d))
+            cfg = config_mod.load_config(scale.preset, overrides=[
+                *overrides, f"controller.arch={a}", f"run.seed={seed}"])
+            champions[a].append(runs.load_champion(d, arch=a, config=cfg))
     # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
     long_schedule = f"alternate:{scale.switch}"
     for a in archs:

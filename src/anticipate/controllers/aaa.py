@@ -170,7 +170,7 @@ def step(S):
 def predict_reference(genome: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Plain-numpy forward pass (motors, predicted inputs) for tests and analysis."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    sig = lambda v: 1.0 / (1.0 + np.exp(-v))  # noqa: E731
+    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
     h = sig(m["W1"] @ np.append(s, 1.0))
     a = sig(m["W2"] @ np.append(h, 1.0))
     z = sig(m["W3"] @ np.concatenate([h, a, [1.0]]))

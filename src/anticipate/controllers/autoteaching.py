@@ -72,7 +72,7 @@ def delta_rule_reference(genome: np.ndarray, s: np.ndarray, lr: float) -> np.nda
     g = np.array(genome, dtype=np.float64)
     m = CONTROLLER.matrices(g)
     x = np.append(s, 1.0)
-    sig = lambda v: 1.0 / (1.0 + np.exp(-v))  # noqa: E731
+    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
     o, t = sig(m["Wa"] @ x), sig(m["Wt"] @ x)
     m["Wa"][...] += lr * np.outer((t - o) * o * (1 - o), x)
     return g

@@ -50,7 +50,7 @@ def step(S):
 def act_reference(genome: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Plain-numpy forward pass, for tests."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    sig = lambda v: 1.0 / (1.0 + np.exp(-v))  # noqa: E731
+    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
     return sig(m["W2"] @ np.append(sig(m["W1"] @ np.append(s, 1.0)), 1.0))
 
 
