@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from anticipate import evolution as evolution_module
-from anticipate.config import EvolutionConfig, preset
+from anticipate.config import preset
 from anticipate.evolution import (
     ESState,
     EvolutionStrategy,

@@ -91,7 +91,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from anticipate._math import exp, exp_bounded
+from anticipate._math import exp_bounded
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
 SENSOR_ANGLES_DEG: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -165.0, 165.0)

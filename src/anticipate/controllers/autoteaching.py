@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
 
 NI, NM = 4, 2

@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_IN0, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2
