@@ -260,8 +260,18 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                             f"({plan_path}); choose another --out")
     runs.atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
     t0 = time.perf_counter()
-    say = (lambda m: print(f"[{time.perf_counter() - t0:6.1f} s] {m}", file=sys.stderr, flush=True)) \
-        if progress else (lambda m: None)
+    adaptive = [a for a in archs if controllers.get(a).learns]
+    # one overall count of the protocol's steps: evolutions, long lives (+ frozen, + extended),
+    # scenarios, figures
+    total = (len(archs) * (n_runs + 3) + len(adaptive) * (1 + len(scenarios(scale))) + 1)
+    step = [0]
+
+    def say(message: str, counts: bool = True) -> None:
+        if counts:
+            step[0] += 1
+        if progress:
+            print(f"[{step[0]}/{total} | {time.perf_counter() - t0:6.1f} s] {message}",
+                  file=sys.stderr, flush=True)
 
     # 1. evolve every (arch, seed); each run directory resumes on its own
     champions: dict[str, list[runs.Champion]] = {}
@@ -269,13 +279,11 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
         champions[a] = []
         for seed in range(1, n_runs + 1):
             d = out / "evolve" / a / f"seed{seed:02d}"
-            if not (d / "champion.npz").exists():
-                cfg = config_mod.load_config(scale.preset, overrides=[
-                    *overrides, f"controller.arch={a}", f"run.seed={seed}"])
-                say(f"evolve {a} seed {seed}")
-                evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
+            say(f"evolve {a} seed {seed}")
             cfg = config_mod.load_config(scale.preset, overrides=[
                 *overrides, f"controller.arch={a}", f"run.seed={seed}"])
+            if not (d / "champion.npz").exists():
+                evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
             champions[a].append(runs.load_champion(d, arch=a, config=cfg))
     # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
     long_schedule = f"alternate:{scale.switch}"
@@ -284,12 +292,13 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
         table = long_lives(champions[a], scale.long_epochs, long_schedule,
                            out / "longlife" / f"{a}.npz", progress=progress, label=f"long life {a}")
         if controllers.get(a).learns:
+            say(f"frozen control {a}: the same lives, learning off")
             long_lives(champions[a], scale.long_epochs, long_schedule, out / "frozen" / f"{a}.npz",
                        learning=False, progress=progress, label=f"frozen control {a}")
         free = [i for i in range(len(champions[a])) if not (table["outcome"][i] == lifetime.CRASH).any()]
         ext = out / "extended" / f"{a}.npz"
+        say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
         if free:
-            say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
             long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule, ext,
                        progress=progress, label=f"extended {a}")
             runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
@@ -305,10 +314,11 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
     # 5. trajectories of each architecture's best champion (by re-evaluation score)
     for a in archs:
         best = max(champions[a], key=lambda c: c.score)
+        say(f"trajectories {a}: best champion, {scale.starts} start points")
         trajectories(best, scale.starts, f"white:{scale.phase}", out / "trajectories" / f"{a}.npz")
     say("figures and summary")
     plot_study(out)
-    say(f"done: {out / 'summary.md'}")
+    say(f"done: {out / 'summary.md'}", counts=False)
     return out
 
 
