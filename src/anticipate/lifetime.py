@@ -28,6 +28,7 @@ import hashlib
 import inspect
 import math
 import os
+import subprocess
 import sys
 import time
 import types
@@ -374,6 +375,49 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE):
     return kernel
 
 
+_IN_CHILD = False  # True in the child process that compiles a kernel
+
+
+def _compile_in_child(controller: Controller, model: int) -> None:
+    """Compile a registered controller's kernel in a child process, which writes the on-disk
+    cache; this process then loads it from there.
+
+    Why: measured here (numba 0.68), a kernel run in the process that compiled it is 2-3x
+    slower than the same kernel loaded from the cache by any later process (reactive: 5-7 vs
+    15-21 M robot-steps/s); the cause is not understood.  If the child fails (no writable
+    cache, an unregistered controller), this process compiles the kernel itself, as usual.
+    """
+    from anticipate import controllers as registry
+
+    if _IN_CHILD or registry.REGISTRY.get(controller.name) is not controller:
+        return
+    code = ("import sys; from anticipate import lifetime; "
+            f"lifetime._warm({controller.name!r}, {model})")
+    try:
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=1800)
+    except (OSError, subprocess.SubprocessError):
+        pass
+
+
+def _warm(name: str, model: int) -> None:
+    """Compile (and cache) the kernel of ``name`` for a sensor model: a 2-step life."""
+    global _IN_CHILD
+    from anticipate import controllers as registry
+
+    _IN_CHILD = True
+    ctrl = registry.get(name)
+    table = None
+    if model != MODEL_CURVE:
+        table = sensors.SampleTable(n_sensors=8, n_orientations=180, n_distances=20,
+                                    first_distance=0.005, distance_step=0.002,
+                                    values=np.zeros((20, 180, 8)), path="<warm-up>")
+    params = KernelParams(epoch_steps=2, sensor_model="table" if table is not None else "curve",
+                          table=table)
+    keys = np.arange(2, dtype=np.uint64)
+    run_lives(ctrl, np.zeros((2, ctrl.n_genes)), np.zeros((1, 1), np.int8), keys, keys, params,
+              announce=False)
+
+
 def _is_cached(kernel) -> bool:
     try:
         return os.path.exists(kernel._cache._cache_file._index_path)
@@ -502,11 +546,13 @@ def run_lives(
     if unit <= 0:  # enough tasks to balance the threads, each filling its lanes
         unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
     kernel = compiled_kernel(controller, int(ip[I_MODEL]))
-    fresh = announce and not kernel.signatures and not _is_cached(kernel)
-    if fresh:
-        print(f"anticipate: compiling the {controller.name} kernel (first run only, "
-              "cached on disk afterwards)...", file=sys.stderr, flush=True)
+    fresh = not kernel.signatures and not _is_cached(kernel)
     t0 = time.perf_counter()
+    if fresh:
+        if announce:
+            print(f"anticipate: compiling the {controller.name} kernel (first run only, "
+                  "cached on disk afterwards)...", file=sys.stderr, flush=True)
+        _compile_in_child(controller, int(ip[I_MODEL]))
     old_threads = nb.get_num_threads()
     nb.set_num_threads(min(threads, default_threads()))
     try:
@@ -515,7 +561,7 @@ def run_lives(
                outcome, when, err_mean, wnorm, final_w, trace_slot, traces)
     finally:
         nb.set_num_threads(old_threads)
-    if fresh:
+    if fresh and announce:
         print(f"anticipate: compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     fitness = np.where(outcome == TARGET, params.epoch_steps - when, 0).astype(np.int32)
     return Lives(outcome, when, fitness, err_mean, wnorm, final_w,
