@@ -360,7 +360,10 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE):
     if key in _COMPILED:
         return _COMPILED[key]
     tag = f"{controller.name}_m{model}_{_source_tag(controller)}"
-    jit = dict(cache=True, error_model="numpy")
+    # "contract" only: a*b + c may become one FMA (10-20 % faster here, measured in pairs);
+    # no reassociation, so a lane computes the same bits in SIMD and in scalar code (the
+    # batch-size and thread-count determinism tests hold)
+    jit = dict(cache=True, error_model="numpy", fastmath={"contract"})
     start_epoch = nb.njit(**jit)(_bind(_start_epoch, f"_start_epoch_{tag}", {}))
     weight_norm = nb.njit(**jit)(_bind(_weight_norm, f"_weight_norm_{tag}", {}))
     sense = nb.njit(**jit)(_bind(_sense, f"_sense_{tag}", {"MODEL": model}))
