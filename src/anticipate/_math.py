@@ -127,3 +127,8 @@ def sinc_small(x: float) -> float:
 def exp_reference(x: np.ndarray) -> np.ndarray:
     """numpy's exp with the same clamp, for tests."""
     return np.exp(np.clip(x, -EXP_CLAMP, EXP_CLAMP))
+
+
+def sigmoid_reference(x: np.ndarray) -> np.ndarray:
+    """numpy's logistic function with the kernel's clamp: for the plain-numpy references."""
+    return 1.0 / (1.0 + exp_reference(-np.asarray(x, dtype=np.float64)))

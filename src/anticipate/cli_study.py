@@ -195,9 +195,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     configs = {}
     for a in archs:
         for seed in range(1, n_runs + 1):
-            cfg = config_mod.load_config(scale.preset, overrides=[
-                *args.overrides, f"controller.arch={a}", f"run.seed={seed}"])
-            configs[a, seed] = cfg
+            configs[a, seed] = study.run_config(scale, args.overrides, a, seed)
     experiments.kernel_params(next(iter(configs.values())))
     out = Path(args.out or f"runs/{args.scale}")
     if args.force and out.is_dir():

@@ -42,8 +42,7 @@ from anticipate.controllers import Controller
 from anticipate.controllers.base import (
     LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, ix,
 )
-from anticipate.rng import counter, uniform
-from anticipate.rng import NORMAL_TABLE
+from anticipate.rng import NORMAL_TABLE, counter, uniform
 from anticipate.sensing import (
     DARK, MODEL_CURVE, add_noise, curve_sensor, noise_normals, pair_means, table_sensor,
 )

@@ -243,6 +243,13 @@ def scenarios(scale: Scale) -> dict[str, str]:
     }
 
 
+def run_config(scale: Scale, overrides: list[str], arch: str, seed: int) -> config_mod.Config:
+    """The config of one evolution run of a reproduction: the scale's preset, the ``--set``
+    items, then the run's architecture and seed."""
+    return config_mod.load_config(scale.preset, overrides=[
+        *overrides, f"controller.arch={arch}", f"run.seed={seed}"])
+
+
 def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | None = None,
               overrides: list[str] = (), progress: bool = True) -> Path:
     """SPEC §2 end to end into ``out``; rerunning skips what is finished."""
@@ -280,8 +287,7 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
         for seed in range(1, n_runs + 1):
             d = out / "evolve" / a / f"seed{seed:02d}"
             say(f"evolve {a} seed {seed}")
-            cfg = config_mod.load_config(scale.preset, overrides=[
-                *overrides, f"controller.arch={a}", f"run.seed={seed}"])
+            cfg = run_config(scale, list(overrides), a, seed)
             if not (d / "champion.npz").exists():
                 evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
             champions[a].append(runs.load_champion(d, arch=a, config=cfg))
@@ -338,7 +344,8 @@ def plot_study(out: str | Path) -> list[Path]:
         raise runs.RunError(f"{out} holds no reproduction (no reproduce.json)")
     plan = json.loads((out / "reproduce.json").read_text())
     scale = Scale(**plan["scale"])
-    epoch_steps = config_mod.load_config(scale.preset, overrides=plan["overrides"]).world.epoch_steps
+    world = config_mod.load_config(scale.preset, overrides=plan["overrides"]).world
+    epoch_steps = world.epoch_steps
     fig = out / "figures"
     written: list[Path] = []
     captions: list[tuple[str, str]] = []
@@ -412,7 +419,7 @@ def plot_study(out: str | Path) -> list[Path]:
     if "autoteaching" in crashes and "aaa" in crashes:
         u, p_value = stats.mann_whitney(crashes["autoteaching"], crashes["aaa"])
     extra = []
-    start_steps = config_mod.load_config(scale.preset, overrides=plan["overrides"]).world.start_crash_steps
+    start_steps = world.start_crash_steps
     for a, t in long.items():
         crash = t["outcome"] == lifetime.CRASH
         late = crash & (t["step"] > start_steps)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from anticipate._math import sigmoid_reference
 from anticipate.controllers.base import (
     LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, active_lanes, lane_row, layout,
     sigmoid_layer,
@@ -170,11 +171,10 @@ def step(S):
 def predict_reference(genome: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Plain-numpy forward pass (motors, predicted inputs) for tests and analysis."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
-    h = sig(m["W1"] @ np.append(s, 1.0))
-    a = sig(m["W2"] @ np.append(h, 1.0))
-    z = sig(m["W3"] @ np.concatenate([h, a, [1.0]]))
-    p = sig(m["W5"] @ np.append(z, 1.0))
+    h = sigmoid_reference(m["W1"] @ np.append(s, 1.0))
+    a = sigmoid_reference(m["W2"] @ np.append(h, 1.0))
+    z = sigmoid_reference(m["W3"] @ np.concatenate([h, a, [1.0]]))
+    p = sigmoid_reference(m["W5"] @ np.append(z, 1.0))
     return a, p
 
 

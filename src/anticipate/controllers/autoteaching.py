@@ -2,7 +2,7 @@
 
 Two modules with the same inputs and no hidden layer: the *agent* drives the motors, the
 *teacher* (fixed during life) gives it targets.  Each step the agent acts with its output
-``o = sig(W_a x)`` and then moves toward the teacher's ``t = sig(W_t x)`` on the same input by
+``o = sigmoid_reference(W_a x)`` and then moves toward the teacher's ``t = sigmoid_reference(W_t x)`` on the same input by
 the delta rule ``dW_a = lr (t - o) o (1 - o) x^T``, with ``x = [s0..s3, 1]``.  The teacher is
 never confronted with the world: after the 10 epochs evolution sees, nothing keeps the
 agent's drift in check (paper §2.3).
@@ -22,6 +22,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from anticipate._math import sigmoid_reference
 from anticipate.controllers.base import (
     R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
@@ -72,8 +73,7 @@ def delta_rule_reference(genome: np.ndarray, s: np.ndarray, lr: float) -> np.nda
     g = np.array(genome, dtype=np.float64)
     m = CONTROLLER.matrices(g)
     x = np.append(s, 1.0)
-    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
-    o, t = sig(m["Wa"] @ x), sig(m["Wt"] @ x)
+    o, t = sigmoid_reference(m["Wa"] @ x), sigmoid_reference(m["Wt"] @ x)
     m["Wa"][...] += lr * np.outer((t - o) * o * (1 - o), x)
     return g
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from anticipate._math import sigmoid_reference
 from anticipate.controllers.base import (
     R_ERR, R_IN0, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
 )
@@ -50,8 +51,7 @@ def step(S):
 def act_reference(genome: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Plain-numpy forward pass, for tests."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    sig = lambda v: 1.0 / (1.0 + np.exp(-np.clip(v, -60.0, 60.0)))  # noqa: E731  (as _math)
-    return sig(m["W2"] @ np.append(sig(m["W1"] @ np.append(s, 1.0)), 1.0))
+    return sigmoid_reference(m["W2"] @ np.append(sigmoid_reference(m["W1"] @ np.append(s, 1.0)), 1.0))
 
 
 CONTROLLER = Controller(
