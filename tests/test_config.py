@@ -256,6 +256,8 @@ def test_wrong_type_is_rejected(toml, key, value, allowed):
          "an integer in [1, 100000]"),
         (["world.robot_radius=0.1"], "world.robot_radius", "0.1",
          "2 * (robot_radius + start_margin) < min(arena_width, arena_height)"),
+        (["world.arena_height=0.07"], "world.arena_height", "0.07",
+         "half the shorter arena side >= the IR range d_max = 0.0400472 m (sensors.curve_params[1])"),
         (["sensors.dark_factor=0"], "sensors.dark_factor", "0.0", "a finite number in (0, 1]"),
         (["sensors.noise_sigma=-0.01"], "sensors.noise_sigma", "-0.01", "a finite number >= 0"),
         (["run.seed=-1"], "run.seed", "-1", "an integer >= 0"),

@@ -150,3 +150,32 @@ def test_readings_and_pair_means_stay_in_unit_interval(x, y, th, inv_rho, _u, z)
     means = sensing.pair_means(*r)
     for m, (a, b) in zip(means, ((0, 1), (2, 3), (4, 5), (6, 7))):
         assert min(r[a], r[b]) <= m <= max(r[a], r[b])
+
+
+@given(st.floats(R, W - R), st.floats(R, H - R), st.floats(-math.pi, math.pi),
+       st.sampled_from([1.0, 2.0]))
+@settings(max_examples=300, deadline=None)
+def test_nearer_walls_only_equals_the_sum_over_all_four(x, y, th, inv_rho):
+    """curve_sensor evaluates one wall per axis; the sum over all 4 walls (what EvoRobot adds
+    up) gives the same bits, because the farther walls read exactly 0 in this arena."""
+    from anticipate.sensors import ir_curve
+
+    assert sensing.far_walls_out_of_range(W, H, P[1])
+    c, s = math.cos(th), math.sin(th)
+    for i in range(8):
+        dx = c * sensing.SENSOR_COS[i] - s * sensing.SENSOR_SIN[i]
+        dy = s * sensing.SENSOR_COS[i] + c * sensing.SENSOR_SIN[i]
+        px, py = x + R * dx, y + R * dy
+        far = [ir_curve((W - px) * inv_rho, dx, dy, P) if px <= W - px else ir_curve(px * inv_rho, -dx, -dy, P),
+               ir_curve((H - py) * inv_rho, dy, -dx, P) if py <= H - py else ir_curve(py * inv_rho, -dy, dx, P)]
+        assert far == [0.0, 0.0]
+        four = (ir_curve(px * inv_rho, -dx, -dy, P) + ir_curve((W - px) * inv_rho, dx, dy, P)
+                + ir_curve(py * inv_rho, -dy, dx, P) + ir_curve((H - py) * inv_rho, dy, -dx, P))
+        assert sensing.curve_sensor(i, x, y, c, s, inv_rho, W, H, R, P) == min(four, 1.0)
+
+
+def test_arena_too_small_for_nearer_wall_sensing_is_refused():
+    from anticipate.lifetime import KernelParams
+
+    with pytest.raises(ValueError, match="too small for the IR curve"):
+        KernelParams(arena_width=0.6, arena_height=0.07).arrays()

@@ -464,6 +464,10 @@ class KernelParams:
             raise ValueError(f"epoch_steps {self.epoch_steps} must be < {rng.MAX_STEPS}")
         # a tuple: the kernel reads the parameters as compile-time-shaped scalars
         curve = tuple(float(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
+        if self.sensor_model == "curve" and not sensing.far_walls_out_of_range(
+                self.arena_width, self.arena_height, curve[1]):
+            raise ValueError(f"arena {self.arena_width} m x {self.arena_height} m is too small for "
+                             f"the IR curve: half its shorter side must be >= d_max = {curve[1]} m")
         if self.sensor_model == "table":
             if self.table is None:
                 raise ValueError("sensor_model 'table' needs a loaded SampleTable")

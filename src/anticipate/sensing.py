@@ -41,16 +41,34 @@ _JIT = dict(inline="always", cache=True, error_model="numpy")
 
 @nb.njit(**_JIT)
 def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
-    """Reading of sensor i (before noise) with the parametric curve model."""
+    """Reading of sensor i (before noise) with the parametric curve model.
+
+    Of the two walls across each axis only the nearer one can be in range: the other is at
+    least half the arena side away, and ``far_walls_out_of_range`` (checked by the config and
+    by ``KernelParams``) makes that beyond the curve's ``d_max``, where its reading is exactly
+    0.  So each axis evaluates one curve, not two, and the sum is bit-identical to the sum
+    over all 4 walls (adding an exact 0 changes no bit).
+    """
     dx = c * SENSOR_COS[i] - s * SENSOR_SIN[i]
     dy = s * SENSOR_COS[i] + c * SENSOR_SIN[i]
     px = x + radius * dx
     py = y + radius * dy
-    v = (ir_curve(px * inv_rho, -dx, -dy, p)               # wall x = 0
-         + ir_curve((width - px) * inv_rho, dx, dy, p)     # wall x = W
-         + ir_curve(py * inv_rho, -dy, dx, p)              # wall y = 0
-         + ir_curve((height - py) * inv_rho, dy, -dx, p))  # wall y = H
-    return min(v, 1.0)
+    # wall x = 0 sees the axis (-dx, -dy), wall x = W sees (dx, dy)
+    near0 = px <= width - px
+    vx = ir_curve((px if near0 else width - px) * inv_rho,
+                  -dx if near0 else dx, -dy if near0 else dy, p)
+    # wall y = 0 sees (-dy, dx), wall y = H sees (dy, -dx)
+    near0 = py <= height - py
+    vy = ir_curve((py if near0 else height - py) * inv_rho,
+                  -dy if near0 else dy, dx if near0 else -dx, p)
+    return min(vx + vy, 1.0)
+
+
+def far_walls_out_of_range(width: float, height: float, d_max: float) -> bool:
+    """Whether the farther wall of each axis is beyond the curve's range from every sensor
+    (``curve_sensor`` relies on it): half the shorter arena side >= ``d_max``.  Dark walls
+    only look farther (distances are divided by a colour factor <= 1)."""
+    return 0.5 * min(width, height) >= d_max
 
 
 @nb.njit(cache=True, error_model="numpy")
