@@ -38,6 +38,9 @@ from anticipate import controllers, lifetime
 from anticipate.rng import life_keys
 
 EXP_CLAMP = 60.0
+#: how far the kernel's motor outputs may be from this float64 forward pass: float32
+#: rounding of sums of weights up to ~1e8 times inputs, and the float32 sigmoid (2e-6)
+MOTOR_TOLERANCE = {"float32": 1e-5, "float64": 1e-9}
 
 
 def stable_sigmoid(v: np.ndarray) -> np.ndarray:
@@ -68,10 +71,11 @@ def genomes_of(kind: str, n: int, n_genes: int, bound: float, seed: int) -> np.n
 
 
 def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 500,
-          lr: float = 1e6, segment: int = 1000, bound: float = 10.0, seed: int = 0) -> dict:
+          lr: float = 1e6, segment: int = 1000, bound: float = 10.0, seed: int = 0,
+          precision: str = "float32") -> dict:
     """Run the lives; return what was measured and a list of failed checks (``failures``)."""
     ctrl = controllers.get(arch)
-    params = lifetime.KernelParams(epoch_steps=epoch_steps, learning_rate=lr)
+    params = lifetime.KernelParams(epoch_steps=epoch_steps, learning_rate=lr, precision=precision)
     weights = genomes_of(kind, lives, ctrl.n_genes, bound, seed)
     schedule = (np.arange(epochs) // 10 % 2).astype(np.int8)  # dark 10, white 10, ...
     starts, noise = life_keys((seed, 1), lives), life_keys((seed, 2), lives)
@@ -122,7 +126,7 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
             out["targets"] += int((res.outcome == lifetime.TARGET).sum())
         weights = res.final_weights
         done = stop
-    if out["max_motor_mismatch"] > 1e-9:
+    if out["max_motor_mismatch"] > MOTOR_TOLERANCE[precision]:
         fail.append(f"numpy forward pass differs from the kernel by {out['max_motor_mismatch']:.3g}")
     if arch != "aaa":
         out["min_prediction"] = out["max_prediction"] = float("nan")

@@ -54,11 +54,11 @@ def test_aaa_update_is_minus_lr_times_the_gradient(seed):
         _set_inputs(S, k, xs[k])
         S[R_FIRST * LANES + k] = 1.0
         S[R_LR * LANES + k] = lr
-    aaa.forward(S)  # act on x: the prediction of s is kept in the scratch rows
+    aaa.forward(S, LANES)  # act on x: the prediction of s is kept in the scratch rows
     for k in range(3):
         _set_inputs(S, k, ss[k])
         S[R_FIRST * LANES + k] = 0.0
-    aaa.learn(S)
+    aaa.learn(S, LANES)
     h = 1e-6
     for k in range(3):
         moved = _genes(ctrl, S, k) - genomes[k]
@@ -84,7 +84,7 @@ def test_aaa_does_not_learn_on_an_epoch_first_step():
     _set_inputs(S, 0, [0.2, 0.9, 0.1, 0.4])
     S[R_FIRST * LANES] = 1.0
     S[R_LR * LANES] = 0.5
-    aaa.step(S)
+    aaa.step(S, LANES)
     assert np.array_equal(_genes(ctrl, S, 0), g)
 
 
@@ -96,10 +96,10 @@ def test_aaa_step_acts_with_the_updated_weights():
     _set_inputs(S, 0, [0.3, 0.1, 0.7, 0.0])
     S[R_FIRST * LANES] = 1.0
     S[R_LR * LANES] = 0.3
-    aaa.step(S)
+    aaa.step(S, LANES)
     _set_inputs(S, 0, [0.6, 0.2, 0.1, 0.5])
     S[R_FIRST * LANES] = 0.0
-    aaa.step(S)
+    aaa.step(S, LANES)
     a, _ = aaa.predict_reference(_genes(ctrl, S, 0), np.array([0.6, 0.2, 0.1, 0.5]))
     assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(a, abs=1e-12)
 
@@ -115,7 +115,7 @@ def test_autoteaching_update_is_the_delta_rule(seed):
     S = _buffer(ctrl, [g])
     _set_inputs(S, 0, s)
     S[R_LR * LANES] = 0.2
-    autoteaching.step(S)
+    autoteaching.step(S, LANES)
     m = ctrl.matrices(g)
     o = 1 / (1 + np.exp(-(m["Wa"] @ np.append(s, 1.0))))
     assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(o, abs=1e-12)
@@ -152,7 +152,7 @@ def test_reactive_is_the_plain_forward_pass_and_never_learns():
     S = _buffer(ctrl, [g])
     _set_inputs(S, 0, s)
     S[R_LR * LANES] = 1.0
-    reactive.step(S)
+    reactive.step(S, LANES)
     assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(reactive.act_reference(g, s), abs=1e-12)
     assert np.array_equal(_genes(ctrl, S, 0), g)
 

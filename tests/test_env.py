@@ -115,14 +115,15 @@ def test_target_reward_is_the_papers_fitness():
 
 
 def test_reset_options():
-    """``start`` sets pose and target exactly; ``wall_colour`` holds for that episode only;
-    white walls read at least as high as dark ones from the same pose."""
+    """``start`` sets pose and target exactly (in the kernel's float32); ``wall_colour`` holds
+    for that episode only; white walls read at least as high as dark ones from the same pose."""
     env = KheperaArenaEnv(noise_sigma=0.0)
     start = (0.05, 0.04, 2.5, 0.4, 0.1)
     _, dark = env.reset(options={"start": start})
     _, white = env.reset(options={"start": start, "wall_colour": "white"})
-    np.testing.assert_array_equal(white["pose"], start[:3])
-    np.testing.assert_array_equal(white["target"], start[3:])
+    exact = np.array(start, dtype=np.float32).astype(np.float64)
+    np.testing.assert_array_equal(white["pose"], exact[:3])
+    np.testing.assert_array_equal(white["target"], exact[3:])
     assert (dark["wall_colour"], white["wall_colour"]) == ("dark", "white")
     assert np.all(white["sensors"] >= dark["sensors"])
     assert white["sensors"].sum() > dark["sensors"].sum() > 0
@@ -234,8 +235,9 @@ def _max_deviation(trace, poses):
 
 def test_reactive_champion_retraces_the_kernel_over_a_whole_epoch():
     """Noise off, the kernel's start: a reactive genome that lives the whole 500-step epoch
-    (timeout) follows the kernel's trace within 1e-6 m at every step, the sensor readings
-    agree, and the episode ends as the kernel's epoch did."""
+    (timeout) follows the kernel's trace exactly (every bit of pose and readings: the same
+    functions, compiled the same way, in the same float32), and the episode ends as the
+    kernel's epoch did."""
     ctrl, genomes, keys, params, lives, traces = _kernel_lives("reactive", 0.0, "dark")
     full = [i for i in range(N_LIVES) if lives.step[i, 0] == params.epoch_steps]
     assert full, "no reactive life lasted a whole epoch"
@@ -247,14 +249,14 @@ def test_reactive_champion_retraces_the_kernel_over_a_whole_epoch():
     assert len(poses) == params.epoch_steps and outcome == "timeout" and ret == 0.0
     dev = _max_deviation(tr, poses)
     print(f"reactive life {i}: max deviation {dev:.3g} m over {len(poses)} steps")
-    assert dev <= 1e-6
-    np.testing.assert_allclose(poses[:, 2], tr[:, TH], atol=1e-6)
-    np.testing.assert_allclose(readings, tr[:, R0:R0 + 8], atol=1e-9)
+    assert dev == 0.0
+    np.testing.assert_array_equal(poses[:, 2], tr[:, TH])
+    np.testing.assert_array_equal(readings, tr[:, R0:R0 + 8])
 
 
 def test_aaa_champion_learning_retraces_the_kernel_for_100_steps():
     """Noise off, learning on (lr 0.1), white walls: an AAA genome that lives >= 100 steps
-    follows the kernel's trace within 1e-6 m over its first 100 steps."""
+    follows the kernel's trace exactly over its first 100 steps."""
     ctrl, genomes, keys, params, lives, traces = _kernel_lives("aaa", 0.1, "white")
     long = [i for i in range(N_LIVES) if lives.step[i, 0] >= 100]
     assert long, "no AAA life lasted 100 steps"
@@ -264,13 +266,13 @@ def test_aaa_champion_learning_retraces_the_kernel_for_100_steps():
     assert len(poses) == 100
     dev = _max_deviation(tr, poses)
     print(f"aaa life {i}: max deviation {dev:.3g} m over 100 steps")
-    assert dev <= 1e-6
+    assert dev == 0.0
 
 
 def test_aaa_learning_carries_over_epochs_as_in_the_kernel():
     """A life of 3 epochs, learning on: the agent keeps its learned weights from episode to
     episode as the kernel does from epoch to epoch, so every epoch retraces the kernel
-    (1e-6 m at every step), with the kernel's outcome, step and fitness."""
+    (exactly, at every step), with the kernel's outcome, step and fitness."""
     ctrl, genomes, keys, params, lives, traces = _kernel_lives("aaa", 0.1, "dark", n_epochs=3,
                                                                seed=7)
     i = max(range(N_LIVES), key=lambda j: int(lives.step[j].sum()))
@@ -280,7 +282,7 @@ def test_aaa_learning_carries_over_epochs_as_in_the_kernel():
         assert len(poses) == lives.step[i, e]
         assert outcome == names[lives.outcome[i, e]]
         assert ret == lives.fitness[i, e]
-        assert _max_deviation(traces[i, e], poses) <= 1e-6
+        assert _max_deviation(traces[i, e], poses) == 0.0
 
 
 SAMPLE = Path(os.environ.get("ANTICIPATE_SAMPLE_FILE",
@@ -322,14 +324,18 @@ def test_table_sensor_model_retraces_the_kernel():
 
 
 def test_controller_agent_matches_the_reference_forward_pass():
-    """Frozen weights: the agent's action is 2 o - 1 for the numpy reference's motors o."""
+    """Frozen weights: the agent's action is 2 o - 1 for the numpy reference's motors o
+    (to 1e-12 in float64, to float32 rounding in the default float32)."""
     from anticipate.controllers import reactive
 
     g = np.random.default_rng(0).uniform(-1, 1, reactive.CONTROLLER.n_genes)
-    agent = ControllerAgent("reactive", g)
     s = np.array([0.1, 0.7, 0.3, 0.0])
-    np.testing.assert_allclose(agent.act(s, first=True), 2 * reactive.act_reference(g, s) - 1,
-                               atol=1e-12)
+    ref = 2 * reactive.act_reference(g, s) - 1
+    np.testing.assert_allclose(ControllerAgent("reactive", g, precision="float64").act(s, first=True),
+                               ref, atol=1e-12)
+    single = ControllerAgent("reactive", g).act(s, first=True)
+    assert single.dtype == np.float32
+    np.testing.assert_allclose(single, ref, atol=2e-6)
     with pytest.raises(ValueError, match="37 genes"):
         ControllerAgent("reactive", g[:-1])
 

@@ -136,7 +136,10 @@ def _longrun(champion: Path, out: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def longrun_ref(champion, tmp_path_factory) -> tuple[Path, float]:
     ref = tmp_path_factory.mktemp("longrun") / "ref"
-    return ref, _timed(_longrun(champion, ref))
+    _timed(_longrun(champion, ref))
+    # timed a second time, warm (kernel loaded): the kill moments then fall inside the work
+    # of the subprocess, which also has to start Python and load the kernel
+    return ref, _timed(_longrun(champion, ref.with_name("ref2")))
 
 
 def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref, tmp_path):

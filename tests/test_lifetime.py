@@ -60,9 +60,17 @@ def test_fitness_is_500_minus_the_step_on_target_else_zero():
     assert np.all(res.life_fitness <= 500 * 4)
 
 
+def _head(lives, n):
+    """The first n lives of a result."""
+    return lifetime.Lives(*(getattr(lives, f)[:n] for f in ("outcome", "step", "fitness", "error",
+                                                            "weight_norm", "final_weights")),
+                          lives.traces, lives.robot_steps)
+
+
 def test_same_results_for_any_batch_size_chunking_and_threads():
     """A life's outcomes and final weights are bit-identical whether it runs alone, in a batch
-    of 1000, with other chunkings, or with 1 or 2 threads."""
+    of 1000, with other chunkings, with 1 or 2 threads, in the all-lanes kernel (compile-time
+    lane count) or the active-lanes one."""
     n = 1000
     g = np.random.default_rng(2).uniform(-3, 3, (n, AAA.n_genes))
     colours = np.array([DARK, WHITE, DARK], np.int8)
@@ -70,7 +78,10 @@ def test_same_results_for_any_batch_size_chunking_and_threads():
     p = KernelParams(learning_rate=0.1)
     big = run_lives(AAA, g, colours, sk, nk, p, threads=2)
     one_thread = run_lives(AAA, g, colours, sk, nk, p, threads=1, unit=97)
-    for a, b in ((big, one_thread),):
+    lanes = run_lives(AAA, g[:200], colours, sk[:200], nk[:200], p, unit=23, full=False)
+    assert lanes.outcome.shape == (200, 3)
+    for a, b in ((big, one_thread), (lanes, big)):
+        b = b if a is not lanes else _head(b, 200)
         assert np.array_equal(a.outcome, b.outcome) and np.array_equal(a.step, b.step)
         assert np.array_equal(a.final_weights, b.final_weights)
         assert np.array_equal(a.error, b.error) and np.array_equal(a.weight_norm, b.weight_norm)
@@ -88,7 +99,7 @@ def test_learning_carries_over_epochs_and_stops_when_off():
     assert not np.array_equal(on.final_weights, g)
     assert on.weight_norm[:, -1] == pytest.approx(np.linalg.norm(on.final_weights, axis=1), rel=1e-12)
     _, _, off = _lives(AAA, 20, seed=3, epochs=5, params=KernelParams(learning_rate=0.0))
-    assert np.array_equal(off.final_weights, g)
+    assert np.array_equal(off.final_weights, g.astype(np.float32))  # the genome as the float32 kernel holds it
     assert off.weight_norm == pytest.approx(np.repeat(np.linalg.norm(g, axis=1)[:, None], 5, axis=1))
 
 
@@ -153,3 +164,25 @@ def test_a_life_run_in_segments_equals_the_life_run_at_once():
     assert np.array_equal(np.hstack([a.outcome, b.outcome]), whole.outcome)
     assert np.array_equal(np.hstack([a.step, b.step]), whole.step)
     assert np.array_equal(b.final_weights, whole.final_weights)
+
+
+def test_float64_precision_follows_the_float32_kernel():
+    """``run.precision = "float64"``: the same lives computed in float64 start from the same
+    poses and stay within rounding of the float32 ones over their first steps (the same
+    physics and controller, only the floating-point type differs)."""
+    n = 8
+    g = np.random.default_rng(4).uniform(-3, 3, (n, REACTIVE.n_genes))
+    sk = life_keys(5, n)
+    trace = [(i, 0) for i in range(n)]
+    single = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk, KernelParams(noise_sigma=0.0),
+                       trace=trace)
+    double = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk,
+                       KernelParams(noise_sigma=0.0, precision="float64"), trace=trace)
+    xy = slice(lifetime.TR_X, lifetime.TR_X + 2)
+    steps = 20
+    a, b = single.traces[:, :steps, xy], double.traces[:, :steps, xy]
+    ok = np.isfinite(a) & np.isfinite(b)
+    assert ok.sum() > n * 4 and not np.array_equal(a[ok], b[ok])
+    assert np.max(np.abs(a[ok] - b[ok])) < 1e-4  # m, over 20 steps
+    with pytest.raises(ValueError, match="precision 'float16'"):
+        KernelParams(precision="float16").arrays()

@@ -33,7 +33,7 @@ def test_huge_learning_rate_stays_finite_and_bounded(arch, kind):
     assert r["failures"] == []
     assert np.isfinite(r["max_abs_weight"]) and r["max_abs_weight"] < 1e8
     assert 0.0 <= r["min_motor"] <= r["max_motor"] <= 1.0
-    assert r["max_motor_mismatch"] < 1e-9
+    assert r["max_motor_mismatch"] < numerics_check.MOTOR_TOLERANCE["float32"]
     if arch == "aaa":
         assert 0.0 <= r["min_prediction"] <= r["max_prediction"] <= 1.0
         assert r["max_error"] <= 2.0  # 4 predictions, 1/2 (s - p)^2 each
@@ -50,15 +50,15 @@ def test_many_short_epochs_at_the_bounds():
 
 
 def test_runaway_weights_stop_growing():
-    """Huge steps drive every unit into saturation, where the clamped sigmoid is exactly 1 or
-    1/(1 + e^60) ~ 8.8e-27 and its derivative y (1 - y) is 0 or ~8.8e-27: learning stalls, so
-    the largest weight after 1,000 epochs is (nearly) that after 100."""
+    """Huge steps drive every unit into saturation, where the clamped float32 sigmoid is
+    exactly 1 or 1/(1 + e^30) ~ 9.4e-14 and its derivative y (1 - y) is 0 or ~9.4e-14: learning
+    stalls, so the largest weight after 1,000 epochs is (nearly) that after 100."""
     early = numerics_check.check("aaa", "bounds", epochs=100, lives=4, segment=100, seed=3)
     late = numerics_check.check("aaa", "bounds", epochs=1000, lives=4, segment=100, seed=3)
     assert early["failures"] == late["failures"] == []
     assert late["max_abs_weight"] < 2.0 * early["max_abs_weight"]
-    floor = 1.0 / (1.0 + np.exp(_math.EXP_CLAMP))
-    assert late["min_motor"] >= floor * (1 - 1e-9)
+    floor = 1.0 / (1.0 + np.exp(_math.EXP_CLAMP_SINGLE))
+    assert late["min_motor"] >= floor * (1 - 1e-4)
 
 
 def test_sigmoid_is_bounded_and_finite_for_every_input():

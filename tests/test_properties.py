@@ -113,7 +113,8 @@ def test_kernel_traces_keep_the_world_invariants(case):
             assert np.all((a >= 0.0) & (a <= 1.0))
         lo, hi = np.minimum(r[:, 0::2], r[:, 1::2]), np.maximum(r[:, 0::2], r[:, 1::2])
         assert np.all((lo <= s) & (s <= hi))
-        assert np.array_equal(s, 0.5 * (r[:, 0::2] + r[:, 1::2]))
+        r32 = r.astype(np.float32)  # the kernel computes in float32 (run.precision)
+        assert np.array_equal(s, (np.float32(0.5) * (r32[:, 0::2] + r32[:, 1::2])).astype(np.float64))
 
 
 @given(_lives_strategy(), st.sampled_from([50, 500]))

@@ -50,10 +50,11 @@ def test_interrupted_long_life_resumes_to_the_same_bits(champion, tmp_path):
 
 
 def test_frozen_control_keeps_the_genome(champion, tmp_path):
-    """With learning frozen the weights stay the genome's for the whole life."""
+    """With learning frozen the weights stay the genome's for the whole life (the genome as
+    the float32 kernel holds it)."""
     c = runs.load_champion(champion)
     t = study.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False, progress=False)
-    assert np.array_equal(t["final_weights"][0], c.genome)
+    assert np.array_equal(t["final_weights"][0], c.genome.astype(np.float32).astype(np.float64))
 
 
 def test_trajectories_share_their_start_points(champion, tmp_path):

@@ -482,6 +482,11 @@ class RunConfig(_Section):
     )
     threads: int = _setting(0, "worker threads; 0 = all cores (results do not depend on it)", "1",
                             ge=0)
+    precision: str = _setting(
+        "float32", "floating-point type of the lifetime kernel; float64 is ~2x slower, for "
+        "checking that a result does not hinge on rounding (assumption)",
+        choices=("float32", "float64"),
+    )
 
 
 #: Section name -> dataclass, in TOML order.

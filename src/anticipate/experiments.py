@@ -77,6 +77,7 @@ def kernel_params(cfg: config_mod.Config, learning: bool | None = None) -> Kerne
         noise_sigma=s.noise_sigma, dark_factor=s.dark_factor,
         learning_rate=c.learning_rate if learn else 0.0,
         sensor_model=s.model, curve_params=tuple(s.curve_params), table=table,
+        precision=cfg.run.precision,
     )
 
 

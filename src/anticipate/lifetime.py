@@ -9,14 +9,21 @@ final weights (learning carries over from epoch to epoch of a life: a life is ma
 Step order (SPEC §1): sense s_t -> the controller learns from its previous step (AAA: not on
 an epoch's first step) and acts -> move -> crash test, then target test.
 
-How it is fast: lives are cut into *units* (one per parallel task); a unit runs ``lanes``
-robots side by side in struct-of-arrays form, robot index innermost, so the whole step of
-all lanes is one SIMD loop (no libm calls inside, see :mod:`anticipate._math`).  When a lane's
-life ends it takes the unit's next life, so short lives (early crashes) waste no lanes.
+How it is fast: lives are cut into *units* (one per parallel task); a unit runs ``LANES``
+robots side by side in struct-of-arrays form, robot index innermost, so every operation of a
+step is one short SIMD loop over the lanes (no libm calls inside, see :mod:`anticipate._math`).
+The loops compute in float32 by default (``KernelParams.precision``, config ``run.precision``):
+8 lanes a 256-bit instruction and a lane buffer that fits the L1 cache.  When a unit holds
+enough lives, every loop runs over all LANES lanes, a trip count known at compile time, so it
+is straight SIMD code without remainder loops or run-time overlap checks (2x faster than a
+run-time count, measured); a unit of a few lives (the long lives of 11 champions) uses a second
+kernel whose loops stop at the active lanes.  When a lane's life ends it takes the unit's next
+life, so short lives (early crashes) waste no lanes.
 
 Why it is deterministic: every random number is a hash of (life key, epoch, step, stream)
 (:mod:`anticipate.rng`), and a life's arithmetic does not depend on its lane, unit or thread.
-The same inputs give bit-identical outputs for any batch size, chunking or thread count.
+The same inputs give bit-identical outputs for any batch size, chunking, thread count or lane
+mode.
 
 The kernel is compiled once per controller (the controller's step function is bound in as a
 global) and cached on disk; the first compilation is announced on stderr.
@@ -42,7 +49,8 @@ from anticipate.controllers import Controller
 from anticipate.controllers.base import (
     LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, ix,
 )
-from anticipate.rng import NORMAL_TABLE, counter, uniform
+from anticipate._math import PRECISIONS, like
+from anticipate.rng import NORMAL_TABLE, NORMAL_TABLES, counter, uniform
 from anticipate.sensing import (
     DARK, MODEL_CURVE, add_noise, curve_sensor, noise_normals, pair_means, table_sensor,
 )
@@ -72,6 +80,9 @@ TR_STEP, TR_X, TR_Y, TR_TH, TR_TX, TR_TY, TR_R0 = (_TR[n] for n in ("step", "x",
 TR_IN0, TR_OUT0, TR_ERR, TR_WN, TR_EV = (_TR[n] for n in ("in0", "out0", "error", "weight_norm", "event"))
 
 MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
+#: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``):
+#: at half the lanes busy it is still about as fast as the active-lanes one
+FULL_MIN_LIVES = LANES // 2
 
 # rows of the lane buffer that belong to the kernel (controllers.base: genes start at W0)
 R_IN1, R_IN2, R_IN3 = R_IN0 + 1, R_IN0 + 2, R_IN0 + 3
@@ -107,6 +118,7 @@ def _start_epoch(S, k, life, epoch, epoch0, start_keys, colours, fp):
     S[ix(R_X, k)] = x
     S[ix(R_Y, k)] = y
     S[ix(R_TH, k)] = th
+    th = np.float64(S[ix(R_TH, k)])  # of the heading as stored (rounded to the kernel's type)
     S[ix(R_C, k)] = math.cos(th)
     S[ix(R_S, k)] = math.sin(th)
     S[ix(R_TX, k)] = gx
@@ -120,15 +132,16 @@ def _start_epoch(S, k, life, epoch, epoch0, start_keys, colours, fp):
 def _weight_norm(S, k, n_genes):
     acc = 0.0
     for g in range(n_genes):
-        v = S[ix(W0 + g, k)]
+        v = np.float64(S[ix(W0 + g, k)])
         acc += v * v
     return math.sqrt(acc)
 
 
 def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
     """Sensors, noise and pair means of every robot: a SIMD loop."""
-    for k in range(active_lanes(S)):
-        t = S[ix(R_T, k)] + 1.0
+    n = LANES if FULL else active_lanes(S)  # noqa: F821  (see _simd_step)
+    for k in range(n):
+        t = S[ix(R_T, k)] + like(S, 1.0)
         x = S[ix(R_X, k)]
         y = S[ix(R_Y, k)]
         c = S[ix(R_C, k)]
@@ -175,14 +188,15 @@ def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
         S[ix(R_IN1, k)] = s1
         S[ix(R_IN2, k)] = s2
         S[ix(R_IN3, k)] = s3
-        S[ix(R_FIRST, k)] = 1.0 if t == 1.0 else 0.0
+        S[ix(R_FIRST, k)] = like(S, 1.0) if t == like(S, 1.0) else like(S, 0.0)
         S[ix(R_T, k)] = t
 
 
 def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
     """Move every robot by its motor outputs, then the crash and target tests: a SIMD loop."""
+    n = LANES if FULL else active_lanes(S)  # noqa: F821  (see _simd_step)
     n_events = 0
-    for k in range(active_lanes(S)):
+    for k in range(n):
         vl, vr = wheel_speeds(S[ix(R_OUT0, k)], S[ix(R_OUT1, k)], vmax)
         x, y, th, c, s = move(S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_C, k)],
                               S[ix(R_S, k)], vl, vr, dt, base)
@@ -203,9 +217,12 @@ def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
 
 
 def _simd_step(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax, tradius, sigma, p):
+    # the lanes to compute: the constant LANES in the full-batch kernel (a compile-time trip
+    # count: every loop is straight SIMD code), the active lanes in the small-batch one
+    n = LANES if FULL else active_lanes(S)  # noqa: F821
     """One time step of all LANES robots of a lane buffer (SPEC §1 step order)."""
     SENSE(S, nkey, epoch0, width, height, radius, sigma, p)  # noqa: F821
-    STEP(S)  # noqa: F821  the controller: learn and act
+    STEP(S, n)  # noqa: F821  the controller: learn and act
     return ACT(S, n_steps, width, height, radius, base, dt, vmax, tradius)  # noqa: F821
 
 
@@ -217,12 +234,13 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
     n_epochs = colours.shape[1]
     n_steps = ip[I_STEPS]
     epoch0 = ip[I_EPOCH0]
-    width, height, radius = fp[F_WIDTH], fp[F_HEIGHT], fp[F_RADIUS]
-    base, dt, vmax, tradius = fp[F_BASE], fp[F_DT], fp[F_VMAX], fp[F_TRADIUS]
-    sigma = fp[F_SIGMA]
+    # the SIMD loops compute in REAL (float32 or float64, bound per kernel)
+    width, height, radius = REAL(fp[F_WIDTH]), REAL(fp[F_HEIGHT]), REAL(fp[F_RADIUS])  # noqa: F821
+    base, dt, vmax = REAL(fp[F_BASE]), REAL(fp[F_DT]), REAL(fp[F_VMAX])  # noqa: F821
+    tradius, sigma, steps_r = REAL(fp[F_TRADIUS]), REAL(fp[F_SIGMA]), REAL(n_steps)  # noqa: F821
     tfirst, tstep = fp[F_TABLE_FIRST], fp[F_TABLE_STEP]
     n_rows = W0 + n_genes + n_state
-    S = np.zeros(n_rows * LANES)
+    S = np.zeros(n_rows * LANES, dtype=REAL)  # noqa: F821
     nkey = np.zeros(LANES, dtype=np.uint64)
     life = np.full(LANES, -1, dtype=np.int64)
     slot = np.full(LANES, -1, dtype=np.int64)
@@ -252,7 +270,7 @@ def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
                     S[ix(R_RAW + i, k)] = table_sensor(
                         i, S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_IRHO, k)],
                         width, height, radius, table_values, tfirst, tstep)
-        n_events = SIMD_STEP(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax,  # noqa: F821
+        n_events = SIMD_STEP(S, nkey, epoch0, steps_r, width, height, radius, base, dt, vmax,  # noqa: F821
                              tradius, sigma, p)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(LANES):
@@ -352,25 +370,33 @@ def _bind(fn, name: str, extra: dict) -> types.FunctionType:
     return f
 
 
-def compiled_kernel(controller: Controller, model: int = MODEL_CURVE):
-    """The kernel for ``controller`` and a sensor model, compiled (or loaded from the on-disk
-    cache) once per process."""
-    key = (controller.name, model)
+def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision: str = "float32",
+                    full: bool = True):
+    """The kernel for ``controller``, a sensor model, a precision ("float32" or "float64") and
+    a lane mode, compiled (or loaded from the on-disk cache) once per process.
+
+    ``full``: every SIMD loop runs over all LANES lanes, a compile-time trip count (measured:
+    ~2x faster than a run-time count, which costs remainder loops and run-time overlap checks
+    between rows); else over the unit's active lanes (a batch of a few lives, as the long
+    lives of 11 champions, then costs a few lanes, not LANES).  Both compute the same bits."""
+    key = (controller.name, model, precision, full)
     if key in _COMPILED:
         return _COMPILED[key]
-    tag = f"{controller.name}_m{model}_{_source_tag(controller)}"
+    real = PRECISIONS[precision]
+    tag = f"{controller.name}_m{model}_{precision}_{'full' if full else 'part'}_{_source_tag(controller)}"
     # "contract" only: a*b + c may become one FMA (10-20 % faster here, measured in pairs);
     # no reassociation, so a lane computes the same bits in SIMD and in scalar code (the
     # batch-size and thread-count determinism tests hold)
     jit = dict(cache=True, error_model="numpy", fastmath={"contract"})
     start_epoch = nb.njit(**jit)(_bind(_start_epoch, f"_start_epoch_{tag}", {}))
     weight_norm = nb.njit(**jit)(_bind(_weight_norm, f"_weight_norm_{tag}", {}))
-    sense = nb.njit(**jit)(_bind(_sense, f"_sense_{tag}", {"MODEL": model}))
-    act = nb.njit(**jit)(_bind(_act, f"_act_{tag}", {}))
+    sense = nb.njit(**jit)(_bind(_sense, f"_sense_{tag}", {
+        "MODEL": model, "NORMAL_TABLE": NORMAL_TABLES[precision], "FULL": full}))
+    act = nb.njit(**jit)(_bind(_act, f"_act_{tag}", {"FULL": full}))
     simd_step = nb.njit(**jit)(_bind(_simd_step, f"_simd_step_{tag}", {
-        "STEP": controller.step, "SENSE": sense, "ACT": act}))
+        "STEP": controller.step, "SENSE": sense, "ACT": act, "FULL": full}))
     run_unit = nb.njit(**jit)(_bind(_run_unit, f"_run_unit_{tag}", {
-        "SIMD_STEP": simd_step, "MODEL": model,
+        "SIMD_STEP": simd_step, "MODEL": model, "REAL": real,
         "_start_epoch": start_epoch, "_weight_norm": weight_norm}))
     kernel = nb.njit(parallel=True, **jit)(_bind(_kernel, f"_kernel_{tag}", {"RUN_UNIT": run_unit}))
     _COMPILED[key] = kernel
@@ -380,7 +406,7 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE):
 _IN_CHILD = False  # True in the child process that compiles a kernel
 
 
-def _compile_in_child(controller: Controller, model: int) -> None:
+def _compile_in_child(controller: Controller, model: int, precision: str, full: bool) -> None:
     """Compile a registered controller's kernel in a child process, which writes the on-disk
     cache; this process then loads it from there.
 
@@ -394,15 +420,16 @@ def _compile_in_child(controller: Controller, model: int) -> None:
     if _IN_CHILD or registry.REGISTRY.get(controller.name) is not controller:
         return
     code = ("import sys; from anticipate import lifetime; "
-            f"lifetime._warm({controller.name!r}, {model})")
+            f"lifetime._warm({controller.name!r}, {model}, {precision!r}, {full!r})")
     try:
         subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=1800)
     except (OSError, subprocess.SubprocessError):
         pass
 
 
-def _warm(name: str, model: int) -> None:
-    """Compile (and cache) the kernel of ``name`` for a sensor model: a 2-step life."""
+def _warm(name: str, model: int, precision: str = "float32", full: bool = True) -> None:
+    """Compile (and cache) the kernel of ``name`` for a sensor model, a precision and a lane
+    mode: a 2-step life."""
     global _IN_CHILD
     from anticipate import controllers as registry
 
@@ -414,10 +441,10 @@ def _warm(name: str, model: int) -> None:
                                     first_distance=0.005, distance_step=0.002,
                                     values=np.zeros((20, 180, 8)), path="<warm-up>")
     params = KernelParams(epoch_steps=2, sensor_model="table" if table is not None else "curve",
-                          table=table)
+                          table=table, precision=precision)
     keys = np.arange(2, dtype=np.uint64)
     run_lives(ctrl, np.zeros((2, ctrl.n_genes)), np.zeros((1, 1), np.int8), keys, keys, params,
-              announce=False)
+              announce=False, full=full)
 
 
 def _is_cached(kernel) -> bool:
@@ -450,6 +477,7 @@ class KernelParams:
     sensor_model: str = "curve"    # "curve" or "table"
     curve_params: tuple[float, ...] = ()  # empty: sensors.CURVE_PARAMS
     table: sensors.SampleTable | None = field(default=None, compare=False)
+    precision: str = "float32"     # floating-point type of the kernel's SIMD loops
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, tuple[float, ...], np.ndarray]:
         fp = np.zeros(N_FPARAMS)
@@ -462,12 +490,15 @@ class KernelParams:
         ip[I_MODEL] = sensing.MODELS[self.sensor_model]
         if self.epoch_steps >= rng.MAX_STEPS:
             raise ValueError(f"epoch_steps {self.epoch_steps} must be < {rng.MAX_STEPS}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision {self.precision!r} must be one of {sorted(PRECISIONS)}")
+        real = PRECISIONS[self.precision]
         # a tuple: the kernel reads the parameters as compile-time-shaped scalars
-        curve = tuple(float(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
+        curve = tuple(real(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
         if self.sensor_model == "curve" and not sensing.far_walls_out_of_range(
                 self.arena_width, self.arena_height, curve[1]):
             raise ValueError(f"arena {self.arena_width} m x {self.arena_height} m is too small for "
-                             f"the IR curve: half its shorter side must be >= d_max = {curve[1]} m")
+                             f"the IR curve: half its shorter side must be >= d_max = {float(curve[1])} m")
         if self.sensor_model == "table":
             if self.table is None:
                 raise ValueError("sensor_model 'table' needs a loaded SampleTable")
@@ -487,7 +518,7 @@ class Lives:
     fitness: np.ndarray      # int32: epoch_steps - step on reaching the target, else 0
     error: np.ndarray        # float64: mean learning error over the epoch's steps
     weight_norm: np.ndarray  # float64: ||w|| at the end of the epoch
-    final_weights: np.ndarray  # float64 [life, gene]
+    final_weights: np.ndarray  # float64 [life, gene] (values of the kernel's precision)
     traces: np.ndarray       # float64 [trace, step, TRACE_FIELDS]; rows past the end are NaN
     robot_steps: int         # steps simulated in all (for throughput figures)
 
@@ -513,6 +544,7 @@ def run_lives(
     unit: int = 0,
     announce: bool = True,
     epoch0: int = 0,
+    full: bool | None = None,
 ) -> Lives:
     """Live ``len(genomes)`` lives of ``colours.shape[1]`` epochs each.
 
@@ -520,7 +552,12 @@ def run_lives(
     (a broadcast view is fine); ``start_keys[l]`` and ``noise_keys[l]`` are the uint64 keys of
     life l's start draws and sensor noise (equal start keys = the same starts).  ``trace``
     lists (life, epoch) pairs whose every step is recorded.  ``threads`` 0 means all cores;
-    ``unit`` (lives per parallel task, 0 = automatic) changes speed only, never results.
+    ``unit`` (lives per parallel task, 0 = automatic) changes speed only, never results; so
+    does ``full`` (None = automatic: the all-lanes kernel when a unit holds at least
+    ``FULL_MIN_LIVES`` lives, see :func:`compiled_kernel`).
+    Genomes enter the kernel rounded to its precision (float32 unless ``params.precision`` is
+    "float64"); ``final_weights`` hold the kernel's values, so a segment continued from them
+    is the same life.
     ``epoch0``: the absolute index of the first epoch, for a life run in segments (start
     draws and noise are keyed by the absolute epoch, so segments of a life run one after the
     other, each from the previous one's final weights, equal the life run in one go).
@@ -551,14 +588,16 @@ def run_lives(
     threads = threads or default_threads()
     if unit <= 0:  # enough tasks to balance the threads, each filling its lanes
         unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
-    kernel = compiled_kernel(controller, int(ip[I_MODEL]))
+    if full is None:
+        full = min(unit, n) >= FULL_MIN_LIVES
+    kernel = compiled_kernel(controller, int(ip[I_MODEL]), params.precision, full)
     fresh = not kernel.signatures and not _is_cached(kernel)
     t0 = time.perf_counter()
     if fresh:
         if announce:
             print(f"anticipate: compiling the {controller.name} kernel (first run only, "
                   "cached on disk afterwards)...", file=sys.stderr, flush=True)
-        _compile_in_child(controller, int(ip[I_MODEL]))
+        _compile_in_child(controller, int(ip[I_MODEL]), params.precision, full)
     old_threads = nb.get_num_threads()
     nb.set_num_threads(min(threads, default_threads()))
     try:
@@ -579,10 +618,11 @@ def start_state(controller: Controller, params: KernelParams, start_key: int, ep
     """The start pose and target ``(x, y, th, target_x, target_y)`` the kernel draws for
     ``epoch`` of a life with ``start_key``: the same compiled draw, for the Gymnasium
     environment and for tests."""
-    kernel = compiled_kernel(controller, sensing.MODELS[params.sensor_model])
+    kernel = compiled_kernel(controller, sensing.MODELS[params.sensor_model], params.precision,
+                             full=False)
     start_epoch = kernel.py_func.__globals__["RUN_UNIT"].py_func.__globals__["_start_epoch"]
     fp, _, _, _ = params.arrays()
-    S = np.zeros(W0 * LANES)
+    S = np.zeros(W0 * LANES, dtype=PRECISIONS[params.precision])
     colours = np.full((1, epoch + 1), colour, dtype=np.int8)
     start_epoch(S, 0, 0, epoch, 0, np.array([start_key], dtype=np.uint64), colours, fp)
     return tuple(float(S[ix(r, 0)]) for r in (R_X, R_Y, R_TH, R_TX, R_TY))

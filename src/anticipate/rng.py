@@ -20,6 +20,8 @@ from statistics import NormalDist
 import numba as nb
 import numpy as np
 
+from anticipate._math import like
+
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -57,6 +59,9 @@ def _normal_table(n: int = NORMAL_CELLS) -> np.ndarray:
 
 
 NORMAL_TABLE: np.ndarray = _normal_table()
+#: The same table in each kernel precision (the float32 kernel interpolates in float32).
+NORMAL_TABLES: dict[str, np.ndarray] = {"float64": NORMAL_TABLE,
+                                        "float32": NORMAL_TABLE.astype(np.float32)}
 
 
 @nb.njit(inline="always", cache=True)
@@ -90,7 +95,8 @@ def uniform(key: np.uint64, ctr: np.uint64) -> float:
 def normal_from_bits(bits: np.uint64, table: np.ndarray) -> float:
     """A standard normal from the low 32 bits of ``bits`` (see module docstring)."""
     cell = (bits >> _S20) & np.uint64(NORMAL_CELLS - 1)
-    frac = float(bits & _LOW20) * (1.0 / 1048576.0)
+    # in the table's type (float32 in a float32 kernel); 20 bits are exact in either
+    frac = like(table, np.int32(bits & _LOW20)) * like(table, 1.0 / 1048576.0)
     i = np.intp(cell)
     a = table[i]
     return a + (table[i + 1] - a) * frac

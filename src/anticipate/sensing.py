@@ -20,6 +20,7 @@ import math
 import numba as nb
 import numpy as np
 
+from anticipate._math import like
 from anticipate.rng import counter, normal_pair
 from anticipate.sensors import SENSOR_ANGLES, ir_curve, table_reading
 
@@ -49,8 +50,9 @@ def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
     0.  So each axis evaluates one curve, not two, and the sum is bit-identical to the sum
     over all 4 walls (adding an exact 0 changes no bit).
     """
-    dx = c * SENSOR_COS[i] - s * SENSOR_SIN[i]
-    dy = s * SENSOR_COS[i] + c * SENSOR_SIN[i]
+    ci, si = like(x, SENSOR_COS[i]), like(x, SENSOR_SIN[i])
+    dx = c * ci - s * si
+    dy = s * ci + c * si
     px = x + radius * dx
     py = y + radius * dy
     # wall x = 0 sees the axis (-dx, -dy), wall x = W sees (dx, dy)
@@ -61,7 +63,7 @@ def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
     near0 = py <= height - py
     vy = ir_curve((py if near0 else height - py) * inv_rho,
                   -dy if near0 else dy, dx if near0 else -dx, p)
-    return min(vx + vy, 1.0)
+    return min(vx + vy, like(x, 1.0))
 
 
 def far_walls_out_of_range(width: float, height: float, d_max: float) -> bool:
@@ -91,7 +93,7 @@ def wrap(a):
 @nb.njit(**_JIT)
 def add_noise(v, z, sigma):
     """Additive Gaussian noise ``sigma * z``, then clipped to [0, 1]."""
-    return min(max(v + sigma * z, 0.0), 1.0)
+    return min(max(v + sigma * z, like(v, 0.0)), like(v, 1.0))
 
 
 @nb.njit(**_JIT)
@@ -107,4 +109,5 @@ def noise_normals(key, epoch, step, table):
 @nb.njit(**_JIT)
 def pair_means(r0, r1, r2, r3, r4, r5, r6, r7):
     """The 4 network inputs: left (0,1), front (2,3), right (4,5), back (6,7)."""
-    return 0.5 * (r0 + r1), 0.5 * (r2 + r3), 0.5 * (r4 + r5), 0.5 * (r6 + r7)
+    h = like(r0, 0.5)
+    return h * (r0 + r1), h * (r2 + r3), h * (r4 + r5), h * (r6 + r7)

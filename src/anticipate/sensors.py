@@ -91,7 +91,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from anticipate._math import exp_bounded
+from anticipate._math import exp_bounded, like
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
 SENSOR_ANGLES_DEG: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -165.0, 165.0)
@@ -138,16 +138,17 @@ def ir_curve(d: float, cos_a: float, sin_a: float, p: np.ndarray) -> float:
     d_sat = p[0]
     d_max = p[1]
     # loop-invariant terms: the compiler hoists them, the loop only multiplies
-    inv_decay = 1.0 / p[2]
+    one, zero = like(d, 1.0), like(d, 0.0)
+    inv_decay = one / p[2]
     x_sat = (d_max - d_sat) * inv_decay
-    inv_span = 1.0 / (exp_bounded(x_sat) - 1.0)
-    d_eff = d + p[3] * (1.0 - cos_a)
+    inv_span = one / (exp_bounded(x_sat) - one)
+    d_eff = d + p[3] * (one - cos_a)
     # v rises from 0 at x = 0 (d_eff = d_max) to 1 at x = x_sat (d_eff = d_sat) and is clipped
     # outside, so clamping x first is exact and keeps exp on a short range (x_sat <= 8 is
     # checked by the config: d_max - d_sat <= 8 decay lengths)
-    x = min(max((d_max - d_eff) * inv_decay, 0.0), x_sat)
-    v = 1.0 if x >= x_sat else min((exp_bounded(x) - 1.0) * inv_span, 1.0)
-    return v if cos_a > 0.0 else 0.0
+    x = min(max((d_max - d_eff) * inv_decay, zero), x_sat)
+    v = one if x >= x_sat else min((exp_bounded(x) - one) * inv_span, one)
+    return v if cos_a > zero else zero
 
 
 @nb.njit(inline="always", cache=True)

@@ -29,7 +29,7 @@ import math
 
 import numba as nb
 
-from anticipate._math import cos_small, sin_small, sinc_small
+from anticipate._math import cos_small, like, sin_small, sinc_small
 
 _JIT = dict(inline="always", cache=True, error_model="numpy")
 
@@ -37,40 +37,42 @@ _JIT = dict(inline="always", cache=True, error_model="numpy")
 @nb.njit(**_JIT)
 def wheel_speeds(o_left: float, o_right: float, max_speed: float) -> tuple[float, float]:
     """Motor outputs in [0, 1] -> wheel speeds (m/s): ``(2 o - 1) * max_speed``."""
-    return (2.0 * o_left - 1.0) * max_speed, (2.0 * o_right - 1.0) * max_speed
+    two, one = like(o_left, 2.0), like(o_left, 1.0)
+    return (two * o_left - one) * max_speed, (two * o_right - one) * max_speed
 
 
 @nb.njit(**_JIT)
 def sincos(a: float) -> tuple[float, float]:
     """(sin a, cos a) for |a| <= 3.2 rad: Taylor on a/8, then three double-angle steps."""
-    q = a * 0.125
+    q = a * like(a, 0.125)
     s = sin_small(q)
     c = cos_small(q)
     for _ in range(3):
-        s, c = 2.0 * s * c, c * c - s * s
+        s, c = like(a, 2.0) * s * c, c * c - s * s
     return s, c
 
 
 @nb.njit(**_JIT)
 def sinc(a: float) -> float:
     """sin(a)/a for |a| <= 3.2, exactly 1 at a = 0: sinc(8q) = sinc(q) cos(q) cos(2q) cos(4q)."""
-    q = a * 0.125
+    q = a * like(a, 0.125)
     s = sin_small(q)
     c = cos_small(q)
     r = sinc_small(q)
     for _ in range(3):
         r *= c
-        s, c = 2.0 * s * c, c * c - s * s
+        s, c = like(a, 2.0) * s * c, c * c - s * s
     return r
 
 
 @nb.njit(**_JIT)
 def wrap_angle(a: float) -> float:
     """Wrap an angle into (-pi, pi] (one correction suffices: a step turns by < pi)."""
-    if a > math.pi:
-        a -= 2.0 * math.pi
-    elif a <= -math.pi:
-        a += 2.0 * math.pi
+    pi = like(a, math.pi)
+    if a > pi:
+        a -= like(a, 2.0 * math.pi)
+    elif a <= -pi:
+        a += like(a, 2.0 * math.pi)
     return a
 
 
@@ -87,9 +89,9 @@ def move(
     straight line ``x + v dt cos th``.  Requires |d| <= 3.2 rad (checked by the config).
     Returns the new ``(x, y, th, cos th, sin th)``.
     """
-    v = 0.5 * (v_left + v_right)
+    v = like(x, 0.5) * (v_left + v_right)
     d = (v_right - v_left) / wheel_base * dt
-    h = 0.5 * d
+    h = like(x, 0.5) * d
     sh, ch = sincos(h)
     chord = v * dt * sinc(h)
     # direction of the chord: heading rotated by h
@@ -101,7 +103,7 @@ def move(
     cn = cm * ch - sm * sh
     sn = sm * ch + cm * sh
     # keep (c, s) on the unit circle over thousands of steps
-    inv = 1.0 / math.sqrt(cn * cn + sn * sn)
+    inv = like(x, 1.0) / math.sqrt(cn * cn + sn * sn)
     return x, y, wrap_angle(th + d), cn * inv, sn * inv
 
 

@@ -27,9 +27,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from anticipate._math import sigmoid_reference
+from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, active_lanes, lane_row, layout,
+    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, lane_row, layout,
     sigmoid_layer,
 )
 
@@ -65,61 +65,61 @@ _JIT = dict(inline="always", cache=True, error_model="numpy")
 
 
 @nb.njit(**_JIT)
-def forward(S):
+def forward(S, n):
     """Agent and model forward pass on the inputs; every activation stays in the scratch rows
     (the inputs are copied there: the next step learns from them)."""
     for i in range(NI):
         src = lane_row(S, R_IN0 + i)
         dst = lane_row(S, SB + X + i)
-        for k in range(active_lanes(S)):
+        for k in range(n):
             dst[k] = src[k]
-    sigmoid_layer(S, NH, W0 + O1, C1, ROWS_X, SB + H, SB + ACC)    # arrow 1
-    sigmoid_layer(S, NM, W0 + O2, C2, ROWS_H, SB + A, SB + ACC)    # arrow 2
-    sigmoid_layer(S, NZ, W0 + O3, C3, ROWS_HA, SB + Z, SB + ACC)   # arrows 3 and 4
-    sigmoid_layer(S, NP, W0 + O5, C5, ROWS_Z, SB + P, SB + ACC)    # arrow 5
+    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_X, SB + H, SB + ACC)    # arrow 1
+    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, SB + A, SB + ACC)    # arrow 2
+    sigmoid_layer(S, n, NZ, W0 + O3, C3, ROWS_HA, SB + Z, SB + ACC)   # arrows 3 and 4
+    sigmoid_layer(S, n, NP, W0 + O5, C5, ROWS_Z, SB + P, SB + ACC)    # arrow 5
     a0 = lane_row(S, SB + A)
     a1 = lane_row(S, SB + A + 1)
     o0 = lane_row(S, R_OUT0)
     o1 = lane_row(S, R_OUT1)
-    for k in range(active_lanes(S)):
+    for k in range(n):
         o0[k] = a0[k]
         o1[k] = a1[k]
 
 
 @nb.njit(**_JIT)
-def _backprop(S, n_from, d_from, w_start, n_cols, col, n_to, to, d_to):
+def _backprop(S, n, n_from, d_from, w_start, n_cols, col, n_to, to, d_to):
     """d_to_j = (sum_r W[r, col + j] d_from_r) * y_j (1 - y_j), y the activations ``to``."""
     for j in range(n_to):
         y = lane_row(S, SB + to + j)
         d = lane_row(S, SB + d_to + j)
-        for k in range(active_lanes(S)):  # robots innermost: the fan-out loop is unrolled inside
-            g = 0.0
+        for k in range(n):  # robots innermost: the fan-out loop is unrolled inside
+            g = like(S, 0.0)
             for r in range(n_from):
                 g += S[(W0 + w_start + r * n_cols + col + j) * LANES + k] * S[(SB + d_from + r) * LANES + k]
-            d[k] = g * y[k] * (1.0 - y[k])
+            d[k] = g * y[k] * (like(S, 1.0) - y[k])
 
 
 @nb.njit(**_JIT)
-def _update(S, n_out, d_start, w_start, n_cols, in_rows, eta):
+def _update(S, n, n_out, d_start, w_start, n_cols, in_rows, eta):
     """W[j, i] -= eta d_j in_i for every robot (the bias input is 1)."""
     e = lane_row(S, SB + ACC + 1)
     for j in range(n_out):
         d = lane_row(S, SB + d_start + j)
         o = W0 + w_start + j * n_cols
-        for k in range(active_lanes(S)):
+        for k in range(n):
             e[k] = eta[k] * d[k]
         for i in range(n_cols - 1):
             wi = lane_row(S, o + i)
             xi = lane_row(S, in_rows[i])
-            for k in range(active_lanes(S)):
+            for k in range(n):
                 wi[k] -= e[k] * xi[k]
         wb = lane_row(S, o + n_cols - 1)
-        for k in range(active_lanes(S)):
+        for k in range(n):
             wb[k] -= e[k]
 
 
 @nb.njit(**_JIT)
-def learn(S):
+def learn(S, n):
     """One gradient step on E = 1/2 ||s - s^||^2 for every robot, s the current inputs and s^
     the prediction kept from the previous step, with step size ``lr`` (0 on an epoch's first
     step).  All deltas come from the old weights, then every weight moves by ``-lr dE/dw``
@@ -128,44 +128,45 @@ def learn(S):
     err = lane_row(S, R_ERR)
     first = lane_row(S, R_FIRST)
     lr = lane_row(S, R_LR)
-    for k in range(active_lanes(S)):
+    half, one = like(S, 0.5), like(S, 1.0)
+    for k in range(n):
         err[k] = 0.0
     for r in range(NP):  # output deltas (arrow 5)
         s = lane_row(S, R_IN0 + r)
         p = lane_row(S, SB + P + r)
         d = lane_row(S, SB + DP + r)
-        for k in range(active_lanes(S)):
+        for k in range(n):
             e = p[k] - s[k]
-            err[k] += 0.5 * e * e
-            d[k] = e * p[k] * (1.0 - p[k])
+            err[k] += half * e * e
+            d[k] = e * p[k] * (one - p[k])
     # model hidden deltas (arrows 3, 4), motor deltas (arrow 2), agent hidden (arrow 1)
-    _backprop(S, NP, DP, O5, C5, 0, NZ, Z, DZ)
-    _backprop(S, NZ, DZ, O3, C3, NH, NM, A, DA)
-    _backprop(S, NM, DA, O2, C2, 0, NH, H, DH)  # via the motors, kept in DH
+    _backprop(S, n, NP, DP, O5, C5, 0, NZ, Z, DZ)
+    _backprop(S, n, NZ, DZ, O3, C3, NH, NM, A, DA)
+    _backprop(S, n, NM, DA, O2, C2, 0, NH, H, DH)  # via the motors, kept in DH
     # ... plus the direct path through the model's hidden-layer inputs
     for j in range(NH):
         h = lane_row(S, SB + H + j)
         d = lane_row(S, SB + DH + j)
-        for k in range(active_lanes(S)):
-            g = 0.0
+        for k in range(n):
+            g = like(S, 0.0)
             for q in range(NZ):
                 g += S[(W0 + O3 + q * C3 + j) * LANES + k] * S[(SB + DZ + q) * LANES + k]
-            d[k] += g * h[k] * (1.0 - h[k])
+            d[k] += g * h[k] * (one - h[k])
     eta = lane_row(S, SB + ACC)
-    for k in range(active_lanes(S)):
-        eta[k] = lr[k] * (1.0 - first[k])
-        err[k] *= 1.0 - first[k]
-    _update(S, NP, DP, O5, C5, ROWS_Z, eta)
-    _update(S, NZ, DZ, O3, C3, ROWS_HA, eta)
-    _update(S, NM, DA, O2, C2, ROWS_H, eta)
-    _update(S, NH, DH, O1, C1, ROWS_X, eta)
+    for k in range(n):
+        eta[k] = lr[k] * (one - first[k])
+        err[k] *= one - first[k]
+    _update(S, n, NP, DP, O5, C5, ROWS_Z, eta)
+    _update(S, n, NZ, DZ, O3, C3, ROWS_HA, eta)
+    _update(S, n, NM, DA, O2, C2, ROWS_H, eta)
+    _update(S, n, NH, DH, O1, C1, ROWS_X, eta)
 
 
 @nb.njit(**_JIT)
-def step(S):
+def step(S, n):
     """Learn from the last prediction (not on an epoch's first step), then act."""
-    learn(S)
-    forward(S)
+    learn(S, n)
+    forward(S, n)
 
 
 def predict_reference(genome: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

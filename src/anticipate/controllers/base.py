@@ -2,7 +2,7 @@
 
 The lifetime kernel never names an architecture.  Once per time step it calls
 ``controller.step(S)`` on a *lane buffer* ``S`` holding ``LANES`` robots side by side:
-a flat float64 array of rows of ``LANES`` values, robot index last (value ``row`` of robot
+a flat float32 (or float64) array of rows of ``LANES`` values, robot index last (value ``row`` of robot
 ``k`` is ``S[row * LANES + k]``; :func:`lane_row` gives a row as an array).
 
 - Rows ``0 .. W0-1`` belong to the kernel.  The controller reads the 4 network inputs (pair
@@ -22,7 +22,8 @@ rows of one buffer with compile-time offsets: the compiler proves the rows never
 turns every such loop into SIMD code.
 
 A step function must use only arithmetic, ``math.sqrt`` and :mod:`anticipate._math` (no libm
-calls, no allocation) or the kernel's loop does not vectorise.  Adding an architecture means a
+calls, no allocation) or the kernel's loop does not vectorise, and must write its constants
+``like(S, c)`` (a bare ``0.5`` is float64 and would widen a float32 step to float64).  Adding an architecture means a
 new module with a :class:`Controller` and one line in :mod:`anticipate.controllers`; the kernel
 is compiled for it on first use.
 """
@@ -65,16 +66,17 @@ def lane_row(S: np.ndarray, row: int) -> np.ndarray:
 
 
 @nb.njit(inline="always", cache=True, error_model="numpy")
-def sigmoid_layer(S, n_out, w_row, n_cols, in_rows, out_row, acc_row):
+def sigmoid_layer(S, n, n_out, w_row, n_cols, in_rows, out_row, acc_row):
     """A layer of sigmoid units for every robot: ``out_j = sig(sum_i W[j, i] in_i + W[j, -1])``.
 
     ``W`` is stored row-major from buffer row ``w_row`` (``n_cols`` columns, the last one the
-    bias), ``in_rows`` are the buffer rows of the inputs, ``acc_row`` a scratch row.
+    bias), ``in_rows`` are the buffer rows of the inputs, ``acc_row`` a scratch row; lanes
+    ``0 .. n-1`` are computed (see ``Controller.step``).
     """
     for j in range(n_out):
         o = w_row + j * n_cols
         out = lane_row(S, out_row + j)
-        for k in range(active_lanes(S)):  # robots innermost: the fan-in loop is unrolled inside
+        for k in range(n):  # robots innermost: the fan-in loop is unrolled inside
             acc = S[(o + n_cols - 1) * LANES + k]
             for i in range(n_cols - 1):
                 acc += S[(o + i) * LANES + k] * S[in_rows[i] * LANES + k]
@@ -86,14 +88,17 @@ def buffer_rows(n_genes: int, n_state: int) -> int:
     return W0 + n_genes + n_state
 
 
-def new_buffer(controller: "Controller", genomes: np.ndarray) -> np.ndarray:
+def new_buffer(controller: "Controller", genomes: np.ndarray, dtype: Any = np.float64) -> np.ndarray:
     """A zeroed lane buffer holding ``genomes`` (one a lane, at most LANES) in its gene rows,
-    with ``active_lanes`` set to their number: for driving a controller outside the kernel."""
+    with ``active_lanes`` set to their number: for driving a controller outside the kernel.
+
+    ``dtype``: float64 (finite-difference tests) or float32 (what the kernel computes in by
+    default, ``run.precision``); the step function is compiled for each."""
     genomes = np.atleast_2d(np.asarray(genomes, dtype=np.float64))
     n = genomes.shape[0]
     if not 1 <= n <= LANES or genomes.shape[1] != controller.n_genes:
         raise ValueError(f"need 1..{LANES} genomes of {controller.n_genes} genes, got {genomes.shape}")
-    S = np.zeros(buffer_rows(controller.n_genes, controller.n_state) * LANES)
+    S = np.zeros(buffer_rows(controller.n_genes, controller.n_state) * LANES, dtype=dtype)
     rows = W0 + np.arange(controller.n_genes)
     for k in range(n):
         S[rows * LANES + k] = genomes[k]

@@ -19,7 +19,7 @@ import numpy as np
 
 from anticipate._math import sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, active_lanes, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2
@@ -39,12 +39,12 @@ _JIT = dict(inline="always", cache=True, error_model="numpy")
 
 
 @nb.njit(**_JIT)
-def step(S):
+def step(S, n):
     """Forward pass only, straight into the motor rows."""
-    sigmoid_layer(S, NH, W0 + O1, C1, ROWS_IN, SB + H, SB + ACC)
-    sigmoid_layer(S, NM, W0 + O2, C2, ROWS_H, R_OUT0, SB + ACC)
+    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_IN, SB + H, SB + ACC)
+    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, R_OUT0, SB + ACC)
     err = lane_row(S, R_ERR)
-    for k in range(active_lanes(S)):
+    for k in range(n):
         err[k] = 0.0
 
 

@@ -8,11 +8,14 @@ does in ``anticipate evolve`` (tests/test_env.py compares the two trace by trace
 
 from __future__ import annotations
 
+import types
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 
 from anticipate import controllers
+from anticipate._math import PRECISIONS
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
@@ -22,6 +25,28 @@ from anticipate.controllers.base import (
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
 
 
+def _step_template(S, n):
+    STEP(S, n)  # noqa: F821  (bound per controller by _compiled_step)
+
+
+_STEPS: dict[str, object] = {}
+
+
+def _compiled_step(controller: Controller):
+    """``controller.step`` compiled as the kernel compiles it (multiply-adds may fuse,
+    ``lifetime.compiled_kernel``), so that the agent computes the kernel's bits."""
+    from anticipate.lifetime import _source_tag
+
+    if controller.name not in _STEPS:
+        name = f"_step_{controller.name}_{_source_tag(controller)}"
+        f = types.FunctionType(_step_template.__code__, {"STEP": controller.step}, name)
+        f.__qualname__ = name
+        f.__module__ = __name__
+        _STEPS[controller.name] = nb.njit(cache=True, error_model="numpy",
+                                          fastmath={"contract"})(f)
+    return _STEPS[controller.name]
+
+
 class ControllerAgent:
     """One robot's controller, learning (or not) over a life of many episodes.
 
@@ -29,7 +54,8 @@ class ControllerAgent:
     ``"autoteaching"``, ``"aaa"``); ``genome``: its ``n_genes`` weights (the layout is
     ``controller.layout_table()``); ``learning_rate``: ``None`` takes the config default of
     the architecture (AAA 0.1, auto-teaching 0.2, reactive 0); ``learning=False`` freezes the
-    weights at the genome (the frozen control of SPEC §2, item 5).
+    weights at the genome (the frozen control of SPEC §2, item 5); ``precision``: the
+    kernel's floating-point type (``run.precision``, float32 by default) the step computes in.
 
     A life is many epochs (episodes): the weights carry over from one episode to the next, as
     in the kernel; :meth:`reset` starts a new life (genome weights, zero scratch).  Tell the
@@ -48,8 +74,13 @@ class ControllerAgent:
         genome: np.ndarray,
         learning_rate: float | None = None,
         learning: bool = True,
+        precision: str = "float32",
     ) -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision {precision!r}; allowed: {sorted(PRECISIONS)}")
+        self.real = PRECISIONS[precision]
         self.controller = controllers.get(controller) if isinstance(controller, str) else controller
+        self._step = _compiled_step(self.controller)
         genome = np.asarray(genome, dtype=np.float64)
         if genome.shape != (self.controller.n_genes,):
             raise ValueError(f"{self.controller.name} needs a genome of {self.controller.n_genes} "
@@ -65,26 +96,26 @@ class ControllerAgent:
 
     def reset(self) -> None:
         """Start a new life: the genome's weights, zero scratch (the kernel's life start)."""
-        self._S = new_buffer(self.controller, self.genome)
+        self._S = new_buffer(self.controller, self.genome, dtype=self.real)
 
     def act(self, inputs, first: bool = False) -> np.ndarray:
         """One controller step on the 4 network inputs (pair means in [0, 1]).
 
         ``first``: True on an episode's first step.  Learns (if on) and returns the action
-        ``2 o - 1`` in [-1, 1] (float64) for motor outputs ``o`` in [0, 1].  Pass
-        ``info["inputs"]`` (float64) to match the kernel exactly; the float32 observation
-        differs in the 8th digit.
+        ``2 o - 1`` in [-1, 1] (in the agent's precision) for motor outputs ``o`` in [0, 1].
+        Pass ``info["inputs"]`` to match the kernel exactly (with a float64 kernel the float32
+        observation differs in the 8th digit).
         """
-        x = np.asarray(inputs, dtype=np.float64)
+        x = np.asarray(inputs, dtype=np.float64).astype(self.real)
         if x.shape != (4,):
             raise ValueError(f"a controller takes the 4 pair means, got shape {x.shape}")
         S = self._S
         S[(R_IN0 + np.arange(4)) * LANES] = x
         S[R_LR * LANES] = self.learning_rate if self.learning else 0.0
         S[R_FIRST * LANES] = 1.0 if first else 0.0
-        self.controller.step(S)
+        self._step(S, 1)  # one lane: this robot
         o = self.motors
-        return 2.0 * o - 1.0
+        return self.real(2.0) * o - self.real(1.0)
 
     def policy(self, obs, info: dict) -> np.ndarray:
         """``act`` on an environment's ``info`` (its float64 ``inputs``; first step when
@@ -96,7 +127,7 @@ class ControllerAgent:
     @property
     def motors(self) -> np.ndarray:
         """The last motor outputs (left, right) in [0, 1]."""
-        return np.array([self._S[R_OUT0 * LANES], self._S[R_OUT1 * LANES]])
+        return np.array([self._S[R_OUT0 * LANES], self._S[R_OUT1 * LANES]], dtype=self.real)
 
     @property
     def error(self) -> float:

@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from anticipate import sensing, sensors, world
+from anticipate._math import PRECISIONS
 from anticipate.config import Config, preset
 
 #: outcome names in ``info["outcome"]`` (the kernel's, plus "running" before an episode ends)
@@ -27,14 +28,28 @@ RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
 RENDER_BORDER = 0.01  # m of frame drawn around the arena
 
 
-@nb.njit(cache=True, error_model="numpy")
+#: compiled as the kernel is (lifetime.compiled_kernel: multiply-adds may fuse), so that the
+#: arithmetic, and with it every bit of a noise-free trace, is the kernel's
+_JIT = dict(cache=True, error_model="numpy", fastmath={"contract"})
+
+
+@nb.njit(**_JIT)
+def _move_and_test(x, y, th, c, s, v_left, v_right, dt, wheel_base, radius, width, height,
+                   tx, ty, target_radius):
+    """``world.move``, then the crash and target tests, as the kernel's ``_act``."""
+    x, y, th, c, s = world.move(x, y, th, c, s, v_left, v_right, dt, wheel_base)
+    return (x, y, th, c, s, world.touches_wall(x, y, radius, width, height),
+            world.in_target(x, y, tx, ty, target_radius))
+
+
+@nb.njit(**_JIT)
 def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, out):
     """The 8 readings of the curve model (before noise): ``sensing.curve_sensor`` per sensor."""
     for i in range(8):
         out[i] = sensing.curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_JIT)
 def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, step, out):
     """The 8 readings of the sampled-table model (before noise): ``sensing.table_sensor``."""
     for i in range(8):
@@ -42,7 +57,7 @@ def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, ste
                                       values, first, step)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(**_JIT)
 def _noisy(r, z, sigma, out_raw, out_pairs):
     """Noise on each reading (``sensing.add_noise``), then the 4 pair means."""
     for i in range(8):
@@ -79,14 +94,15 @@ class KheperaArenaEnv(gym.Env):
 
     Wheel speed ``v = a * max_speed`` m/s; a network's motor output ``o`` in [0, 1] is
     ``a = 2 o - 1`` (``world.wheel_speeds``).  Actions outside [-1, 1] are clipped.  Any float
-    dtype is accepted: float64 actions are used as they are (the kernel computes in float64).
+    dtype is accepted; the physics runs in the kernel's precision (``run.precision`` of the
+    config, float32 by default), so actions are rounded to it.
 
     ## Observation Space
 
     ``Box(0, 1, (4,), float32)``: the 4 pair means of the IR sensors, the network inputs of
     the paper (§4.1).  Sensor units: 0 = nothing in range, 1 = saturated (a white wall
-    straight ahead within ~1.7 cm of the sensor).  ``info["inputs"]`` holds the same values in
-    float64, the precision the kernel's controllers see.
+    straight ahead within ~1.7 cm of the sensor).  ``info["inputs"]`` holds the same values
+    (in float64 arrays, exactly the values the kernel's controllers see).
 
     | Num | Observation                                  | Min | Max | Unit         |
     |-----|----------------------------------------------|-----|-----|--------------|
@@ -202,6 +218,9 @@ class KheperaArenaEnv(gym.Env):
         self.dark_factor = sc.dark_factor  # dark-wall distances are divided by it
         self.sensor_model = sc.model
         self.curve_params = tuple(float(v) for v in (sc.curve_params or sensors.CURVE_PARAMS))
+        # the kernel's floating-point type: every physical computation runs in it
+        self.real = PRECISIONS[cfg.run.precision]
+        self._curve = tuple(self.real(v) for v in self.curve_params)
         self._table = sensors.load_sample(sc.table_file) if sc.model == "table" else None
 
         n_obs = 4 if observation == "pairs" else 8
@@ -215,10 +234,10 @@ class KheperaArenaEnv(gym.Env):
         self._t = 0
         self._colour = wall_colour
         self._outcome = "running"
-        self._r = np.zeros(8)  # readings before noise
-        self._raw = np.zeros(8)  # readings after noise (what the robot senses)
-        self._pairs = np.zeros(4)
-        self._z = np.zeros(8)
+        self._r = np.zeros(8, self.real)  # readings before noise
+        self._raw = np.zeros(8, self.real)  # readings after noise (what the robot senses)
+        self._pairs = np.zeros(4, self.real)
+        self._z = np.zeros(8, self.real)
         self._trail: list[tuple[float, float]] = []
         self._fig = None
         self._artists: dict[str, Any] = {}
@@ -240,12 +259,14 @@ class KheperaArenaEnv(gym.Env):
             x, y, th, tx, ty = self._checked_start(options["start"])
         else:
             x, y, th, tx, ty = self._draw_start()
-        self._x, self._y, self._th = x, y, th
-        self._c, self._s = math.cos(th), math.sin(th)  # as the kernel at an epoch's start
-        self._tx, self._ty = tx, ty
+        R = self.real
+        self._x, self._y, self._th = R(x), R(y), R(th)
+        # as the kernel at an epoch's start: cos and sin of the stored heading, in float64
+        self._c, self._s = R(math.cos(float(self._th))), R(math.sin(float(self._th)))
+        self._tx, self._ty = R(tx), R(ty)
         self._t = 0
         self._outcome = "running"
-        self._trail = [(x, y)]
+        self._trail = [(float(self._x), float(self._y))]
         self._sense()
         if self.render_mode == "human":
             self.render()
@@ -261,18 +282,21 @@ class KheperaArenaEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action {action!r} is not finite")
         # motor output o -> (2 o - 1) max_speed in the kernel; here a = 2 o - 1 directly
-        v_left = float(a[0]) * self.max_speed
-        v_right = float(a[1]) * self.max_speed
-        self._x, self._y, self._th, self._c, self._s = world.move(
-            self._x, self._y, self._th, self._c, self._s, v_left, v_right,
-            self.time_step, self.wheel_base)
+        R = self.real
+        v_left = R(a[0]) * R(self.max_speed)
+        v_right = R(a[1]) * R(self.max_speed)
+        *pose, crash, target = _move_and_test(
+            self._x, self._y, self._th, self._c, self._s, v_left, v_right, R(self.time_step),
+            R(self.wheel_base), R(self.robot_radius), R(self.width), R(self.height),
+            self._tx, self._ty, R(self.target_radius))
+        self._x, self._y, self._th, self._c, self._s = (R(v) for v in pose)
         self._t += 1
-        self._trail.append((self._x, self._y))
+        self._trail.append((float(self._x), float(self._y)))
         terminated = truncated = False
         reward = 0.0
-        if world.touches_wall(self._x, self._y, self.robot_radius, self.width, self.height):
+        if crash:
             self._outcome, terminated = "crash", True
-        elif world.in_target(self._x, self._y, self._tx, self._ty, self.target_radius):
+        elif target:
             self._outcome, terminated = "target", True
             reward = float(self.epoch_steps - self._t)
         elif self._t >= self.epoch_steps:
@@ -338,17 +362,18 @@ class KheperaArenaEnv(gym.Env):
 
     def _sense(self) -> None:
         """Readings at the current pose, noise, pair means: the kernel's ``_sense``."""
-        inv_rho = 1.0 / self.dark_factor if self._colour == "dark" else 1.0
+        R = self.real
+        inv_rho = R(1.0 / self.dark_factor if self._colour == "dark" else 1.0)
         if self._table is None:
-            _curve_readings(self._x, self._y, self._c, self._s, inv_rho, self.width,
-                            self.height, self.robot_radius, self.curve_params, self._r)
+            _curve_readings(self._x, self._y, self._c, self._s, inv_rho, R(self.width),
+                            R(self.height), R(self.robot_radius), self._curve, self._r)
         else:
             tb = self._table
-            _table_readings(self._x, self._y, self._th, inv_rho, self.width, self.height,
-                            self.robot_radius, np.ascontiguousarray(tb.values),
+            _table_readings(self._x, self._y, self._th, inv_rho, R(self.width), R(self.height),
+                            R(self.robot_radius), np.ascontiguousarray(tb.values),
                             tb.first_distance, tb.distance_step, self._r)
         self._z[:] = self.np_random.standard_normal(8)
-        _noisy(self._r, self._z, self.noise_sigma, self._raw, self._pairs)
+        _noisy(self._r, self._z, R(self.noise_sigma), self._raw, self._pairs)
 
     def _obs(self) -> np.ndarray:
         src = self._pairs if self.observation == "pairs" else self._raw
@@ -356,10 +381,10 @@ class KheperaArenaEnv(gym.Env):
 
     def _info(self) -> dict[str, Any]:
         return {
-            "pose": np.array([self._x, self._y, self._th]),
-            "target": np.array([self._tx, self._ty]),
-            "sensors": self._raw.copy(),
-            "inputs": self._pairs.copy(),
+            "pose": np.array([self._x, self._y, self._th], dtype=np.float64),
+            "target": np.array([self._tx, self._ty], dtype=np.float64),
+            "sensors": self._raw.astype(np.float64),
+            "inputs": self._pairs.astype(np.float64),
             "step": self._t,
             "outcome": self._outcome,
             "wall_colour": self._colour,
