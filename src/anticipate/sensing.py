@@ -47,8 +47,9 @@ def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
     Of the two walls across each axis only the nearer one can be in range: the other is at
     least half the arena side away, and ``far_walls_out_of_range`` (checked by the config and
     by ``KernelParams``) makes that beyond the curve's ``d_max``, where its reading is exactly
-    0.  So each axis evaluates one curve, not two, and the sum is bit-identical to the sum
-    over all 4 walls (adding an exact 0 changes no bit).
+    0.  So each axis evaluates one curve, not two, and the sum equals the sum over all 4
+    walls (adding an exact 0 changes no bit; compiled into the kernel, where multiply-adds may
+    fuse, the last bit of a reading can still differ from the 4-wall code's).
     """
     ci, si = like(x, SENSOR_COS[i]), like(x, SENSOR_SIN[i])
     dx = c * ci - s * si
