@@ -121,3 +121,16 @@ def test_refuses_to_mix_runs(tmp_path, capsys):
     assert _evolve(tmp_path / "a") == 2
     assert "pass --resume" in capsys.readouterr().err
     assert _evolve(tmp_path / "a", "--force") == 0
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_bench_smoke_prints_one_json_line(capsys, precision):
+    """`anticipate bench --json` on a tiny budget: its last line is the JSON the issue names."""
+    import json
+
+    assert main(["bench", "--arch", "reactive", "--robots", "8", "--steps", "20", "--repeats", "1",
+                 "--precision", precision, "--json"]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert {"arch", "robots", "steps", "robot_steps_per_s", "compile_s"} <= set(r)
+    assert (r["arch"], r["robots"], r["steps"], r["precision"]) == ("reactive", 8, 20, precision)
+    assert r["robot_steps_per_s"] > 0 and r["compile_s"] >= 0

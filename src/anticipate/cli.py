@@ -17,6 +17,7 @@ after saying how to resume.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import errno
 import json
 import shlex
@@ -184,12 +185,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for arch in archs:
         ctrl = controllers.get(_check_arch(arch))
         params = lifetime.KernelParams(epoch_steps=args.steps, noise_sigma=0.03,
-                                       learning_rate=0.1 if ctrl.learns else 0.0)
+                                       learning_rate=0.1 if ctrl.learns else 0.0,
+                                       precision=args.precision)
         genomes = np.random.default_rng(0).uniform(-1, 1, (args.robots, ctrl.n_genes))
         colours = np.zeros((1, 1), np.int8)
+        # warm-up on the whole batch (2-step epochs): loads the kernel variant the timed runs
+        # use (a batch of a few lives would load the active-lanes one, lifetime.compiled_kernel)
         t0 = time.perf_counter()
-        lifetime.run_lives(ctrl, genomes[:2], colours, life_keys(0, 2), life_keys(1, 2), params,
-                           threads=args.threads or 0)
+        warm = dataclasses.replace(params, epoch_steps=2)
+        lifetime.run_lives(ctrl, genomes, colours, life_keys(0, args.robots),
+                           life_keys(1, args.robots), warm, threads=args.threads or 0)
         compile_s = time.perf_counter() - t0
         rates = []
         for rep in range(args.repeats):
@@ -198,7 +203,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             res = lifetime.run_lives(ctrl, genomes, colours, sk, nk, params, threads=args.threads or 0)
             rates.append(res.robot_steps / (time.perf_counter() - t0))
         r = {"arch": arch, "robots": args.robots, "steps": args.steps,
-             "robot_steps_per_s": float(np.median(rates)), "compile_s": round(compile_s, 3)}
+             "robot_steps_per_s": float(np.median(rates)), "compile_s": round(compile_s, 3),
+             "precision": args.precision}
         results.append(r)
         if not args.json:
             print(f"{arch:13s} {r['robot_steps_per_s'] / 1e6:7.2f} M robot-steps/s "
@@ -239,6 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=500, help="steps per life (default 500)")
     p.add_argument("--repeats", type=int, default=3, help="timed repeats (median)")
     p.add_argument("--threads", type=int, default=0, help="threads (0 = all cores)")
+    p.add_argument("--precision", default="float32", choices=("float32", "float64"),
+                   help="floating-point type of the kernel (run.precision; default float32)")
     p.add_argument("--json", action="store_true", help="one JSON line per architecture")
     p.set_defaults(func=cmd_bench)
 
