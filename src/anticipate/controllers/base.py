@@ -1,9 +1,12 @@
 """What a controller is: data (its genome layout) plus one compiled per-robot step function.
 
 The lifetime kernel never names an architecture.  Once per time step it calls
-``controller.step(S)`` on a *lane buffer* ``S`` holding ``LANES`` robots side by side:
-a flat float32 (or float64) array of rows of ``LANES`` values, robot index last (value ``row`` of robot
-``k`` is ``S[row * LANES + k]``; :func:`lane_row` gives a row as an array).
+``controller.step(S, n)`` on a *lane buffer* ``S`` holding ``LANES`` robots side by side:
+a flat float32 (or float64) array of rows of ``LANES`` values, robot index last (value ``row``
+of robot ``k`` is ``S[row * LANES + k]``; :func:`lane_row` gives a row as an array).  The step
+computes lanes ``0 .. n-1``: ``n`` is the constant ``LANES`` in the kernel's all-lanes variant
+(a compile-time trip count, so every loop is straight SIMD code) and ``active_lanes(S)`` in
+its variant for a few lives (``lifetime.compiled_kernel``).
 
 - Rows ``0 .. W0-1`` belong to the kernel.  The controller reads the 4 network inputs (pair
   means of the IR sensors, paper §4.1) from rows ``R_IN0 .. R_IN0+3``, the learning rate of
@@ -17,9 +20,9 @@ a flat float32 (or float64) array of rows of ``LANES`` values, robot index last 
 - The controller's own scratch (activations kept from the previous step) is the ``n_state``
   rows after its genes, zero at the start of each life.
 
-Each computation is a short loop over the robots (``for k in range(active_lanes(S))``), innermost, on
-rows of one buffer with compile-time offsets: the compiler proves the rows never overlap and
-turns every such loop into SIMD code.
+Each computation is a short loop over the robots (``for k in range(n)``), innermost, on rows
+of one buffer with compile-time offsets: the compiler proves the rows never overlap and turns
+every such loop into SIMD code.
 
 A step function must use only arithmetic, ``math.sqrt`` and :mod:`anticipate._math` (no libm
 calls, no allocation) or the kernel's loop does not vectorise, and must write its constants
@@ -142,7 +145,7 @@ class Controller:
     name: str
     blocks: tuple[Block, ...]
     n_state: int
-    step: Any  # a numba dispatcher: step(S) on a lane buffer, see the module docstring
+    step: Any  # a numba dispatcher: step(S, n) on a lane buffer, see the module docstring
     learns: bool
     description: str
 
