@@ -3,7 +3,8 @@
 Every physical computation here is a call into :mod:`anticipate.world` and
 :mod:`anticipate.sensing`, the very functions the compiled lifetime kernel inlines: there is no
 second physics, so a controller tried here behaves as it does in ``anticipate evolve``
-(tests/test_env.py replays kernel traces through this class to 1e-6 m).
+(tests/test_env.py replays noise-free kernel traces through this class: every bit agrees, the
+same functions compiled with the same flags in the same precision).
 """
 
 from __future__ import annotations
