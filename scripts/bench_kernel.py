@@ -1,21 +1,20 @@
 #!/usr/bin/env python3
-"""Kernel throughput through the Python API, for A/B comparisons of kernel changes.
+"""Kernel throughput on one core, for A/B comparisons of kernel changes.
 
     python scripts/bench_kernel.py [--arch aaa] [--threads 1] [--repeats 5]
                                    [--precision float32] [--lives 4000] [--variant auto]
 
-Runs ``lifetime.run_lives`` on ``--lives`` random genomes (uniform in [-1, 1]), one 500-step
-epoch each, learning and noise on, and prints the best and median robot-steps/s over the
-repeats, by wall clock and by process CPU time (the CPU-time rate is steadier on a shared
-machine; with --threads 1 both measure one core).  ``--variant full|lanes`` forces the
-all-lanes or the active-lanes kernel (``lifetime.compiled_kernel``).  Not a yardstick ratio:
-for that use scripts/bench.py.
+Times ``lifetime.throughput`` (what ``anticipate bench`` times: one 500-step epoch per random
+genome, learning and noise on) and prints the best and median robot-steps/s over the repeats,
+by wall clock and by process CPU time (the CPU-time rate is steadier on a shared machine; with
+--threads 1 both measure one core).  ``--variant full|lanes`` forces the all-lanes or the
+active-lanes kernel (``lifetime.compiled_kernel``).  Not a yardstick ratio: for that use
+scripts/bench.py.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
@@ -32,22 +31,14 @@ def main() -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "full", "lanes"))
     a = ap.parse_args()
     ctrl = controllers.get(a.arch)
-    p = lifetime.KernelParams(learning_rate=0.1 if ctrl.learns else 0.0, precision=a.precision)
-    g = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
-    keys = np.arange(a.lives, dtype=np.uint64)
-    col = np.ones((1, 1), np.int8)
+    params = lifetime.KernelParams(noise_sigma=0.03, learning_rate=0.1 if ctrl.learns else 0.0,
+                                   precision=a.precision)
+    genomes = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
     full = {"auto": None, "full": True, "lanes": False}[a.variant]
-    warm = lifetime.KernelParams(learning_rate=p.learning_rate, precision=a.precision, epoch_steps=2)
-    lifetime.run_lives(ctrl, g, col, keys, keys, warm, threads=a.threads, full=full)
-    wall, cpu = [], []
-    for _ in range(a.repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        r = lifetime.run_lives(ctrl, g, col, keys, keys, p, threads=a.threads, full=full)
-        wall.append(r.robot_steps / (time.perf_counter() - t0))
-        cpu.append(r.robot_steps / (time.process_time() - c0))
+    _, wall, cpu = lifetime.throughput(ctrl, genomes, params, a.repeats, a.threads, full)
     print(f"{a.arch} {a.precision} variant={a.variant} threads={a.threads}: wall best "
           f"{max(wall) / 1e6:.2f} median {np.median(wall) / 1e6:.2f}, cpu best {max(cpu) / 1e6:.2f} "
-          f"median {np.median(cpu) / 1e6:.2f} M robot-steps/s ({r.robot_steps} steps a repeat)")
+          f"median {np.median(cpu) / 1e6:.2f} M robot-steps/s")
 
 
 if __name__ == "__main__":

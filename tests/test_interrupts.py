@@ -69,6 +69,18 @@ def _no_temp_files(d: Path) -> bool:
     return not [p for p in d.rglob(".*.tmp")]
 
 
+def _kill_then_rerun(argv: list[str], out: Path, ref: Path, started: str, delay: float,
+                     last: str) -> None:
+    """SIGKILL ``anticipate argv`` ``delay`` s after ``out/started`` appears, check it died
+    before writing ``out/last``, rerun it to the end: every file equals ``ref``'s."""
+    rc, _ = _interrupt(argv, out / started, delay, signal.SIGKILL)
+    assert rc == -signal.SIGKILL
+    assert not (out / last).exists(), f"{argv[0]} finished before the kill: make it longer"
+    assert main(argv) == 0
+    assert _tree(out) == _tree(ref)
+    assert _no_temp_files(out)
+
+
 def _timed(argv: list[str]) -> float:
     t0 = time.perf_counter()
     assert main(argv) == 0
@@ -168,13 +180,8 @@ def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_r
     the same command again: the files equal the uninterrupted run's."""
     ref, total_s = longrun_ref
     out = tmp_path / "life"
-    argv = _longrun(champion, out)
-    rc, _ = _interrupt(argv, out / "longrun.json", moment * total_s, signal.SIGKILL)
-    assert rc == -signal.SIGKILL
-    assert not (out / "summary.json").exists(), "the life finished before the kill: make it longer"
-    assert main(argv) == 0
-    assert _tree(out) == _tree(ref)
-    assert _no_temp_files(out)
+    _kill_then_rerun(_longrun(champion, out), out, ref, "longrun.json", moment * total_s,
+                     "summary.json")
 
 
 # ---------------------------------------------------------------------------------- reproduce
@@ -213,10 +220,4 @@ def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tm
     then the same command again: every file equals the uninterrupted run's."""
     ref, total_s = reproduce_ref
     out = tmp_path / "q"
-    argv = _reproduce(out)
-    rc, _ = _interrupt(argv, out / "reproduce.json", moment * total_s, signal.SIGKILL)
-    assert rc == -signal.SIGKILL
-    assert not (out / "summary.md").exists(), "reproduce finished before the kill: make it longer"
-    assert main(argv) == 0
-    assert _tree(out) == _tree(ref)
-    assert _no_temp_files(out)
+    _kill_then_rerun(_reproduce(out), out, ref, "reproduce.json", moment * total_s, "summary.md")

@@ -17,14 +17,12 @@ after saying how to resume.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import errno
 import json
 import shlex
 import signal
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -172,8 +170,6 @@ def _evolve_state(out: Path, generations: int) -> str:
     return f"{what} are in {ckpt}; {resume}"
 def cmd_bench(args: argparse.Namespace) -> int:
     from anticipate import controllers, lifetime
-    from anticipate.rng import life_keys
-
     from anticipate.rng import MAX_STEPS
 
     check_count("--robots", args.robots, 1)
@@ -188,20 +184,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                        learning_rate=0.1 if ctrl.learns else 0.0,
                                        precision=args.precision)
         genomes = np.random.default_rng(0).uniform(-1, 1, (args.robots, ctrl.n_genes))
-        colours = np.zeros((1, 1), np.int8)
-        # warm-up on the whole batch (2-step epochs): loads the kernel variant the timed runs
-        # use (a batch of a few lives would load the active-lanes one, lifetime.compiled_kernel)
-        t0 = time.perf_counter()
-        warm = dataclasses.replace(params, epoch_steps=2)
-        lifetime.run_lives(ctrl, genomes, colours, life_keys(0, args.robots),
-                           life_keys(1, args.robots), warm, threads=args.threads or 0)
-        compile_s = time.perf_counter() - t0
-        rates = []
-        for rep in range(args.repeats):
-            sk, nk = life_keys((rep, 1), args.robots), life_keys((rep, 2), args.robots)
-            t0 = time.perf_counter()
-            res = lifetime.run_lives(ctrl, genomes, colours, sk, nk, params, threads=args.threads or 0)
-            rates.append(res.robot_steps / (time.perf_counter() - t0))
+        compile_s, rates, _ = lifetime.throughput(ctrl, genomes, params, args.repeats,
+                                                  threads=args.threads or 0)
         r = {"arch": arch, "robots": args.robots, "steps": args.steps,
              "robot_steps_per_s": float(np.median(rates)), "compile_s": round(compile_s, 3),
              "precision": args.precision}

@@ -530,11 +530,13 @@ def validate(cfg: Config) -> Config:
         section._check()
     # the curve model evaluates only the nearer wall of each axis (sensing.curve_sensor)
     if cfg.sensors.model == "curve":
-        from anticipate.sensors import CURVE_PARAMS  # lazy: numba is slow to import
+        # lazy: numba is slow to import
+        from anticipate.sensing import far_walls_out_of_range
+        from anticipate.sensors import CURVE_PARAMS
 
         d_max = float((cfg.sensors.curve_params or CURVE_PARAMS)[1])
         room = min(cfg.world.arena_width, cfg.world.arena_height)
-        if not 0.5 * room >= d_max:
+        if not far_walls_out_of_range(cfg.world.arena_width, cfg.world.arena_height, d_max):
             raise _fail("world.arena_height" if cfg.world.arena_height <= cfg.world.arena_width
                         else "world.arena_width", room,
                         f"half the shorter arena side >= the IR range d_max = {d_max!r} m "

@@ -39,7 +39,7 @@ import subprocess
 import sys
 import time
 import types
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba as nb
 import numpy as np
@@ -217,10 +217,10 @@ def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
 
 
 def _simd_step(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax, tradius, sigma, p):
+    """One time step of all LANES robots of a lane buffer (SPEC §1 step order)."""
     # the lanes to compute: the constant LANES in the full-batch kernel (a compile-time trip
     # count: every loop is straight SIMD code), the active lanes in the small-batch one
     n = LANES if FULL else active_lanes(S)  # noqa: F821
-    """One time step of all LANES robots of a lane buffer (SPEC §1 step order)."""
     SENSE(S, nkey, epoch0, width, height, radius, sigma, p)  # noqa: F821
     STEP(S, n)  # noqa: F821  the controller: learn and act
     return ACT(S, n_steps, width, height, radius, base, dt, vmax, tradius)  # noqa: F821
@@ -350,6 +350,12 @@ def _kernel(unit, genomes, colours, start_keys, noise_keys, fp, ip, p, table_val
 _HELPERS = {name: obj for name, obj in globals().items()}
 _COMPILED: dict[str, object] = {}
 
+#: How the kernel is compiled; code that must compute the kernel's bits outside it (the
+#: Gymnasium env, ControllerAgent) uses the same.  "contract" only: a*b + c may become one FMA
+#: (10-20 % faster here, measured in pairs); no reassociation, so a lane computes the same bits
+#: in SIMD and in scalar code (the batch-size and thread-count determinism tests hold).
+KERNEL_JIT = dict(cache=True, error_model="numpy", fastmath={"contract"})
+
 
 def _source_tag(controller: Controller) -> str:
     """A hash of every source the kernel is built from, so a changed file recompiles."""
@@ -384,10 +390,7 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
         return _COMPILED[key]
     real = PRECISIONS[precision]
     tag = f"{controller.name}_m{model}_{precision}_{'full' if full else 'part'}_{_source_tag(controller)}"
-    # "contract" only: a*b + c may become one FMA (10-20 % faster here, measured in pairs);
-    # no reassociation, so a lane computes the same bits in SIMD and in scalar code (the
-    # batch-size and thread-count determinism tests hold)
-    jit = dict(cache=True, error_model="numpy", fastmath={"contract"})
+    jit = KERNEL_JIT
     start_epoch = nb.njit(**jit)(_bind(_start_epoch, f"_start_epoch_{tag}", {}))
     weight_norm = nb.njit(**jit)(_bind(_weight_norm, f"_weight_norm_{tag}", {}))
     sense = nb.njit(**jit)(_bind(_sense, f"_sense_{tag}", {
@@ -611,6 +614,32 @@ def run_lives(
     fitness = np.where(outcome == TARGET, params.epoch_steps - when, 0).astype(np.int32)
     return Lives(outcome, when, fitness, err_mean, wnorm, final_w,
                  traces[: len(trace)], int(when.sum(dtype=np.int64)))
+
+
+def throughput(controller: Controller, genomes: np.ndarray, params: KernelParams,
+               repeats: int = 3, threads: int = 0,
+               full: bool | None = None) -> tuple[float, list[float], list[float]]:
+    """Robot-steps per second of one dark-wall epoch a genome (``anticipate bench``).
+
+    A warm-up on the whole batch with 2-step epochs first compiles or loads the kernel variant
+    the timed runs use (a warm-up on a few lives would load the other one); then ``repeats``
+    timed runs, each with its own keys.  Returns ``(compile_s, wall_rates, cpu_rates)``: the
+    warm-up's seconds and the rates by wall clock and by process CPU time.
+    """
+    n = len(genomes)
+    colours = np.zeros((1, 1), np.int8)
+    t0 = time.perf_counter()
+    run_lives(controller, genomes, colours, rng.life_keys(0, n), rng.life_keys(1, n),
+              replace(params, epoch_steps=2), threads=threads, full=full)
+    compile_s = time.perf_counter() - t0
+    wall, cpu = [], []
+    for rep in range(repeats):
+        sk, nk = rng.life_keys((rep, 1), n), rng.life_keys((rep, 2), n)
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = run_lives(controller, genomes, colours, sk, nk, params, threads=threads, full=full)
+        wall.append(res.robot_steps / (time.perf_counter() - t0))
+        cpu.append(res.robot_steps / (time.process_time() - c0))
+    return compile_s, wall, cpu
 
 
 def start_state(controller: Controller, params: KernelParams, start_key: int, epoch: int,

@@ -8,7 +8,6 @@ does in ``anticipate evolve`` (tests/test_env.py compares the two trace by trace
 
 from __future__ import annotations
 
-import types
 from pathlib import Path
 
 import numba as nb
@@ -33,17 +32,14 @@ _STEPS: dict[str, object] = {}
 
 
 def _compiled_step(controller: Controller):
-    """``controller.step`` compiled as the kernel compiles it (multiply-adds may fuse,
-    ``lifetime.compiled_kernel``), so that the agent computes the kernel's bits."""
-    from anticipate.lifetime import _source_tag
+    """``controller.step`` compiled as the kernel compiles it (``lifetime.KERNEL_JIT``:
+    multiply-adds may fuse), so that the agent computes the kernel's bits."""
+    from anticipate.lifetime import KERNEL_JIT, _bind, _source_tag
 
     if controller.name not in _STEPS:
         name = f"_step_{controller.name}_{_source_tag(controller)}"
-        f = types.FunctionType(_step_template.__code__, {"STEP": controller.step}, name)
-        f.__qualname__ = name
-        f.__module__ = __name__
-        _STEPS[controller.name] = nb.njit(cache=True, error_model="numpy",
-                                          fastmath={"contract"})(f)
+        _STEPS[controller.name] = nb.njit(**KERNEL_JIT)(
+            _bind(_step_template, name, {"STEP": controller.step}))
     return _STEPS[controller.name]
 
 

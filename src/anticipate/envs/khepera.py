@@ -19,6 +19,7 @@ from gymnasium import spaces
 
 from anticipate import sensing, sensors, world
 from anticipate._math import PRECISIONS
+from anticipate.lifetime import KERNEL_JIT
 from anticipate.config import Config, preset
 
 #: outcome names in ``info["outcome"]`` (the kernel's, plus "running" before an episode ends)
@@ -29,9 +30,9 @@ RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
 RENDER_BORDER = 0.01  # m of frame drawn around the arena
 
 
-#: compiled as the kernel is (lifetime.compiled_kernel: multiply-adds may fuse), so that the
-#: arithmetic, and with it every bit of a noise-free trace, is the kernel's
-_JIT = dict(cache=True, error_model="numpy", fastmath={"contract"})
+#: compiled as the kernel is (multiply-adds may fuse), so that the arithmetic, and with it
+#: every bit of a noise-free trace, is the kernel's
+_JIT = KERNEL_JIT
 
 
 @nb.njit(**_JIT)
