@@ -21,7 +21,7 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import anticipate.envs  # noqa: E402, F401  (registers the environment)
-from anticipate import controllers, sensing  # noqa: E402
+from anticipate import codes, controllers, sensing  # noqa: E402
 from anticipate.config import preset, replace, to_toml  # noqa: E402
 from anticipate.envs import ENV_ID, ControllerAgent, KheperaArenaEnv, load_champion  # noqa: E402
 from anticipate.lifetime import TRACE_FIELDS, KernelParams, run_lives, start_state  # noqa: E402
@@ -192,7 +192,7 @@ def _kernel_lives(arch, lr, colour, n_epochs=1, seed=2024):
     sensor noise off, every (life, epoch) traced."""
     ctrl = controllers.get(arch)
     genomes = np.random.default_rng(seed).uniform(-3.0, 3.0, (N_LIVES, ctrl.n_genes))
-    colours = np.full((N_LIVES, n_epochs), sensing.COLOURS.index(colour), dtype=np.int8)
+    colours = np.full((N_LIVES, n_epochs), codes.COLOURS.index(colour), dtype=np.int8)
     start_keys = np.arange(N_LIVES, dtype=np.uint64) + np.uint64(10_000 + seed)
     noise_keys = start_keys + np.uint64(1_000_000)
     params = KernelParams(noise_sigma=0.0, learning_rate=lr)
@@ -211,7 +211,7 @@ def _replay(ctrl, genome, lr, colour, params, start_key, epochs, n_steps):
     """The same life in the environment: poses and sensors after each step, per epoch."""
     env = KheperaArenaEnv(noise_sigma=0.0, wall_colour=colour)
     agent = ControllerAgent(ctrl, genome, learning_rate=lr, learning=True)
-    c = sensing.COLOURS.index(colour)
+    c = codes.COLOURS.index(colour)
     out = []
     for e in range(epochs):
         start = start_state(ctrl, params, start_key, e, c)

@@ -10,7 +10,7 @@ import pytest
 from anticipate import controllers, lifetime, world
 from anticipate.lifetime import CRASH, TARGET, TIMEOUT, KernelParams, run_lives
 from anticipate.rng import life_keys
-from anticipate.sensing import DARK, WHITE
+from anticipate.codes import DARK, WHITE
 
 AAA = controllers.get("aaa")
 REACTIVE = controllers.get("reactive")
@@ -185,4 +185,4 @@ def test_float64_precision_follows_the_float32_kernel():
     assert ok.sum() > n * 4 and not np.array_equal(a[ok], b[ok])
     assert np.max(np.abs(a[ok] - b[ok])) < 1e-4  # m, over 20 steps
     with pytest.raises(ValueError, match="precision 'float16'"):
-        KernelParams(precision="float16").arrays()
+        KernelParams(precision="float16").scalars()

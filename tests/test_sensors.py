@@ -240,9 +240,12 @@ def test_ir_curve_loop_is_simd():
     n = 64
     _simd_loop(np.zeros(n), np.ones(n), np.zeros(n), CURVE_PARAMS, np.empty(n))
     asm = _simd_loop.inspect_asm(_simd_loop.signatures[0])
-    packed = re.findall(r"\bv?(?:mul|add|sub|div)pd\b", asm)
-    # measured: 40 packed ops when vectorised; a math.exp inside leaves 7 and a libm call
-    assert len(packed) >= 20, f"ir_curve loop did not vectorise ({len(packed)} packed ops)"
+    # a packed fused multiply-add (vfmadd...pd: helpers may contract, _jit.HELPER) is 2 ops
+    packed = (len(re.findall(r"\bv?(?:mul|add|sub|div)pd\b", asm))
+              + 2 * len(re.findall(r"\bvfn?m(?:add|sub)\w*pd\b", asm)))
+    # measured: 30 packed ops when vectorised (40 before FMA contraction); a math.exp inside
+    # leaves 7 and a libm call
+    assert packed >= 20, f"ir_curve loop did not vectorise ({packed} packed ops)"
     libm = r"(?:exp|log|pow|cos|sin|tan|atan2?)(?:@PLT)?\b"
     assert not re.search(r"\$" + libm, asm) and not re.search(r"call\w*\s+" + libm, asm)
 

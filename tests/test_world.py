@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from anticipate import sensing, world
-from anticipate.sensors import CURVE_PARAMS, SENSOR_ANGLES
+from anticipate import _jit, sensing, world
+from anticipate.sensors import CURVE_PARAMS, SENSOR_ANGLES, ir_curve
 
 W, H, R = 0.60, 0.20, 0.0275
 BASE, DT = 0.053, 0.1
@@ -152,30 +152,39 @@ def test_readings_and_pair_means_stay_in_unit_interval(x, y, th, inv_rho, _u, z)
         assert min(r[a], r[b]) <= m <= max(r[a], r[b])
 
 
+@_jit.plain
+def _four_walls(i, x, y, c, s, inv_rho, p):
+    """The 4-wall sum EvoRobot adds up, and the two farther walls' readings, compiled with the
+    kernel's flags (multiply-adds fuse as in ``curve_sensor``)."""
+    ci, si = sensing.SENSOR_COS[i], sensing.SENSOR_SIN[i]
+    dx = c * ci - s * si
+    dy = s * ci + c * si
+    px, py = x + R * dx, y + R * dy
+    far_x = ir_curve((W - px) * inv_rho, dx, dy, p) if px <= W - px else ir_curve(px * inv_rho, -dx, -dy, p)
+    far_y = ir_curve((H - py) * inv_rho, dy, -dx, p) if py <= H - py else ir_curve(py * inv_rho, -dy, dx, p)
+    four = (ir_curve(px * inv_rho, -dx, -dy, p) + ir_curve((W - px) * inv_rho, dx, dy, p)
+            + ir_curve(py * inv_rho, -dy, dx, p) + ir_curve((H - py) * inv_rho, dy, -dx, p))
+    return min(four, 1.0), far_x, far_y
+
+
 @given(st.floats(R, W - R), st.floats(R, H - R), st.floats(-math.pi, math.pi),
        st.sampled_from([1.0, 2.0]))
 @settings(max_examples=300, deadline=None)
 def test_nearer_walls_only_equals_the_sum_over_all_four(x, y, th, inv_rho):
     """curve_sensor evaluates one wall per axis; the sum over all 4 walls (what EvoRobot adds
-    up) gives the same bits, because the farther walls read exactly 0 in this arena."""
-    from anticipate.sensors import ir_curve
-
+    up) is the same reading, because the farther walls read exactly 0 in this arena.  (Equal
+    to the last bit or two only: all compiled code may fuse multiply-adds, _jit.HELPER, and
+    the two codes have different shapes, so LLVM fuses differently.)"""
     assert sensing.far_walls_out_of_range(W, H, P[1])
     c, s = math.cos(th), math.sin(th)
     for i in range(8):
-        dx = c * sensing.SENSOR_COS[i] - s * sensing.SENSOR_SIN[i]
-        dy = s * sensing.SENSOR_COS[i] + c * sensing.SENSOR_SIN[i]
-        px, py = x + R * dx, y + R * dy
-        far = [ir_curve((W - px) * inv_rho, dx, dy, P) if px <= W - px else ir_curve(px * inv_rho, -dx, -dy, P),
-               ir_curve((H - py) * inv_rho, dy, -dx, P) if py <= H - py else ir_curve(py * inv_rho, -dy, dx, P)]
-        assert far == [0.0, 0.0]
-        four = (ir_curve(px * inv_rho, -dx, -dy, P) + ir_curve((W - px) * inv_rho, dx, dy, P)
-                + ir_curve(py * inv_rho, -dy, dx, P) + ir_curve((H - py) * inv_rho, dy, -dx, P))
-        assert sensing.curve_sensor(i, x, y, c, s, inv_rho, W, H, R, P) == min(four, 1.0)
+        four, far_x, far_y = _four_walls(i, x, y, c, s, inv_rho, P)
+        assert (far_x, far_y) == (0.0, 0.0)
+        assert sensing.curve_sensor(i, x, y, c, s, inv_rho, W, H, R, P) == pytest.approx(four, rel=1e-13, abs=1e-15)
 
 
 def test_arena_too_small_for_nearer_wall_sensing_is_refused():
     from anticipate.lifetime import KernelParams
 
     with pytest.raises(ValueError, match="too small for the IR curve"):
-        KernelParams(arena_width=0.6, arena_height=0.07).arrays()
+        KernelParams(arena_width=0.6, arena_height=0.07).scalars()

@@ -27,11 +27,14 @@ function        float64                              float32
 
 from __future__ import annotations
 
-import numba as nb
+import math
+
 import numpy as np
 from numba import types
 from numba.extending import overload
 from numba.np.numpy_support import as_dtype
+
+from anticipate._jit import OVERLOAD, helper
 
 #: Arguments of ``exp`` are clamped to this range in float64; ``exp(60)`` ~ 1e26 is still
 #: finite and a sigmoid is saturated to the last bit long before.
@@ -51,7 +54,7 @@ def like(x, c):
     return np.asarray(x).dtype.type(c)
 
 
-@overload(like, inline="always")
+@overload(like, jit_options=OVERLOAD)
 def _like(x, c):
     t = x.dtype if isinstance(x, types.Array) else x
     if isinstance(t, types.Float):
@@ -65,14 +68,43 @@ def single(x) -> bool:
     return np.asarray(x).dtype == np.float32
 
 
-@overload(single, inline="always")
+@overload(single, jit_options=OVERLOAD)
 def _single(x):
     t = x.dtype if isinstance(x, types.Array) else x
     flag = isinstance(t, types.Float) and t.bitwidth == 32
     return lambda x: flag
 
 
-@nb.njit(inline="always", cache=True)
+def _taylor(degree: int, step: int = 1, first: int = 0, sign: bool = False) -> tuple[float, ...]:
+    """Taylor coefficients ``1/n!`` for n = first, first+step, ... <= degree, highest degree
+    first (Horner order); ``sign`` alternates them from - at ``first``."""
+    ns = range(first, degree + 1, step)
+    return tuple((-1.0 if sign and i % 2 == 0 else 1.0) / math.factorial(n)
+                 for i, n in reversed(list(enumerate(ns))))
+
+
+#: exp: sum_{n <= 12} r^n / n! (float64), n <= 7 (float32)
+EXP_F64, EXP_F32 = _taylor(12), _taylor(7)
+#: exp_bounded: n <= 9 (float64), n <= 7 (float32)
+EXPB_F64, EXPB_F32 = _taylor(9), _taylor(7)
+#: sin(x)/x - 1 = x^2 * P(x^2): P's coefficients -1/3!, 1/5!, ... up to 1/15! (float64), 1/9!
+SIN_F64, SIN_F32 = _taylor(15, 2, 3, sign=True), _taylor(9, 2, 3, sign=True)
+#: cos(x) - 1 = x^2 * P(x^2): -1/2!, 1/4!, ... up to 1/16! (float64), -1/10! (float32)
+COS_F64, COS_F32 = _taylor(16, 2, 2, sign=True), _taylor(10, 2, 2, sign=True)
+
+
+@helper
+def horner(x, coeffs):
+    """The polynomial with ``coeffs`` (highest degree first) at ``x``, in the type of ``x``:
+    ``p = c0; p = p x + c_i``.  The loop has a compile-time trip count: LLVM unrolls it and
+    folds each ``like`` to a constant, so a caller's lane loop stays SIMD."""
+    p = like(x, coeffs[0])
+    for i in range(1, len(coeffs)):
+        p = p * x + like(x, coeffs[i])
+    return p
+
+
+@helper
 def exp(x):
     """exp(x) by scaling and squaring.
 
@@ -80,50 +112,18 @@ def exp(x):
     float32: clamp to +-30, Taylor degree 7 on x/64, 6 squarings."""
     if single(x):
         x = min(max(x, like(x, -EXP_CLAMP_SINGLE)), like(x, EXP_CLAMP_SINGLE))
-        r = x * like(x, 1.0 / 64.0)
-        p = like(x, 1.0 / 5040.0)
-        p = p * r + like(x, 1.0 / 720.0)
-        p = p * r + like(x, 1.0 / 120.0)
-        p = p * r + like(x, 1.0 / 24.0)
-        p = p * r + like(x, 1.0 / 6.0)
-        p = p * r + like(x, 0.5)
-        p = p * r + like(x, 1.0)
-        p = p * r + like(x, 1.0)
-        p = p * p
-        p = p * p
-        p = p * p
-        p = p * p
-        p = p * p
-        p = p * p
+        p = horner(x * like(x, 1.0 / 64.0), EXP_F32)
+        for _ in range(6):
+            p = p * p
         return p
     x = min(max(x, like(x, -EXP_CLAMP)), like(x, EXP_CLAMP))
-    r = x * like(x, 1.0 / 256.0)
-    # Horner form of sum_{n<=12} r^n / n!
-    p = like(x, 1.0 / 479001600.0)
-    p = p * r + like(x, 1.0 / 39916800.0)
-    p = p * r + like(x, 1.0 / 3628800.0)
-    p = p * r + like(x, 1.0 / 362880.0)
-    p = p * r + like(x, 1.0 / 40320.0)
-    p = p * r + like(x, 1.0 / 5040.0)
-    p = p * r + like(x, 1.0 / 720.0)
-    p = p * r + like(x, 1.0 / 120.0)
-    p = p * r + like(x, 1.0 / 24.0)
-    p = p * r + like(x, 1.0 / 6.0)
-    p = p * r + like(x, 0.5)
-    p = p * r + like(x, 1.0)
-    p = p * r + like(x, 1.0)
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
+    p = horner(x * like(x, 1.0 / 256.0), EXP_F64)
+    for _ in range(8):
+        p = p * p
     return p
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def exp_bounded(x):
     """exp(x) for |x| <= 8: Taylor on x/16 (degree 9 in float64, 7 in float32), 4 squarings.
 
@@ -131,82 +131,40 @@ def exp_bounded(x):
     bounded range before the call.
     """
     r = x * like(x, 1.0 / 16.0)
-    if single(x):
-        p = like(x, 1.0 / 5040.0)
-    else:
-        p = like(x, 1.0 / 362880.0)
-        p = p * r + like(x, 1.0 / 40320.0)
-        p = p * r + like(x, 1.0 / 5040.0)
-    p = p * r + like(x, 1.0 / 720.0)
-    p = p * r + like(x, 1.0 / 120.0)
-    p = p * r + like(x, 1.0 / 24.0)
-    p = p * r + like(x, 1.0 / 6.0)
-    p = p * r + like(x, 0.5)
-    p = p * r + like(x, 1.0)
-    p = p * r + like(x, 1.0)
-    p = p * p
-    p = p * p
-    p = p * p
-    p = p * p
+    p = horner(r, EXPB_F32) if single(x) else horner(r, EXPB_F64)
+    for _ in range(4):
+        p = p * p
     return p
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def sigmoid(x):
     """Logistic function 1 / (1 + e^-x); finite and in [0, 1] for every finite or infinite x."""
     one = like(x, 1.0)
     return one / (one + exp(-x))
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def sin_small(x):
     """sin(x) for |x| <= 0.4 (Taylor to x^15 in float64, x^9 in float32)."""
     x2 = x * x
-    if single(x):
-        p = like(x, 1.0 / 362880.0)
-    else:
-        p = like(x, -1.0 / 1307674368000.0)
-        p = p * x2 + like(x, 1.0 / 6227020800.0)
-        p = p * x2 - like(x, 1.0 / 39916800.0)
-        p = p * x2 + like(x, 1.0 / 362880.0)
-    p = p * x2 - like(x, 1.0 / 5040.0)
-    p = p * x2 + like(x, 1.0 / 120.0)
-    p = p * x2 - like(x, 1.0 / 6.0)
+    p = horner(x2, SIN_F32) if single(x) else horner(x2, SIN_F64)
     return x + x * x2 * p
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def cos_small(x):
     """cos(x) for |x| <= 0.4 (Taylor to x^16 in float64, x^10 in float32)."""
     x2 = x * x
-    if single(x):
-        p = like(x, -1.0 / 3628800.0)
-    else:
-        p = like(x, 1.0 / 20922789888000.0)
-        p = p * x2 - like(x, 1.0 / 87178291200.0)
-        p = p * x2 + like(x, 1.0 / 479001600.0)
-        p = p * x2 - like(x, 1.0 / 3628800.0)
-    p = p * x2 + like(x, 1.0 / 40320.0)
-    p = p * x2 - like(x, 1.0 / 720.0)
-    p = p * x2 + like(x, 1.0 / 24.0)
-    p = p * x2 - like(x, 0.5)
+    p = horner(x2, COS_F32) if single(x) else horner(x2, COS_F64)
     return like(x, 1.0) + x2 * p
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def sinc_small(x):
     """sin(x)/x for |x| <= 0.4, exactly 1 at x = 0 (no division, so no 0/0)."""
     x2 = x * x
-    if single(x):
-        p = like(x, 1.0 / 362880.0)
-    else:
-        p = like(x, -1.0 / 1307674368000.0)
-        p = p * x2 + like(x, 1.0 / 6227020800.0)
-        p = p * x2 - like(x, 1.0 / 39916800.0)
-        p = p * x2 + like(x, 1.0 / 362880.0)
-    p = p * x2 - like(x, 1.0 / 5040.0)
-    p = p * x2 + like(x, 1.0 / 120.0)
-    p = p * x2 - like(x, 1.0 / 6.0)
+    p = horner(x2, SIN_F32) if single(x) else horner(x2, SIN_F64)
     return like(x, 1.0) + x2 * p
 
 

@@ -2,73 +2,80 @@
 
 :func:`run_lives` is the one evaluation seam of the project.  It takes genomes, a wall colour
 for every (life, epoch), a start key and a noise key per life, and returns for every
-(life, epoch) the outcome (target / crash / timeout), the step it happened, the epoch
-fitness, the mean learning error and the weight norm at the epoch's end, and per life the
-final weights (learning carries over from epoch to epoch of a life: a life is many epochs).
+(life, epoch) the outcome (target / crash / timeout, :mod:`anticipate.codes`), the step it
+happened, the epoch fitness, the mean learning error and the weight norm at the epoch's end,
+and per life the final weights (learning carries over from epoch to epoch of a life: a life
+is many epochs).
 
 Step order (SPEC §1): sense s_t -> the controller learns from its previous step (AAA: not on
 an epoch's first step) and acts -> move -> crash test, then target test.
 
-How it is fast: lives are cut into *units* (one per parallel task); a unit runs ``LANES``
-robots side by side in struct-of-arrays form, robot index innermost, so every operation of a
-step is one short SIMD loop over the lanes (no libm calls inside, see :mod:`anticipate._math`).
-The loops compute in float32 by default (``KernelParams.precision``, config ``run.precision``):
-8 lanes a 256-bit instruction and a lane buffer that fits the L1 cache.  When a unit holds
-enough lives, every loop runs over all LANES lanes, a trip count known at compile time, so it
-is straight SIMD code without remainder loops or run-time overlap checks (2x faster than a
-run-time count, measured); a unit of a few lives (the long lives of 11 champions) uses a second
-kernel whose loops stop at the active lanes.  When a lane's life ends it takes the unit's next
-life, so short lives (early crashes) waste no lanes.
+How it is fast: lives are cut into *units*; a unit runs ``LANES`` robots side by side on one
+lane buffer (:mod:`anticipate.lanes`), robot index innermost, so every operation of a step is
+one short SIMD loop over the lanes (no libm calls inside, see :mod:`anticipate._math`).  Units
+run on Python threads (the kernel releases the GIL).  The loops compute in float32 by default
+(``KernelParams.precision``, config ``run.precision``): 8 lanes a 256-bit instruction and a
+lane buffer that fits the L1 cache.  When a unit holds enough lives, every loop runs over all
+LANES lanes, a trip count known at compile time, so it is straight SIMD code without
+remainder loops or run-time overlap checks (2x faster than a run-time count, measured); a
+unit of a few lives (the long lives of 11 champions) uses a second variant whose loops stop
+at the active lanes.  When a lane's life ends it takes the unit's next life, so short lives
+(early crashes) waste no lanes.
 
 Why it is deterministic: every random number is a hash of (life key, epoch, step, stream)
 (:mod:`anticipate.rng`), and a life's arithmetic does not depend on its lane, unit or thread.
 The same inputs give bit-identical outputs for any batch size, chunking, thread count or lane
 mode.
 
-The kernel is compiled once per controller (the controller's step function is bound in as a
-global) and cached on disk; the first compilation is announced on stderr.
+The kernel is built per controller: :func:`compiled_kernel` binds the controller's step (and
+the sensor model, precision and lane mode) into the templates below as globals, compiles them
+with the flags of :mod:`anticipate._jit`, and caches the result on disk.  The helpers it calls
+(world, sensing, rng, _math, the step) are compiled once each and inlined by LLVM, so a kernel
+variant compiles in seconds and the variants share the helpers' cache.
 """
 
 from __future__ import annotations
 
 import hashlib
 import inspect
+import itertools
 import math
 import os
 import subprocess
 import sys
+import threading
 import time
 import types
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
 
-from anticipate import _math, rng, sensing, sensors, world
-from anticipate.controllers import Controller
-from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, ix,
-)
+from anticipate import _jit, _math, codes, lanes, rng, sensing, sensors, world
 from anticipate._math import PRECISIONS, like
-from anticipate.rng import NORMAL_TABLE, NORMAL_TABLES, counter, uniform
+from anticipate.codes import (
+    CRASH, DARK, EV_CRASH, EV_NONE, EV_TARGET, EV_TIMEOUT, OUTCOMES, TARGET, TIMEOUT,
+)
+from anticipate.controllers import Controller
+from anticipate.controllers import base as controllers_base
+from anticipate.lanes import (
+    LANES, R_C, R_EPOCH, R_ERR, R_ERRSUM, R_EVENT, R_FIRST, R_IN0, R_IRHO, R_LANES, R_LR,
+    R_OUT0, R_OUT1, R_RAW, R_S, R_T, R_TH, R_TX, R_TY, R_X, R_Y, W0, active_lanes, at, row,
+)
+from anticipate.rng import NORMAL_TABLES, counter, uniform
 from anticipate.sensing import (
-    DARK, MODEL_CURVE, add_noise, curve_sensor, noise_normals, pair_means, table_sensor,
+    MODEL_CURVE, add_noise, curve_sensor, noise_normals, pair_means, table_sensor,
 )
 from anticipate.world import in_target, move, start_pose, target_position, touches_wall, wheel_speeds
 
-# outcome codes
-TIMEOUT = 0
-TARGET = 1
-CRASH = 2
-OUTCOMES = ("timeout", "target", "crash")
-
-# float parameters of the kernel, by index
-F_WIDTH, F_HEIGHT, F_RADIUS, F_BASE, F_DT, F_VMAX, F_TRADIUS, F_MARGIN, F_SIGMA, F_DARK, F_LR, \
-    F_TABLE_FIRST, F_TABLE_STEP = range(13)
-N_FPARAMS = 13
-# integer parameters
-I_STEPS, I_MODEL, I_EPOCH0 = range(3)
-N_IPARAMS = 3
+__all__ = [
+    "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "OUTCOMES", "TARGET", "TIMEOUT",
+    "TRACE_FIELDS", "Kernel", "KernelParams", "KernelScalars", "Lives", "Variant",
+    "compiled_kernel", "default_threads", "is_compiled", "run_lives", "start_state",
+    "throughput", "warm",
+]
 
 #: fields of a trace row (one row a step of a traced epoch)
 TRACE_FIELDS = ("step", "x", "y", "th", "target_x", "target_y",
@@ -84,70 +91,132 @@ MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
 #: at half the lanes busy it is still about as fast as the active-lanes one
 FULL_MIN_LIVES = LANES // 2
 
-# rows of the lane buffer that belong to the kernel (controllers.base: genes start at W0)
-R_IN1, R_IN2, R_IN3 = R_IN0 + 1, R_IN0 + 2, R_IN0 + 3
-(R_X, R_Y, R_TH, R_C, R_S, R_TX, R_TY, R_IRHO, R_ERRSUM, R_T, R_EPOCH, R_EVENT,
- R_RAW) = range(R_LANES + 1, R_LANES + 14)
-assert R_RAW + 8 <= W0
 
-EV_NONE, EV_TARGET, EV_CRASH, EV_TIMEOUT = 0, 1, 2, 3
+class KernelScalars(NamedTuple):
+    """The world, sensor and learning scalars of a kernel call (float64; the SIMD loops get
+    them rounded to the kernel's precision as :class:`SimdScalars`)."""
+
+    width: float          # m, arena
+    height: float         # m
+    radius: float         # m, robot
+    wheel_base: float     # m
+    dt: float             # s, time step
+    max_speed: float      # m/s
+    target_radius: float  # m
+    start_margin: float   # m
+    noise_sigma: float    # sensor units
+    dark_factor: float    # distances to dark walls are divided by this
+    table_first: float    # m, first distance of a sampled table
+    table_step: float     # m, its distance step
+    epoch_steps: int      # steps an epoch
+    epoch0: int           # absolute index of the call's first epoch (lives run in segments)
+
+
+class SimdScalars(NamedTuple):
+    """What the SIMD loops read, in the kernel's floating-point type."""
+
+    width: Any
+    height: Any
+    radius: Any
+    wheel_base: Any
+    dt: Any
+    max_speed: Any
+    target_radius: Any
+    noise_sigma: Any
+    steps: Any
+
+
+class LifeInputs(NamedTuple):
+    """Per life (and epoch) inputs of a kernel call."""
+
+    genomes: np.ndarray         # float64 [life, gene]
+    colours: np.ndarray         # int8 [life, epoch], codes.DARK / WHITE
+    start_keys: np.ndarray      # uint64 [life]
+    noise_keys: np.ndarray      # uint64 [life]
+    learning_rates: np.ndarray  # float64 [life], 0: learning off
+    trace_slot: np.ndarray      # int64 [life, epoch]: row of ``traces``, -1 none
+
+
+class LifeOutputs(NamedTuple):
+    """What a kernel call fills in."""
+
+    outcome: np.ndarray   # int8 [life, epoch]
+    when: np.ndarray      # int32 [life, epoch]
+    err_mean: np.ndarray  # float64 [life, epoch]
+    wnorm: np.ndarray     # float64 [life, epoch]
+    final_w: np.ndarray   # float64 [life, gene]
+    traces: np.ndarray    # float64 [trace, step, TRACE_FIELDS]
 
 
 # --------------------------------------------------------------------------------------------
-# Kernel templates.  ``STEP`` (the controller's step), ``MODEL`` (the sensor model) and
-# ``RUN_UNIT`` are globals bound per controller by :func:`compiled_kernel`; nothing below names
-# an architecture.
+# Kernel templates.  The globals below are placeholders: compiled_kernel binds each template
+# to its own globals (bind), so a kernel sees one controller's STEP, one sensor MODEL, one
+# precision REAL and one lane mode FULL as compile-time constants.  Nothing here names an
+# architecture.
 # --------------------------------------------------------------------------------------------
 
-def _start_epoch(S, k, life, epoch, epoch0, start_keys, colours, fp):
+STEP: Any = None           # the controller's step(S, n)
+SENSE: Any = None          # the compiled _sense of this kernel
+ACT: Any = None            # the compiled _act
+START_EPOCH: Any = None    # the compiled _start_epoch
+WEIGHT_NORM: Any = None    # the compiled _weight_norm
+MODEL: int = MODEL_CURVE   # sensing.MODEL_CURVE or MODEL_TABLE
+REAL: Any = np.float32     # the SIMD loops' floating-point type
+FULL: bool = True          # all LANES lanes (a compile-time trip count) or the active ones
+NORMAL_TABLE: np.ndarray = NORMAL_TABLES["float32"]  # the noise quantiles, in REAL
+
+
+def _start_epoch(S, k, life, epoch, inputs, sc):
     """Draw the start pose and target of (life, epoch) into lane k (scalar code, libm ok);
-    the draw is keyed by the absolute epoch ``epoch0 + epoch``."""
-    key = start_keys[life]
-    ea = epoch0 + epoch
-    width, height = fp[F_WIDTH], fp[F_HEIGHT]
+    the draw is keyed by the absolute epoch ``sc.epoch0 + epoch``."""
+    key = inputs.start_keys[life]
+    ea = sc.epoch0 + epoch
+    width, height = sc.width, sc.height
     for attempt in range(MAX_START_ATTEMPTS):
         x, y, th = start_pose(uniform(key, counter(ea, attempt, 0)),
                               uniform(key, counter(ea, attempt, 1)),
                               uniform(key, counter(ea, attempt, 2)),
-                              width, height, fp[F_RADIUS], fp[F_MARGIN])
+                              width, height, sc.radius, sc.start_margin)
         gx, gy = target_position(uniform(key, counter(ea, attempt, 3)),
                                  uniform(key, counter(ea, attempt, 4)),
-                                 width, height, fp[F_TRADIUS])
-        if not in_target(x, y, gx, gy, fp[F_TRADIUS]):
+                                 width, height, sc.target_radius)
+        if not in_target(x, y, gx, gy, sc.target_radius):
             break
-    S[ix(R_X, k)] = x
-    S[ix(R_Y, k)] = y
-    S[ix(R_TH, k)] = th
-    th = np.float64(S[ix(R_TH, k)])  # of the heading as stored (rounded to the kernel's type)
-    S[ix(R_C, k)] = math.cos(th)
-    S[ix(R_S, k)] = math.sin(th)
-    S[ix(R_TX, k)] = gx
-    S[ix(R_TY, k)] = gy
-    S[ix(R_IRHO, k)] = 1.0 / fp[F_DARK] if colours[life, epoch] == DARK else 1.0
-    S[ix(R_T, k)] = 0.0
-    S[ix(R_EPOCH, k)] = epoch
-    S[ix(R_ERRSUM, k)] = 0.0
+    row(S, R_X)[k] = x
+    row(S, R_Y)[k] = y
+    row(S, R_TH)[k] = th
+    th = np.float64(row(S, R_TH)[k])  # of the heading as stored (rounded to the kernel's type)
+    row(S, R_C)[k] = math.cos(th)
+    row(S, R_S)[k] = math.sin(th)
+    row(S, R_TX)[k] = gx
+    row(S, R_TY)[k] = gy
+    row(S, R_IRHO)[k] = 1.0 / sc.dark_factor if inputs.colours[life, epoch] == DARK else 1.0
+    row(S, R_T)[k] = 0.0
+    row(S, R_EPOCH)[k] = epoch
+    row(S, R_ERRSUM)[k] = 0.0
 
 
 def _weight_norm(S, k, n_genes):
     acc = 0.0
     for g in range(n_genes):
-        v = np.float64(S[ix(W0 + g, k)])
+        v = np.float64(row(S, W0 + g)[k])
         acc += v * v
     return math.sqrt(acc)
 
 
-def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
-    """Sensors, noise and pair means of every robot: a SIMD loop."""
-    n = LANES if FULL else active_lanes(S)  # noqa: F821  (see _simd_step)
+def _sense(S, nkey, epoch0, w, p):
+    """Sensors, noise and pair means of every robot: a SIMD loop (22 rows: flat ``at``
+    indexing, see :mod:`anticipate.lanes`)."""
+    # the lanes to compute: the constant LANES in the all-lanes variant (a compile-time trip
+    # count: straight SIMD code), the active lanes in the other; each loop function computes
+    # it itself so that it stays a constant there
+    n = LANES if FULL else active_lanes(S)
+    zero, one = like(S, 0.0), like(S, 1.0)
+    width, height, radius, sigma = w.width, w.height, w.radius, w.noise_sigma
     for k in range(n):
-        t = S[ix(R_T, k)] + like(S, 1.0)
-        x = S[ix(R_X, k)]
-        y = S[ix(R_Y, k)]
-        c = S[ix(R_C, k)]
-        s = S[ix(R_S, k)]
-        ir = S[ix(R_IRHO, k)]
-        if MODEL == MODEL_CURVE:  # noqa: F821  (a compile-time constant)
+        t = S[at(R_T, k)] + one
+        x, y, c, s, ir = S[at(R_X, k)], S[at(R_Y, k)], S[at(R_C, k)], S[at(R_S, k)], S[at(R_IRHO, k)]
+        if MODEL == MODEL_CURVE:  # a compile-time constant
             r0 = curve_sensor(0, x, y, c, s, ir, width, height, radius, p)
             r1 = curve_sensor(1, x, y, c, s, ir, width, height, radius, p)
             r2 = curve_sensor(2, x, y, c, s, ir, width, height, radius, p)
@@ -157,15 +226,9 @@ def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
             r6 = curve_sensor(6, x, y, c, s, ir, width, height, radius, p)
             r7 = curve_sensor(7, x, y, c, s, ir, width, height, radius, p)
         else:  # the table readings were filled in lane by lane before this loop
-            r0 = S[ix(R_RAW + 0, k)]
-            r1 = S[ix(R_RAW + 1, k)]
-            r2 = S[ix(R_RAW + 2, k)]
-            r3 = S[ix(R_RAW + 3, k)]
-            r4 = S[ix(R_RAW + 4, k)]
-            r5 = S[ix(R_RAW + 5, k)]
-            r6 = S[ix(R_RAW + 6, k)]
-            r7 = S[ix(R_RAW + 7, k)]
-        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(nkey[k], epoch0 + np.int64(S[ix(R_EPOCH, k)]),
+            r0, r1, r2, r3 = S[at(R_RAW, k)], S[at(R_RAW + 1, k)], S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)]
+            r4, r5, r6, r7 = S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)], S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)]
+        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(nkey[k], epoch0 + np.int64(S[at(R_EPOCH, k)]),
                                                        np.int64(t), NORMAL_TABLE)
         r0 = add_noise(r0, z0, sigma)
         r1 = add_noise(r1, z1, sigma)
@@ -176,208 +239,205 @@ def _sense(S, nkey, epoch0, width, height, radius, sigma, p):
         r6 = add_noise(r6, z6, sigma)
         r7 = add_noise(r7, z7, sigma)
         s0, s1, s2, s3 = pair_means(r0, r1, r2, r3, r4, r5, r6, r7)
-        S[ix(R_RAW + 0, k)] = r0
-        S[ix(R_RAW + 1, k)] = r1
-        S[ix(R_RAW + 2, k)] = r2
-        S[ix(R_RAW + 3, k)] = r3
-        S[ix(R_RAW + 4, k)] = r4
-        S[ix(R_RAW + 5, k)] = r5
-        S[ix(R_RAW + 6, k)] = r6
-        S[ix(R_RAW + 7, k)] = r7
-        S[ix(R_IN0, k)] = s0
-        S[ix(R_IN1, k)] = s1
-        S[ix(R_IN2, k)] = s2
-        S[ix(R_IN3, k)] = s3
-        S[ix(R_FIRST, k)] = like(S, 1.0) if t == like(S, 1.0) else like(S, 0.0)
-        S[ix(R_T, k)] = t
+        S[at(R_RAW, k)], S[at(R_RAW + 1, k)], S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)] = r0, r1, r2, r3
+        S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)], S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)] = r4, r5, r6, r7
+        S[at(R_IN0, k)], S[at(R_IN0 + 1, k)], S[at(R_IN0 + 2, k)], S[at(R_IN0 + 3, k)] = s0, s1, s2, s3
+        S[at(R_FIRST, k)] = one if t == one else zero
+        S[at(R_T, k)] = t
 
 
-def _act(S, n_steps, width, height, radius, base, dt, vmax, tradius):
-    """Move every robot by its motor outputs, then the crash and target tests: a SIMD loop."""
-    n = LANES if FULL else active_lanes(S)  # noqa: F821  (see _simd_step)
+def _act(S, w):
+    """Move every robot by its motor outputs, then the crash and target tests: a SIMD loop.
+    Returns how many robots had an event (target, crash or the epoch's last step)."""
+    n = LANES if FULL else active_lanes(S)
     n_events = 0
     for k in range(n):
-        vl, vr = wheel_speeds(S[ix(R_OUT0, k)], S[ix(R_OUT1, k)], vmax)
-        x, y, th, c, s = move(S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_C, k)],
-                              S[ix(R_S, k)], vl, vr, dt, base)
-        ev = EV_TIMEOUT if S[ix(R_T, k)] >= n_steps else EV_NONE
-        if in_target(x, y, S[ix(R_TX, k)], S[ix(R_TY, k)], tradius):
+        vl, vr = wheel_speeds(S[at(R_OUT0, k)], S[at(R_OUT1, k)], w.max_speed)
+        x, y, th, c, s = move(S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)], S[at(R_C, k)],
+                              S[at(R_S, k)], vl, vr, w.dt, w.wheel_base)
+        ev = EV_TIMEOUT if S[at(R_T, k)] >= w.steps else EV_NONE
+        if in_target(x, y, S[at(R_TX, k)], S[at(R_TY, k)], w.target_radius):
             ev = EV_TARGET
-        if touches_wall(x, y, radius, width, height):
+        if touches_wall(x, y, w.radius, w.width, w.height):
             ev = EV_CRASH
         n_events += ev != EV_NONE
-        S[ix(R_X, k)] = x
-        S[ix(R_Y, k)] = y
-        S[ix(R_TH, k)] = th
-        S[ix(R_C, k)] = c
-        S[ix(R_S, k)] = s
-        S[ix(R_ERRSUM, k)] += S[ix(R_ERR, k)]
-        S[ix(R_EVENT, k)] = ev
+        S[at(R_X, k)] = x
+        S[at(R_Y, k)] = y
+        S[at(R_TH, k)] = th
+        S[at(R_C, k)] = c
+        S[at(R_S, k)] = s
+        S[at(R_ERRSUM, k)] += S[at(R_ERR, k)]
+        S[at(R_EVENT, k)] = ev
     return n_events
 
 
-def _simd_step(S, nkey, epoch0, n_steps, width, height, radius, base, dt, vmax, tradius, sigma, p):
-    """One time step of all LANES robots of a lane buffer (SPEC §1 step order)."""
-    # the lanes to compute: the constant LANES in the full-batch kernel (a compile-time trip
-    # count: every loop is straight SIMD code), the active lanes in the small-batch one
-    n = LANES if FULL else active_lanes(S)  # noqa: F821
-    SENSE(S, nkey, epoch0, width, height, radius, sigma, p)  # noqa: F821
-    STEP(S, n)  # noqa: F821  the controller: learn and act
-    return ACT(S, n_steps, width, height, radius, base, dt, vmax, tradius)  # noqa: F821
+def _record_trace(S, k, t, trace, n_genes):
+    """Step t of lane k into a trace row (scalar code, rare work)."""
+    trace[TR_STEP] = t + 1
+    trace[TR_X] = row(S, R_X)[k]
+    trace[TR_Y] = row(S, R_Y)[k]
+    trace[TR_TH] = row(S, R_TH)[k]
+    trace[TR_TX] = row(S, R_TX)[k]
+    trace[TR_TY] = row(S, R_TY)[k]
+    for i in range(8):
+        trace[TR_R0 + i] = row(S, R_RAW + i)[k]
+    for i in range(4):
+        trace[TR_IN0 + i] = row(S, R_IN0 + i)[k]
+    trace[TR_OUT0] = row(S, R_OUT0)[k]
+    trace[TR_OUT0 + 1] = row(S, R_OUT1)[k]
+    trace[TR_ERR] = row(S, R_ERR)[k]
+    trace[TR_WN] = WEIGHT_NORM(S, k, n_genes)
+    trace[TR_EV] = row(S, R_EVENT)[k]
 
 
-def _run_unit(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,
-              table_values, n_state,
-              outcome, when, err_mean, wnorm, final_w, trace_slot, traces):
+def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
     """Live lives lo..hi-1 on one lane buffer, a lane taking the next life when one ends."""
+    genomes = inputs.genomes
     n_genes = genomes.shape[1]
-    n_epochs = colours.shape[1]
-    n_steps = ip[I_STEPS]
-    epoch0 = ip[I_EPOCH0]
+    n_epochs = inputs.colours.shape[1]
+    epoch0 = sc.epoch0
     # the SIMD loops compute in REAL (float32 or float64, bound per kernel)
-    width, height, radius = REAL(fp[F_WIDTH]), REAL(fp[F_HEIGHT]), REAL(fp[F_RADIUS])  # noqa: F821
-    base, dt, vmax = REAL(fp[F_BASE]), REAL(fp[F_DT]), REAL(fp[F_VMAX])  # noqa: F821
-    tradius, sigma, steps_r = REAL(fp[F_TRADIUS]), REAL(fp[F_SIGMA]), REAL(n_steps)  # noqa: F821
-    tfirst, tstep = fp[F_TABLE_FIRST], fp[F_TABLE_STEP]
-    n_rows = W0 + n_genes + n_state
-    S = np.zeros(n_rows * LANES, dtype=REAL)  # noqa: F821
+    w = SimdScalars(REAL(sc.width), REAL(sc.height), REAL(sc.radius), REAL(sc.wheel_base),
+                    REAL(sc.dt), REAL(sc.max_speed), REAL(sc.target_radius),
+                    REAL(sc.noise_sigma), REAL(sc.epoch_steps))
+    S = np.zeros((W0 + n_genes + n_state) * LANES, dtype=REAL)
     nkey = np.zeros(LANES, dtype=np.uint64)
     life = np.full(LANES, -1, dtype=np.int64)
     slot = np.full(LANES, -1, dtype=np.int64)
+    x_, y_, c_, ir_, t_ = row(S, R_X), row(S, R_Y), row(S, R_C), row(S, R_IRHO), row(S, R_T)
+    lr_, event_, epoch_, errsum_ = row(S, R_LR), row(S, R_EVENT), row(S, R_EPOCH), row(S, R_ERRSUM)
     nxt = lo
     active = 0
-    S[ix(R_LANES, 0)] = min(LANES, hi - lo)
+    row(S, R_LANES)[0] = min(LANES, hi - lo)
     for k in range(LANES):
         if nxt < hi:
             life[k] = nxt
-            nkey[k] = noise_keys[nxt]
-            S[ix(R_LR, k)] = fp[F_LR]
+            nkey[k] = inputs.noise_keys[nxt]
+            lr_[k] = inputs.learning_rates[nxt]
             for g in range(n_genes):
-                S[ix(W0 + g, k)] = genomes[nxt, g]
-            _start_epoch(S, k, nxt, 0, epoch0, start_keys, colours, fp)
-            slot[k] = trace_slot[nxt, 0]
+                row(S, W0 + g)[k] = genomes[nxt, g]
+            START_EPOCH(S, k, nxt, 0, inputs, sc)
+            slot[k] = inputs.trace_slot[nxt, 0]
             nxt += 1
             active += 1
         else:  # an idle lane: a harmless pose in mid-arena, no learning
-            S[ix(R_X, k)] = 0.5 * width
-            S[ix(R_Y, k)] = 0.5 * height
-            S[ix(R_C, k)] = 1.0
-            S[ix(R_IRHO, k)] = 1.0
+            x_[k] = 0.5 * sc.width
+            y_[k] = 0.5 * sc.height
+            c_[k] = 1.0
+            ir_[k] = 1.0
     while active > 0:
-        if MODEL != MODEL_CURVE:  # noqa: F821  the table model is not vectorised
+        if MODEL != MODEL_CURVE:  # the table model is not vectorised
             for k in range(LANES):
                 for i in range(8):
-                    S[ix(R_RAW + i, k)] = table_sensor(
-                        i, S[ix(R_X, k)], S[ix(R_Y, k)], S[ix(R_TH, k)], S[ix(R_IRHO, k)],
-                        width, height, radius, table_values, tfirst, tstep)
-        n_events = SIMD_STEP(S, nkey, epoch0, steps_r, width, height, radius, base, dt, vmax,  # noqa: F821
-                             tradius, sigma, p)
+                    row(S, R_RAW + i)[k] = table_sensor(
+                        i, x_[k], y_[k], row(S, R_TH)[k], ir_[k], w.width, w.height, w.radius,
+                        table_values, sc.table_first, sc.table_step)
+        SENSE(S, nkey, epoch0, w, p)
+        STEP(S, LANES if FULL else active_lanes(S))  # the controller: learn and act
+        n_events = ACT(S, w)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(LANES):
             b = slot[k]
             if b >= 0:
-                t = np.int64(S[ix(R_T, k)]) - 1
-                row = traces[b, t]
-                row[TR_STEP] = t + 1
-                row[TR_X] = S[ix(R_X, k)]
-                row[TR_Y] = S[ix(R_Y, k)]
-                row[TR_TH] = S[ix(R_TH, k)]
-                row[TR_TX] = S[ix(R_TX, k)]
-                row[TR_TY] = S[ix(R_TY, k)]
-                for i in range(8):
-                    row[TR_R0 + i] = S[ix(R_RAW + i, k)]
-                for i in range(4):
-                    row[TR_IN0 + i] = S[ix(R_IN0 + i, k)]
-                row[TR_OUT0] = S[ix(R_OUT0, k)]
-                row[TR_OUT0 + 1] = S[ix(R_OUT1, k)]
-                row[TR_ERR] = S[ix(R_ERR, k)]
-                row[TR_WN] = _weight_norm(S, k, n_genes)
-                row[TR_EV] = S[ix(R_EVENT, k)]
+                t = np.int64(t_[k]) - 1
+                _record_trace(S, k, t, out.traces[b, t], n_genes)
         if n_events == 0:
             continue
         for k in range(LANES):
-            ev = np.int64(S[ix(R_EVENT, k)])
+            ev = np.int64(event_[k])
             if ev == EV_NONE or life[k] < 0:
                 continue
             li = life[k]
-            e = np.int64(S[ix(R_EPOCH, k)])
-            t = np.int64(S[ix(R_T, k)])
-            outcome[li, e] = TIMEOUT if ev == EV_TIMEOUT else ev
-            when[li, e] = t
-            err_mean[li, e] = S[ix(R_ERRSUM, k)] / t
-            wnorm[li, e] = _weight_norm(S, k, n_genes)
+            e = np.int64(epoch_[k])
+            t = np.int64(t_[k])
+            out.outcome[li, e] = TIMEOUT if ev == EV_TIMEOUT else ev
+            out.when[li, e] = t
+            out.err_mean[li, e] = errsum_[k] / t
+            out.wnorm[li, e] = WEIGHT_NORM(S, k, n_genes)
             e += 1
             if e == n_epochs:  # life over: keep its weights, take the next life
                 for g in range(n_genes):
-                    final_w[li, g] = S[ix(W0 + g, k)]
+                    out.final_w[li, g] = row(S, W0 + g)[k]
                 if nxt < hi:
                     li = nxt
                     nxt += 1
                     life[k] = li
-                    nkey[k] = noise_keys[li]
+                    nkey[k] = inputs.noise_keys[li]
+                    lr_[k] = inputs.learning_rates[li]
                     for g in range(n_genes):
-                        S[ix(W0 + g, k)] = genomes[li, g]
+                        row(S, W0 + g)[k] = genomes[li, g]
                     for j in range(n_state):
-                        S[ix(W0 + n_genes + j, k)] = 0.0
+                        row(S, W0 + n_genes + j)[k] = 0.0
                     e = 0
                 else:
                     life[k] = -1
                     slot[k] = -1
-                    S[ix(R_LR, k)] = 0.0  # an idle lane keeps stepping; keep its weights still
-                    S[ix(R_T, k)] = 0.0
+                    lr_[k] = 0.0  # an idle lane keeps stepping; keep its weights still
+                    t_[k] = 0.0
                     active -= 1
                     continue
-            slot[k] = trace_slot[li, e]
-            _start_epoch(S, k, li, e, epoch0, start_keys, colours, fp)
-
-
-def _kernel(unit, genomes, colours, start_keys, noise_keys, fp, ip, p, table_values, n_state,
-            outcome, when, err_mean, wnorm, final_w, trace_slot, traces):
-    n = genomes.shape[0]
-    n_units = (n + unit - 1) // unit
-    for u in nb.prange(n_units):
-        lo = u * unit
-        hi = min(n, lo + unit)
-        RUN_UNIT(lo, hi, genomes, colours, start_keys, noise_keys, fp, ip, p,  # noqa: F821
-                 table_values, n_state, outcome, when, err_mean, wnorm, final_w,
-                 trace_slot, traces)
+            slot[k] = inputs.trace_slot[li, e]
+            START_EPOCH(S, k, li, e, inputs, sc)
 
 
 # --------------------------------------------------------------------------------------------
 # Compilation per controller
 # --------------------------------------------------------------------------------------------
 
-_HELPERS = {name: obj for name, obj in globals().items()}
-_COMPILED: dict[str, object] = {}
+_TEMPLATE_GLOBALS = dict(globals())
 
-#: How the kernel is compiled; code that must compute the kernel's bits outside it (the
-#: Gymnasium env, ControllerAgent) uses the same.  "contract" only: a*b + c may become one FMA
-#: (10-20 % faster here, measured in pairs); no reassociation, so a lane computes the same bits
-#: in SIMD and in scalar code (the batch-size and thread-count determinism tests hold).
-KERNEL_JIT = dict(cache=True, error_model="numpy", fastmath={"contract"})
+#: the kernel's compile flags (one source: anticipate._jit); code that must compute the
+#: kernel's bits outside it (the Gymnasium env, ControllerAgent) uses the same
+KERNEL_JIT = _jit.KERNEL
 
 
-def _source_tag(controller: Controller) -> str:
+class Kernel(NamedTuple):
+    """The compiled parts of one kernel variant."""
+
+    run_unit: Any     # run_unit(lo, hi, inputs, scalars, curve, table_values, n_state, out)
+    start_epoch: Any  # start_epoch(S, k, life, epoch, inputs, scalars)
+    weight_norm: Any  # weight_norm(S, k, n_genes)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One compiled kernel: a controller, a sensor model, a precision and a lane mode."""
+
+    arch: str
+    model: str = "curve"        # "curve" or "table" (sensors.model)
+    precision: str = "float32"  # run.precision
+    full: bool = True           # all-lanes (True) or active-lanes
+
+    @property
+    def label(self) -> str:
+        return f"{self.arch}/{self.model}/{self.precision}/{'all-lanes' if self.full else 'active-lanes'}"
+
+
+def source_tag(controller: Controller) -> str:
     """A hash of every source the kernel is built from, so a changed file recompiles."""
     h = hashlib.sha256()
-    from anticipate.controllers import base
-    for mod in (_math, rng, world, sensors, sensing, base, sys.modules[__name__],
-                sys.modules[controller.step.py_func.__module__]):
+    for mod in (_jit, _math, codes, lanes, rng, world, sensors, sensing, controllers_base,
+                sys.modules[__name__], sys.modules[controller.step.py_func.__module__]):
         h.update(inspect.getsource(mod).encode())
     return h.hexdigest()[:10]
 
 
-def _bind(fn, name: str, extra: dict) -> types.FunctionType:
-    g = dict(_HELPERS)
+def bind(fn, name: str, extra: dict) -> types.FunctionType:
+    """``fn`` with its own globals: this module's, updated with ``extra`` (the compile-time
+    constants and compiled parts of one kernel variant)."""
+    g = dict(_TEMPLATE_GLOBALS if fn.__module__ == __name__ else fn.__globals__)
     g.update(extra)
     f = types.FunctionType(fn.__code__, g, name)
     f.__qualname__ = name
-    f.__module__ = __name__
+    f.__module__ = fn.__module__
     return f
 
 
+_COMPILED: dict[tuple, Kernel] = {}
+
+
 def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision: str = "float32",
-                    full: bool = True):
+                    full: bool = True) -> Kernel:
     """The kernel for ``controller``, a sensor model, a precision ("float32" or "float64") and
     a lane mode, compiled (or loaded from the on-disk cache) once per process.
 
@@ -388,20 +448,19 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
     key = (controller.name, model, precision, full)
     if key in _COMPILED:
         return _COMPILED[key]
-    real = PRECISIONS[precision]
-    tag = f"{controller.name}_m{model}_{precision}_{'full' if full else 'part'}_{_source_tag(controller)}"
-    jit = KERNEL_JIT
-    start_epoch = nb.njit(**jit)(_bind(_start_epoch, f"_start_epoch_{tag}", {}))
-    weight_norm = nb.njit(**jit)(_bind(_weight_norm, f"_weight_norm_{tag}", {}))
-    sense = nb.njit(**jit)(_bind(_sense, f"_sense_{tag}", {
-        "MODEL": model, "NORMAL_TABLE": NORMAL_TABLES[precision], "FULL": full}))
-    act = nb.njit(**jit)(_bind(_act, f"_act_{tag}", {"FULL": full}))
-    simd_step = nb.njit(**jit)(_bind(_simd_step, f"_simd_step_{tag}", {
-        "STEP": controller.step, "SENSE": sense, "ACT": act, "FULL": full}))
-    run_unit = nb.njit(**jit)(_bind(_run_unit, f"_run_unit_{tag}", {
-        "SIMD_STEP": simd_step, "MODEL": model, "REAL": real,
-        "_start_epoch": start_epoch, "_weight_norm": weight_norm}))
-    kernel = nb.njit(parallel=True, **jit)(_bind(_kernel, f"_kernel_{tag}", {"RUN_UNIT": run_unit}))
+    tag = f"{controller.name}_m{model}_{precision}_{'full' if full else 'part'}_{source_tag(controller)}"
+    consts = {"MODEL": model, "REAL": PRECISIONS[precision], "FULL": full,
+              "NORMAL_TABLE": NORMAL_TABLES[precision]}
+    jit = _jit.kernel
+    start_epoch = jit(bind(_start_epoch, f"_start_epoch_{tag}", consts))
+    weight_norm = jit(bind(_weight_norm, f"_weight_norm_{tag}", consts))
+    sense = jit(bind(_sense, f"_sense_{tag}", consts))
+    act = jit(bind(_act, f"_act_{tag}", consts))
+    record = jit(bind(_record_trace, f"_record_trace_{tag}", {**consts, "WEIGHT_NORM": weight_norm}))
+    run_unit = jit(bind(_run_unit, f"_run_unit_{tag}", {
+        **consts, "STEP": controller.step, "SENSE": sense, "ACT": act,
+        "START_EPOCH": start_epoch, "WEIGHT_NORM": weight_norm, "_record_trace": record}))
+    kernel = Kernel(run_unit, start_epoch, weight_norm)
     _COMPILED[key] = kernel
     return kernel
 
@@ -422,39 +481,56 @@ def _compile_in_child(controller: Controller, model: int, precision: str, full: 
 
     if _IN_CHILD or registry.REGISTRY.get(controller.name) is not controller:
         return
-    code = ("import sys; from anticipate import lifetime; "
-            f"lifetime._warm({controller.name!r}, {model}, {precision!r}, {full!r})")
+    model_name = {v: k for k, v in sensing.MODELS.items()}[model]
     try:
-        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=1800)
+        subprocess.run(warm_command(Variant(controller.name, model_name, precision, full)),
+                       check=True, capture_output=True, timeout=1800)
     except (OSError, subprocess.SubprocessError):
         pass
 
 
-def _warm(name: str, model: int, precision: str = "float32", full: bool = True) -> None:
-    """Compile (and cache) the kernel of ``name`` for a sensor model, a precision and a lane
-    mode: a 2-step life."""
+def warm_command(variant: Variant) -> list[str]:
+    """The command line of a child process that compiles (and caches) one variant."""
+    code = ("from anticipate import lifetime; "
+            f"lifetime.warm({variant.arch!r}, {variant.model!r}, {variant.precision!r}, "
+            f"{variant.full!r})")
+    return [sys.executable, "-c", code]
+
+
+def warm(name: str, model: str = "curve", precision: str = "float32", full: bool = True) -> None:
+    """Compile (and cache) the kernel of architecture ``name`` for a sensor model ("curve" or
+    "table"), a precision and a lane mode: a 2-step life."""
     global _IN_CHILD
     from anticipate import controllers as registry
 
     _IN_CHILD = True
     ctrl = registry.get(name)
     table = None
-    if model != MODEL_CURVE:
+    if model != "curve":
         table = sensors.SampleTable(n_sensors=8, n_orientations=180, n_distances=20,
                                     first_distance=0.005, distance_step=0.002,
                                     values=np.zeros((20, 180, 8)), path="<warm-up>")
-    params = KernelParams(epoch_steps=2, sensor_model="table" if table is not None else "curve",
-                          table=table, precision=precision)
+    params = KernelParams(epoch_steps=2, sensor_model=model, table=table, precision=precision)
     keys = np.arange(2, dtype=np.uint64)
     run_lives(ctrl, np.zeros((2, ctrl.n_genes)), np.zeros((1, 1), np.int8), keys, keys, params,
               announce=False, full=full)
 
 
-def _is_cached(kernel) -> bool:
+def _is_cached(kernel: Kernel) -> bool:
     try:
-        return os.path.exists(kernel._cache._cache_file._index_path)
+        return os.path.exists(kernel.run_unit._cache._cache_file._index_path)
     except AttributeError:  # numba internals moved: just say nothing
         return True
+
+
+def is_compiled(variant: Variant) -> bool:
+    """Whether ``variant`` is in numba's on-disk cache (loading it then takes well under a
+    second); compiles nothing."""
+    from anticipate import controllers as registry
+
+    kernel = compiled_kernel(registry.get(variant.arch), sensing.MODELS[variant.model],
+                             variant.precision, variant.full)
+    return bool(kernel.run_unit.signatures) or _is_cached(kernel)
 
 
 # --------------------------------------------------------------------------------------------
@@ -482,34 +558,41 @@ class KernelParams:
     table: sensors.SampleTable | None = field(default=None, compare=False)
     precision: str = "float32"     # floating-point type of the kernel's SIMD loops
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, tuple[float, ...], np.ndarray]:
-        fp = np.zeros(N_FPARAMS)
-        fp[F_WIDTH], fp[F_HEIGHT], fp[F_RADIUS] = self.arena_width, self.arena_height, self.robot_radius
-        fp[F_BASE], fp[F_DT], fp[F_VMAX] = self.wheel_base, self.time_step, self.max_speed
-        fp[F_TRADIUS], fp[F_MARGIN], fp[F_SIGMA] = self.target_radius, self.start_margin, self.noise_sigma
-        fp[F_DARK], fp[F_LR] = self.dark_factor, self.learning_rate
-        ip = np.zeros(N_IPARAMS, dtype=np.int64)
-        ip[I_STEPS] = self.epoch_steps
-        ip[I_MODEL] = sensing.MODELS[self.sensor_model]
+    @property
+    def model(self) -> int:
+        """The sensor model as the kernel's integer flag."""
+        return sensing.MODELS[self.sensor_model]
+
+    def scalars(self, epoch0: int = 0) -> tuple[KernelScalars, tuple[float, ...], np.ndarray]:
+        """The kernel's view: its scalars, the IR curve's parameters (a tuple in the kernel's
+        precision: compile-time-shaped scalars) and the sampled table's values (a dummy for
+        the curve model); a ValueError names a value the kernel cannot run."""
         if self.epoch_steps >= rng.MAX_STEPS:
             raise ValueError(f"epoch_steps {self.epoch_steps} must be < {rng.MAX_STEPS}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision {self.precision!r} must be one of {sorted(PRECISIONS)}")
+        if self.sensor_model not in sensing.MODELS:
+            raise ValueError(f"sensor_model {self.sensor_model!r} must be one of {sorted(sensing.MODELS)}")
         real = PRECISIONS[self.precision]
-        # a tuple: the kernel reads the parameters as compile-time-shaped scalars
         curve = tuple(real(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
         if self.sensor_model == "curve" and not sensing.far_walls_out_of_range(
                 self.arena_width, self.arena_height, curve[1]):
             raise ValueError(f"arena {self.arena_width} m x {self.arena_height} m is too small for "
                              f"the IR curve: half its shorter side must be >= d_max = {float(curve[1])} m")
+        first = step = 0.0
         if self.sensor_model == "table":
             if self.table is None:
                 raise ValueError("sensor_model 'table' needs a loaded SampleTable")
             values = np.ascontiguousarray(self.table.values, dtype=np.float64)
-            fp[F_TABLE_FIRST], fp[F_TABLE_STEP] = self.table.first_distance, self.table.distance_step
+            first, step = self.table.first_distance, self.table.distance_step
         else:
             values = np.zeros((1, 1, 8))
-        return fp, ip, curve, values
+        sc = KernelScalars(
+            float(self.arena_width), float(self.arena_height), float(self.robot_radius),
+            float(self.wheel_base), float(self.time_step), float(self.max_speed),
+            float(self.target_radius), float(self.start_margin), float(self.noise_sigma),
+            float(self.dark_factor), float(first), float(step), int(self.epoch_steps), int(epoch0))
+        return sc, curve, values
 
 
 @dataclass
@@ -532,7 +615,43 @@ class Lives:
 
 
 def default_threads() -> int:
+    """Kernel threads when a call asks for 0: numba's thread count (``NUMBA_NUM_THREADS``,
+    the number of cores by default)."""
     return nb.config.NUMBA_NUM_THREADS
+
+
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=default_threads(),
+                                       thread_name_prefix="anticipate-kernel")
+        return _POOL
+
+
+def _run_units(kernel: Kernel, n: int, unit: int, threads: int, *args: Any) -> None:
+    """Every unit of ``unit`` lives, on up to ``threads`` threads (the kernel releases the
+    GIL); each thread takes the next unit when it is done, as numba's prange did."""
+    n_units = -(-n // unit)
+    threads = max(1, min(threads, n_units, default_threads()))
+    if threads == 1:
+        for u in range(n_units):
+            kernel.run_unit(u * unit, min(n, (u + 1) * unit), *args)
+        return
+    units = itertools.count()  # next() on a count is atomic under the GIL
+
+    def work() -> None:
+        for u in units:
+            if u >= n_units:
+                return
+            kernel.run_unit(u * unit, min(n, (u + 1) * unit), *args)
+
+    for f in [_pool().submit(work) for _ in range(threads)]:
+        f.result()
 
 
 def run_lives(
@@ -548,16 +667,19 @@ def run_lives(
     announce: bool = True,
     epoch0: int = 0,
     full: bool | None = None,
+    learning_rates: np.ndarray | None = None,
 ) -> Lives:
     """Live ``len(genomes)`` lives of ``colours.shape[1]`` epochs each.
 
-    ``colours[l, e]`` is the wall colour (``sensing.DARK``/``WHITE``) of epoch e of life l
+    ``colours[l, e]`` is the wall colour (``codes.DARK``/``WHITE``) of epoch e of life l
     (a broadcast view is fine); ``start_keys[l]`` and ``noise_keys[l]`` are the uint64 keys of
     life l's start draws and sensor noise (equal start keys = the same starts).  ``trace``
     lists (life, epoch) pairs whose every step is recorded.  ``threads`` 0 means all cores;
     ``unit`` (lives per parallel task, 0 = automatic) changes speed only, never results; so
     does ``full`` (None = automatic: the all-lanes kernel when a unit holds at least
     ``FULL_MIN_LIVES`` lives, see :func:`compiled_kernel`).
+    ``learning_rates[l]``: life l's learning rate (default ``params.learning_rate`` for every
+    life), so one call can hold learning lives and their frozen controls (rate 0).
     Genomes enter the kernel rounded to its precision (float32 unless ``params.precision`` is
     "float64"); ``final_weights`` hold the kernel's values, so a segment continued from them
     is the same life.
@@ -574,46 +696,44 @@ def run_lives(
     n_epochs = colours.shape[1]
     start_keys = np.ascontiguousarray(start_keys, dtype=np.uint64).reshape(n)
     noise_keys = np.ascontiguousarray(noise_keys, dtype=np.uint64).reshape(n)
-    fp, ip, curve, values = params.arrays()
-    ip[I_EPOCH0] = epoch0
+    if learning_rates is None:
+        learning_rates = np.full(n, float(params.learning_rate))
+    learning_rates = np.ascontiguousarray(np.broadcast_to(learning_rates, (n,)), dtype=np.float64)
+    sc, curve, values = params.scalars(epoch0)
     trace = list(trace or [])
     trace_slot = np.full((n, n_epochs), -1, dtype=np.int64)
     for b, (li, e) in enumerate(trace):
         if not (0 <= li < n and 0 <= e < n_epochs):
             raise ValueError(f"trace ({li}, {e}) outside {n} lives x {n_epochs} epochs")
         trace_slot[li, e] = b
-    traces = np.full((max(len(trace), 1), params.epoch_steps, N_TRACE), np.nan)
-    outcome = np.zeros((n, n_epochs), dtype=np.int8)
-    when = np.zeros((n, n_epochs), dtype=np.int32)
-    err_mean = np.zeros((n, n_epochs))
-    wnorm = np.zeros((n, n_epochs))
-    final_w = np.zeros_like(genomes)
+    out = LifeOutputs(
+        outcome=np.zeros((n, n_epochs), dtype=np.int8),
+        when=np.zeros((n, n_epochs), dtype=np.int32),
+        err_mean=np.zeros((n, n_epochs)),
+        wnorm=np.zeros((n, n_epochs)),
+        final_w=np.zeros_like(genomes),
+        traces=np.full((max(len(trace), 1), params.epoch_steps, N_TRACE), np.nan))
+    inputs = LifeInputs(genomes, colours, start_keys, noise_keys, learning_rates, trace_slot)
     threads = threads or default_threads()
     if unit <= 0:  # enough tasks to balance the threads, each filling its lanes
         unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
     if full is None:
         full = min(unit, n) >= FULL_MIN_LIVES
-    kernel = compiled_kernel(controller, int(ip[I_MODEL]), params.precision, full)
-    fresh = not kernel.signatures and not _is_cached(kernel)
+    kernel = compiled_kernel(controller, params.model, params.precision, full)
+    fresh = not kernel.run_unit.signatures and not _is_cached(kernel)
     t0 = time.perf_counter()
     if fresh:
         if announce:
             print(f"anticipate: compiling the {controller.name} kernel (first run only, "
                   "cached on disk afterwards)...", file=sys.stderr, flush=True)
-        _compile_in_child(controller, int(ip[I_MODEL]), params.precision, full)
-    old_threads = nb.get_num_threads()
-    nb.set_num_threads(min(threads, default_threads()))
-    try:
-        kernel(unit, genomes, colours, start_keys, noise_keys, fp, ip, curve, values,
-               controller.n_state,
-               outcome, when, err_mean, wnorm, final_w, trace_slot, traces)
-    finally:
-        nb.set_num_threads(old_threads)
+        _compile_in_child(controller, params.model, params.precision, full)
+    if n:
+        _run_units(kernel, n, unit, threads, inputs, sc, curve, values, controller.n_state, out)
     if fresh and announce:
         print(f"anticipate: compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
-    fitness = np.where(outcome == TARGET, params.epoch_steps - when, 0).astype(np.int32)
-    return Lives(outcome, when, fitness, err_mean, wnorm, final_w,
-                 traces[: len(trace)], int(when.sum(dtype=np.int64)))
+    fitness = np.where(out.outcome == TARGET, params.epoch_steps - out.when, 0).astype(np.int32)
+    return Lives(out.outcome, out.when, fitness, out.err_mean, out.wnorm, out.final_w,
+                 out.traces[: len(trace)], int(out.when.sum(dtype=np.int64)))
 
 
 def throughput(controller: Controller, genomes: np.ndarray, params: KernelParams,
@@ -647,11 +767,12 @@ def start_state(controller: Controller, params: KernelParams, start_key: int, ep
     """The start pose and target ``(x, y, th, target_x, target_y)`` the kernel draws for
     ``epoch`` of a life with ``start_key``: the same compiled draw, for the Gymnasium
     environment and for tests."""
-    kernel = compiled_kernel(controller, sensing.MODELS[params.sensor_model], params.precision,
-                             full=False)
-    start_epoch = kernel.py_func.__globals__["RUN_UNIT"].py_func.__globals__["_start_epoch"]
-    fp, _, _, _ = params.arrays()
+    kernel = compiled_kernel(controller, params.model, params.precision, full=False)
+    sc, _, _ = params.scalars()
     S = np.zeros(W0 * LANES, dtype=PRECISIONS[params.precision])
-    colours = np.full((1, epoch + 1), colour, dtype=np.int8)
-    start_epoch(S, 0, 0, epoch, 0, np.array([start_key], dtype=np.uint64), colours, fp)
-    return tuple(float(S[ix(r, 0)]) for r in (R_X, R_Y, R_TH, R_TX, R_TY))
+    one = np.ones(1)
+    inputs = LifeInputs(one[None, :], np.full((1, epoch + 1), colour, dtype=np.int8),
+                        np.array([start_key], dtype=np.uint64), np.zeros(1, np.uint64), one,
+                        np.full((1, epoch + 1), -1, dtype=np.int64))
+    kernel.start_epoch(S, 0, 0, epoch, inputs, sc)
+    return tuple(float(row(S, r)[0]) for r in (R_X, R_Y, R_TH, R_TX, R_TY))

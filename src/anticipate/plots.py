@@ -15,7 +15,7 @@ global figure registry, nothing shown, safe to call from worker threads. Sizes a
 (:data:`DPI`, the ``figsize`` of each function), so a PNG is ``figsize * DPI`` pixels.
 
 Codes: wall colour ``DARK = 0``, ``WHITE = 1``; outcome ``TIMEOUT = 0``, ``TARGET = 1``,
-``CRASH = 2`` (as in :mod:`anticipate.schedule` and :mod:`anticipate.stats`).
+``CRASH = 2`` (:mod:`anticipate.codes`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from anticipate.schedule import DARK, WHITE
-from anticipate.stats import CRASH, TARGET
+from anticipate.codes import CRASH, DARK, TARGET, WHITE
 
 __all__ = [
     "DPI",

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from statistics import NormalDist
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper
 from anticipate._math import like
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -64,7 +64,7 @@ NORMAL_TABLES: dict[str, np.ndarray] = {"float64": NORMAL_TABLE,
                                         "float32": NORMAL_TABLE.astype(np.float32)}
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def splitmix64(z: np.uint64) -> np.uint64:
     """The splitmix64 finaliser: a bijection of 64-bit integers with good avalanche."""
     z = (z ^ (z >> _S30)) * _M1
@@ -72,26 +72,26 @@ def splitmix64(z: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def counter(epoch: int, step: int, stream: int) -> np.uint64:
     """Pack (epoch, step, stream) into one 64-bit counter."""
     return ((np.uint64(epoch) << np.uint64(EPOCH_SHIFT))
             | (np.uint64(step) << np.uint64(STEP_SHIFT)) | np.uint64(stream))
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def hash64(key: np.uint64, ctr: np.uint64) -> np.uint64:
     """The random 64-bit word at coordinate ``ctr`` of stream ``key``."""
     return splitmix64(key + ctr * GOLDEN)
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def uniform(key: np.uint64, ctr: np.uint64) -> float:
     """A uniform double in [0, 1) (53 random bits)."""
     return float(hash64(key, ctr) >> _S11) * (1.0 / 9007199254740992.0)
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def normal_from_bits(bits: np.uint64, table: np.ndarray) -> float:
     """A standard normal from the low 32 bits of ``bits`` (see module docstring)."""
     cell = (bits >> _S20) & np.uint64(NORMAL_CELLS - 1)
@@ -102,7 +102,7 @@ def normal_from_bits(bits: np.uint64, table: np.ndarray) -> float:
     return a + (table[i + 1] - a) * frac
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def normal_pair(key: np.uint64, ctr: np.uint64, table: np.ndarray) -> tuple[float, float]:
     """Two independent standard normals from one 64-bit word."""
     h = hash64(key, ctr)

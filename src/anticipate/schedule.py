@@ -40,8 +40,7 @@ Examples the CLI uses::
 ``;start=``, and a later one carries it only where it overrides the opposite-colour rule, so
 ``parse_schedule(str(s)) == s`` whatever ``start`` ``s`` was parsed with.
 
-Colour codes match :mod:`anticipate.sensing` (``DARK = 0``, ``WHITE = 1``); they are defined
-again here so that this module imports no compiled kernel.
+Colour codes are :mod:`anticipate.codes` (``DARK = 0``, ``WHITE = 1``), re-exported here.
 """
 
 from __future__ import annotations
@@ -50,6 +49,8 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+
+from anticipate.codes import COLOURS, DARK, WHITE
 
 __all__ = [
     "COLOURS",
@@ -64,8 +65,6 @@ __all__ = [
     "reevaluation_colours",
 ]
 
-DARK, WHITE = 0, 1  # same codes as anticipate.sensing.DARK / WHITE
-COLOURS = ("dark", "white")  # COLOURS[code] is the colour's name
 
 _ALLOWED = (
     "allowed: COLOUR:N or alternate:N[;start=COLOUR] with COLOUR in dark|white and N a "

@@ -1,4 +1,7 @@
-"""What the robot senses in the arena: 8 IR sensors against 4 walls, noise, pair means.
+"""Sensing: what the 8 IR sensors read at a pose in the arena (walls, noise, pair means).
+
+The response curve of one sensor to one wall lives in :mod:`anticipate.sensors` (the sensor
+*models*); this module places the sensors on the robot and sums the walls.
 
 Geometry (SPEC §1): sensor i sits on the body rim at angle ``phi_i`` from the heading and
 looks outward along that direction.  For each of the 4 walls the sensor's distance to the
@@ -17,9 +20,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper, plain
+from anticipate.codes import DARK
 from anticipate._math import like
 from anticipate.rng import counter, normal_pair
 from anticipate.sensors import SENSOR_ANGLES, ir_curve, table_reading
@@ -32,15 +36,8 @@ MODEL_CURVE = 0
 MODEL_TABLE = 1
 MODELS = {"curve": MODEL_CURVE, "table": MODEL_TABLE}
 
-#: wall colours, as stored per epoch
-DARK = 0
-WHITE = 1
-COLOURS = ("dark", "white")
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
-
-
-@nb.njit(**_JIT)
+@helper
 def curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p):
     """Reading of sensor i (before noise) with the parametric curve model.
 
@@ -74,7 +71,7 @@ def far_walls_out_of_range(width: float, height: float, d_max: float) -> bool:
     return 0.5 * min(width, height) >= d_max
 
 
-@nb.njit(cache=True, error_model="numpy")
+@plain
 def table_sensor(i, x, y, th, inv_rho, width, height, radius, values, first, step):
     """Reading of sensor i (before noise) from a sampled EvoRobot table (not vectorised)."""
     v = (table_reading(values, first, step, (x - radius) * inv_rho, wrap(math.pi - th), i)
@@ -85,19 +82,19 @@ def table_sensor(i, x, y, th, inv_rho, width, height, radius, values, first, ste
     return min(v, 1.0)
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def wrap(a):
     """Angle into (-pi, pi]."""
     return math.atan2(math.sin(a), math.cos(a))
 
 
-@nb.njit(**_JIT)
+@helper
 def add_noise(v, z, sigma):
     """Additive Gaussian noise ``sigma * z``, then clipped to [0, 1]."""
     return min(max(v + sigma * z, like(v, 0.0)), like(v, 1.0))
 
 
-@nb.njit(**_JIT)
+@helper
 def noise_normals(key, epoch, step, table):
     """The 8 standard normals of one robot at one step (streams 0..3 of the counter)."""
     z0, z1 = normal_pair(key, counter(epoch, step, 0), table)
@@ -107,7 +104,7 @@ def noise_normals(key, epoch, step, table):
     return z0, z1, z2, z3, z4, z5, z6, z7
 
 
-@nb.njit(**_JIT)
+@helper
 def pair_means(r0, r1, r2, r3, r4, r5, r6, r7):
     """The 4 network inputs: left (0,1), front (2,3), right (4,5), back (6,7)."""
     h = like(r0, 0.5)

@@ -1,4 +1,6 @@
-"""Khepera IR proximity sensors: a fitted parametric curve (default) and the sampled table.
+"""Sensor models: one Khepera IR sensor's response to a wall, a fitted curve or the sampled table.
+
+Where the sensors sit and how walls add up is :mod:`anticipate.sensing`.
 
 Spec sheet (SPEC §1, rows "IR sensors", "network inputs", "IR response", "dark walls"; the
 researcher's version with the figures and the command that measured them is docs/sensors.md).
@@ -88,9 +90,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper, plain
 from anticipate._math import exp_bounded, like
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
@@ -120,7 +122,7 @@ CURVE_PARAMS: np.ndarray = np.array(
 _SENSOR_ANGLES = SENSOR_ANGLES  # module global, frozen into the compiled code
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def ir_curve(d: float, cos_a: float, sin_a: float, p: np.ndarray) -> float:
     """Reading in [0, 1] of one sensor caused by one straight wall (the parametric curve).
 
@@ -151,13 +153,13 @@ def ir_curve(d: float, cos_a: float, sin_a: float, p: np.ndarray) -> float:
     return v if cos_a > zero else zero
 
 
-@nb.njit(inline="always", cache=True)
+@helper
 def curve_param_tuple(p: np.ndarray) -> tuple[float, float, float, float]:
     """``p`` as a tuple of scalars: pass this to ``ir_curve`` inside a loop to keep it SIMD."""
     return (p[0], p[1], p[2], p[3])
 
 
-@nb.njit(cache=True)
+@plain
 def ir_curve_many(d: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray, p: np.ndarray) -> np.ndarray:
     """``ir_curve`` over flat arrays (fit, tests, plots): the same compiled code as the kernel."""
     out = np.empty(d.size, dtype=np.float64)
@@ -167,7 +169,7 @@ def ir_curve_many(d: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray, p: np.nda
     return out
 
 
-@nb.njit(cache=True)
+@plain
 def robot_wall_curve(D: float, beta: float, p: np.ndarray, rho: float, out: np.ndarray) -> None:
     """Fill ``out[8]`` with the curve readings for one wall at centre distance ``D`` (m).
 
@@ -308,7 +310,7 @@ def load_sample(path: str | Path, expect_sensors: int | None = 8) -> SampleTable
     return SampleTable(ns, no, nd, first * 1e-3, step * 1e-3, values, str(path))
 
 
-@nb.njit(cache=True)
+@plain
 def table_reading(
     values: np.ndarray,
     first_distance: float,

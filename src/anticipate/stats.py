@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import stats as _sps
 
-from anticipate.schedule import DARK, WHITE
+from anticipate.codes import CRASH, DARK, OUTCOMES, TARGET, TIMEOUT, WHITE
 
 __all__ = [
     "CRASH",
@@ -39,8 +39,6 @@ __all__ = [
     "summary_markdown",
 ]
 
-TIMEOUT, TARGET, CRASH = 0, 1, 2  # same codes as anticipate.lifetime
-OUTCOMES = ("timeout", "target", "crash")  # OUTCOMES[code] is the outcome's name
 
 #: The paper's numbers (values only; where each comes from is in :data:`PAPER_SOURCES`).
 PAPER: dict[str, object] = {

@@ -27,21 +27,18 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 
+from anticipate._jit import helper
 from anticipate._math import cos_small, like, sin_small, sinc_small
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
-
-
-@nb.njit(**_JIT)
+@helper
 def wheel_speeds(o_left: float, o_right: float, max_speed: float) -> tuple[float, float]:
     """Motor outputs in [0, 1] -> wheel speeds (m/s): ``(2 o - 1) * max_speed``."""
     two, one = like(o_left, 2.0), like(o_left, 1.0)
     return (two * o_left - one) * max_speed, (two * o_right - one) * max_speed
 
 
-@nb.njit(**_JIT)
+@helper
 def sincos(a: float) -> tuple[float, float]:
     """(sin a, cos a) for |a| <= 3.2 rad: Taylor on a/8, then three double-angle steps."""
     q = a * like(a, 0.125)
@@ -52,7 +49,7 @@ def sincos(a: float) -> tuple[float, float]:
     return s, c
 
 
-@nb.njit(**_JIT)
+@helper
 def sinc(a: float) -> float:
     """sin(a)/a for |a| <= 3.2, exactly 1 at a = 0: sinc(8q) = sinc(q) cos(q) cos(2q) cos(4q)."""
     q = a * like(a, 0.125)
@@ -65,7 +62,7 @@ def sinc(a: float) -> float:
     return r
 
 
-@nb.njit(**_JIT)
+@helper
 def wrap_angle(a: float) -> float:
     """Wrap an angle into (-pi, pi] (one correction suffices: a step turns by < pi)."""
     pi = like(a, math.pi)
@@ -76,7 +73,7 @@ def wrap_angle(a: float) -> float:
     return a
 
 
-@nb.njit(**_JIT)
+@helper
 def move(
     x: float, y: float, th: float, c: float, s: float,
     v_left: float, v_right: float, dt: float, wheel_base: float,
@@ -107,13 +104,13 @@ def move(
     return x, y, wrap_angle(th + d), cn * inv, sn * inv
 
 
-@nb.njit(**_JIT)
+@helper
 def touches_wall(x: float, y: float, radius: float, width: float, height: float) -> bool:
     """True when the robot disc touches or crosses a wall (a crash)."""
     return (x - radius <= 0.0) | (x + radius >= width) | (y - radius <= 0.0) | (y + radius >= height)
 
 
-@nb.njit(**_JIT)
+@helper
 def in_target(x: float, y: float, tx: float, ty: float, target_radius: float) -> bool:
     """True when the robot centre is strictly inside the target disc."""
     dx = x - tx
@@ -121,7 +118,7 @@ def in_target(x: float, y: float, tx: float, ty: float, target_radius: float) ->
     return dx * dx + dy * dy < target_radius * target_radius
 
 
-@nb.njit(**_JIT)
+@helper
 def start_pose(
     u_x: float, u_y: float, u_th: float, width: float, height: float, radius: float, margin: float,
 ) -> tuple[float, float, float]:
@@ -134,7 +131,7 @@ def start_pose(
     return x, y, th
 
 
-@nb.njit(**_JIT)
+@helper
 def target_position(
     u_x: float, u_y: float, width: float, height: float, target_radius: float,
 ) -> tuple[float, float]:

@@ -24,12 +24,12 @@ Gene index = block start + row * columns + column.  Every unit is a logistic sig
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, lane_row, layout,
+    R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, at, layout, row,
     sigmoid_layer,
 )
 
@@ -61,80 +61,79 @@ ROWS_H = tuple(SB + H + j for j in range(NH))
 ROWS_HA = ROWS_H + tuple(SB + A + m for m in range(NM))
 ROWS_Z = tuple(SB + Z + q for q in range(NZ))
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
 
-
-@nb.njit(**_JIT)
+@helper
 def forward(S, n):
     """Agent and model forward pass on the inputs; every activation stays in the scratch rows
     (the inputs are copied there: the next step learns from them)."""
     for i in range(NI):
-        src = lane_row(S, R_IN0 + i)
-        dst = lane_row(S, SB + X + i)
+        src = row(S, R_IN0 + i)
+        dst = row(S, SB + X + i)
         for k in range(n):
             dst[k] = src[k]
-    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_X, SB + H, SB + ACC)    # arrow 1
-    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, SB + A, SB + ACC)    # arrow 2
-    sigmoid_layer(S, n, NZ, W0 + O3, C3, ROWS_HA, SB + Z, SB + ACC)   # arrows 3 and 4
-    sigmoid_layer(S, n, NP, W0 + O5, C5, ROWS_Z, SB + P, SB + ACC)    # arrow 5
-    a0 = lane_row(S, SB + A)
-    a1 = lane_row(S, SB + A + 1)
-    o0 = lane_row(S, R_OUT0)
-    o1 = lane_row(S, R_OUT1)
+    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_X, SB + H)    # arrow 1
+    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, SB + A)    # arrow 2
+    sigmoid_layer(S, n, NZ, W0 + O3, C3, ROWS_HA, SB + Z)   # arrows 3 and 4
+    sigmoid_layer(S, n, NP, W0 + O5, C5, ROWS_Z, SB + P)    # arrow 5
+    a0 = row(S, SB + A)
+    a1 = row(S, SB + A + 1)
+    o0 = row(S, R_OUT0)
+    o1 = row(S, R_OUT1)
     for k in range(n):
         o0[k] = a0[k]
         o1[k] = a1[k]
 
 
-@nb.njit(**_JIT)
+@helper
 def _backprop(S, n, n_from, d_from, w_start, n_cols, col, n_to, to, d_to):
     """d_to_j = (sum_r W[r, col + j] d_from_r) * y_j (1 - y_j), y the activations ``to``."""
+    zero, one = like(S, 0.0), like(S, 1.0)
     for j in range(n_to):
-        y = lane_row(S, SB + to + j)
-        d = lane_row(S, SB + d_to + j)
+        y = row(S, SB + to + j)
+        d = row(S, SB + d_to + j)
         for k in range(n):  # robots innermost: the fan-out loop is unrolled inside
-            g = like(S, 0.0)
+            g = zero
             for r in range(n_from):
-                g += S[(W0 + w_start + r * n_cols + col + j) * LANES + k] * S[(SB + d_from + r) * LANES + k]
-            d[k] = g * y[k] * (like(S, 1.0) - y[k])
+                g += S[at(W0 + w_start + r * n_cols + col + j, k)] * S[at(SB + d_from + r, k)]
+            d[k] = g * y[k] * (one - y[k])
 
 
-@nb.njit(**_JIT)
+@helper
 def _update(S, n, n_out, d_start, w_start, n_cols, in_rows, eta):
     """W[j, i] -= eta d_j in_i for every robot (the bias input is 1)."""
-    e = lane_row(S, SB + ACC + 1)
+    e = row(S, SB + ACC + 1)
     for j in range(n_out):
-        d = lane_row(S, SB + d_start + j)
+        d = row(S, SB + d_start + j)
         o = W0 + w_start + j * n_cols
         for k in range(n):
             e[k] = eta[k] * d[k]
         for i in range(n_cols - 1):
-            wi = lane_row(S, o + i)
-            xi = lane_row(S, in_rows[i])
+            wi = row(S, o + i)
+            xi = row(S, in_rows[i])
             for k in range(n):
                 wi[k] -= e[k] * xi[k]
-        wb = lane_row(S, o + n_cols - 1)
+        wb = row(S, o + n_cols - 1)
         for k in range(n):
             wb[k] -= e[k]
 
 
-@nb.njit(**_JIT)
+@helper
 def learn(S, n):
     """One gradient step on E = 1/2 ||s - s^||^2 for every robot, s the current inputs and s^
     the prediction kept from the previous step, with step size ``lr`` (0 on an epoch's first
     step).  All deltas come from the old weights, then every weight moves by ``-lr dE/dw``
     (tests/test_controllers.py checks this against finite differences for all 101 weights).
     Writes E to ``R_ERR`` (0 on a first step)."""
-    err = lane_row(S, R_ERR)
-    first = lane_row(S, R_FIRST)
-    lr = lane_row(S, R_LR)
-    half, one = like(S, 0.5), like(S, 1.0)
+    err = row(S, R_ERR)
+    first = row(S, R_FIRST)
+    lr = row(S, R_LR)
+    zero, half, one = like(S, 0.0), like(S, 0.5), like(S, 1.0)
     for k in range(n):
-        err[k] = 0.0
+        err[k] = zero
     for r in range(NP):  # output deltas (arrow 5)
-        s = lane_row(S, R_IN0 + r)
-        p = lane_row(S, SB + P + r)
-        d = lane_row(S, SB + DP + r)
+        s = row(S, R_IN0 + r)
+        p = row(S, SB + P + r)
+        d = row(S, SB + DP + r)
         for k in range(n):
             e = p[k] - s[k]
             err[k] += half * e * e
@@ -145,14 +144,14 @@ def learn(S, n):
     _backprop(S, n, NM, DA, O2, C2, 0, NH, H, DH)  # via the motors, kept in DH
     # ... plus the direct path through the model's hidden-layer inputs
     for j in range(NH):
-        h = lane_row(S, SB + H + j)
-        d = lane_row(S, SB + DH + j)
+        h = row(S, SB + H + j)
+        d = row(S, SB + DH + j)
         for k in range(n):
-            g = like(S, 0.0)
+            g = zero
             for q in range(NZ):
-                g += S[(W0 + O3 + q * C3 + j) * LANES + k] * S[(SB + DZ + q) * LANES + k]
+                g += S[at(W0 + O3 + q * C3 + j, k)] * S[at(SB + DZ + q, k)]
             d[k] += g * h[k] * (one - h[k])
-    eta = lane_row(S, SB + ACC)
+    eta = row(S, SB + ACC)
     for k in range(n):
         eta[k] = lr[k] * (one - first[k])
         err[k] *= one - first[k]
@@ -162,7 +161,7 @@ def learn(S, n):
     _update(S, n, NH, DH, O1, C1, ROWS_X, eta)
 
 
-@nb.njit(**_JIT)
+@helper
 def step(S, n):
     """Learn from the last prediction (not on an epoch's first step), then act."""
     learn(S, n)

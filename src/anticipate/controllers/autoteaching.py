@@ -19,12 +19,12 @@ block      genes  rows x columns
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
 )
 
 NI, NM = 4, 2
@@ -38,33 +38,31 @@ N_STATE = NM + 1
 SB = W0 + BLOCKS[-1].stop  # first scratch row in the lane buffer
 ROWS_IN = tuple(R_IN0 + i for i in range(NI))
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
 
-
-@nb.njit(**_JIT)
+@helper
 def step(S, n):
     """Act with the agent, then one delta-rule step toward the teacher on the same input."""
-    sigmoid_layer(S, n, NM, W0 + OA, C, ROWS_IN, R_OUT0, SB + ACC)   # agent: o
-    sigmoid_layer(S, n, NM, W0 + OT, C, ROWS_IN, SB + T, SB + ACC)   # teacher: t
-    lr = lane_row(S, R_LR)
-    err = lane_row(S, R_ERR)
-    half, one = like(S, 0.5), like(S, 1.0)
+    sigmoid_layer(S, n, NM, W0 + OA, C, ROWS_IN, R_OUT0)   # agent: o
+    sigmoid_layer(S, n, NM, W0 + OT, C, ROWS_IN, SB + T)   # teacher: t
+    lr = row(S, R_LR)
+    err = row(S, R_ERR)
+    d = row(S, SB + ACC)
+    zero, half, one = like(S, 0.0), like(S, 0.5), like(S, 1.0)
     for k in range(n):
-        err[k] = 0.0
+        err[k] = zero
     for m in range(NM):
-        o = lane_row(S, R_OUT0 + m)
-        t = lane_row(S, SB + T + m)
-        d = lane_row(S, SB + ACC)
+        o = row(S, R_OUT0 + m)
+        t = row(S, SB + T + m)
         for k in range(n):
             e = t[k] - o[k]
             err[k] += half * e * e
             d[k] = lr[k] * e * o[k] * (one - o[k])
         for i in range(NI):
-            w = lane_row(S, W0 + OA + m * C + i)
-            x = lane_row(S, R_IN0 + i)
+            w = row(S, W0 + OA + m * C + i)
+            x = row(S, R_IN0 + i)
             for k in range(n):
                 w[k] += d[k] * x[k]
-        wb = lane_row(S, W0 + OA + m * C + NI)
+        wb = row(S, W0 + OA + m * C + NI)
         for k in range(n):
             wb[k] += d[k]
 

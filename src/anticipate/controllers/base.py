@@ -1,34 +1,31 @@
 """What a controller is: data (its genome layout) plus one compiled per-robot step function.
 
 The lifetime kernel never names an architecture.  Once per time step it calls
-``controller.step(S, n)`` on a *lane buffer* ``S`` holding ``LANES`` robots side by side:
-a flat float32 (or float64) array of rows of ``LANES`` values, robot index last (value ``row``
-of robot ``k`` is ``S[row * LANES + k]``; :func:`lane_row` gives a row as an array).  The step
-computes lanes ``0 .. n-1``: ``n`` is the constant ``LANES`` in the kernel's all-lanes variant
-(a compile-time trip count, so every loop is straight SIMD code) and ``active_lanes(S)`` in
-its variant for a few lives (``lifetime.compiled_kernel``).
+``controller.step(S, n)`` on a lane buffer ``S`` (:mod:`anticipate.lanes`: its row table,
+``row(S, r)`` to address a row) holding ``LANES`` robots side by side; the step computes
+lanes ``0 .. n-1``.
 
-- Rows ``0 .. W0-1`` belong to the kernel.  The controller reads the 4 network inputs (pair
-  means of the IR sensors, paper §4.1) from rows ``R_IN0 .. R_IN0+3``, the learning rate of
-  each robot from ``R_LR`` (0 when learning is off) and ``R_FIRST`` (1 on an epoch's first
-  step, else 0); it writes the two motor outputs in [0, 1] to ``R_OUT0``, ``R_OUT1`` and a
-  per-step learning error for monitoring to ``R_ERR`` (AAA: prediction error; auto-teaching:
-  agent-teacher distance; 0 for the reactive control).  Only the first ``active_lanes(S)``
-  lanes (value 0 of row ``R_LANES``) are in use.
+- The controller reads the 4 network inputs (pair means of the IR sensors, paper §4.1) from
+  rows ``R_IN0 .. R_IN0+3``, the learning rate of each robot from ``R_LR`` (0 when learning is
+  off) and ``R_FIRST`` (1 on an epoch's first step, else 0); it writes the two motor outputs
+  in [0, 1] to ``R_OUT0``, ``R_OUT1`` and a per-step learning error for monitoring to
+  ``R_ERR`` (AAA: prediction error; auto-teaching: agent-teacher distance; 0 for the
+  reactive control).
 - Gene ``g`` of every robot is row ``W0 + g``; the step may change it (online learning) and
   the weights carry over from epoch to epoch of one life.
 - The controller's own scratch (activations kept from the previous step) is the ``n_state``
   rows after its genes, zero at the start of each life.
 
-Each computation is a short loop over the robots (``for k in range(n)``), innermost, on rows
-of one buffer with compile-time offsets: the compiler proves the rows never overlap and turns
-every such loop into SIMD code.
+Each computation is a short loop over the robots (``for k in range(n)``), innermost, on row
+views hoisted before it: the compiler proves the rows never overlap and turns every such loop
+into SIMD code.
 
 A step function must use only arithmetic, ``math.sqrt`` and :mod:`anticipate._math` (no libm
-calls, no allocation) or the kernel's loop does not vectorise, and must write its constants
-``like(S, c)`` (a bare ``0.5`` is float64 and would widen a float32 step to float64).  Adding an architecture means a
-new module with a :class:`Controller` and one line in :mod:`anticipate.controllers`; the kernel
-is compiled for it on first use.
+calls, no allocation) or the kernel's loop does not vectorise, must write its constants
+``like(S, c)`` (a bare ``0.5`` is float64 and would widen a float32 step to float64), hoisted
+once per function, and is compiled with the helper flags of :mod:`anticipate._jit`.  Adding an
+architecture means a new module with a :class:`Controller` and one line in
+:mod:`anticipate.controllers`; the kernel is compiled for it on first use.
 """
 
 from __future__ import annotations
@@ -36,77 +33,40 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numba as nb
 import numpy as np
 
+from anticipate._jit import helper
 from anticipate._math import sigmoid
+from anticipate.lanes import (
+    LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, at,
+    buffer_rows, new_buffer, row,
+)
 
-#: robots side by side in the kernel's SIMD loop (a compile-time constant: see above)
-LANES = 64
-#: rows of the lane buffer reserved for the kernel; genes start here
-W0 = 32
-#: kernel rows a controller reads and writes (the others are the kernel's business)
-R_IN0, R_OUT0, R_OUT1, R_ERR, R_LR, R_FIRST, R_LANES = 0, 4, 5, 6, 7, 8, 9
-
-
-@nb.njit(inline="always", cache=True)
-def ix(row: int, k: int) -> int:
-    """Index of (row, robot k) in a lane buffer."""
-    return row * LANES + k
+#: what a controller module needs, in one import (the lane-buffer names come from lanes.py)
+__all__ = [
+    "LANES", "R_ERR", "R_FIRST", "R_IN0", "R_LANES", "R_LR", "R_OUT0", "R_OUT1", "W0",
+    "Block", "Controller", "active_lanes", "at", "buffer_rows", "layout", "new_buffer", "row",
+    "sigmoid_layer",
+]
 
 
-@nb.njit(inline="always", cache=True)
-def active_lanes(S: np.ndarray) -> int:
-    """How many of the LANES lanes are in use (the kernel keeps it in row R_LANES): loops run
-    over these only, so a small batch (a few champions) costs a few lanes, not LANES."""
-    return np.int64(S[R_LANES * LANES])
-
-
-@nb.njit(inline="always", cache=True)
-def lane_row(S: np.ndarray, row: int) -> np.ndarray:
-    """Row ``row`` of a lane buffer: the values of all LANES robots."""
-    return S[row * LANES:(row + 1) * LANES]
-
-
-@nb.njit(inline="always", cache=True, error_model="numpy")
-def sigmoid_layer(S, n, n_out, w_row, n_cols, in_rows, out_row, acc_row):
+@helper
+def sigmoid_layer(S, n, n_out, w_row, n_cols, in_rows, out_row):
     """A layer of sigmoid units for every robot: ``out_j = sig(sum_i W[j, i] in_i + W[j, -1])``.
 
     ``W`` is stored row-major from buffer row ``w_row`` (``n_cols`` columns, the last one the
-    bias), ``in_rows`` are the buffer rows of the inputs, ``acc_row`` a scratch row; lanes
-    ``0 .. n-1`` are computed (see ``Controller.step``).
+    bias), ``in_rows`` are the buffer rows of the inputs; lanes ``0 .. n-1`` are computed (see
+    ``Controller.step``).
     """
     for j in range(n_out):
         o = w_row + j * n_cols
-        out = lane_row(S, out_row + j)
+        out = row(S, out_row + j)
+        bias = row(S, o + n_cols - 1)
         for k in range(n):  # robots innermost: the fan-in loop is unrolled inside
-            acc = S[(o + n_cols - 1) * LANES + k]
+            acc = bias[k]
             for i in range(n_cols - 1):
-                acc += S[(o + i) * LANES + k] * S[in_rows[i] * LANES + k]
+                acc += S[at(o + i, k)] * S[at(in_rows[i], k)]  # at: many rows (see lanes)
             out[k] = sigmoid(acc)
-
-
-def buffer_rows(n_genes: int, n_state: int) -> int:
-    """Rows of the lane buffer for a controller."""
-    return W0 + n_genes + n_state
-
-
-def new_buffer(controller: "Controller", genomes: np.ndarray, dtype: Any = np.float64) -> np.ndarray:
-    """A zeroed lane buffer holding ``genomes`` (one a lane, at most LANES) in its gene rows,
-    with ``active_lanes`` set to their number: for driving a controller outside the kernel.
-
-    ``dtype``: float64 (finite-difference tests) or float32 (what the kernel computes in by
-    default, ``run.precision``); the step function is compiled for each."""
-    genomes = np.atleast_2d(np.asarray(genomes, dtype=np.float64))
-    n = genomes.shape[0]
-    if not 1 <= n <= LANES or genomes.shape[1] != controller.n_genes:
-        raise ValueError(f"need 1..{LANES} genomes of {controller.n_genes} genes, got {genomes.shape}")
-    S = np.zeros(buffer_rows(controller.n_genes, controller.n_state) * LANES, dtype=dtype)
-    rows = W0 + np.arange(controller.n_genes)
-    for k in range(n):
-        S[rows * LANES + k] = genomes[k]
-    S[R_LANES * LANES] = n
-    return S
 
 
 @dataclass(frozen=True)

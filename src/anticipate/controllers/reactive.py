@@ -14,12 +14,12 @@ block      genes  rows x columns
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
-from anticipate._math import sigmoid_reference
+from anticipate._jit import helper
+from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2
@@ -29,23 +29,22 @@ BLOCKS = layout(
 )
 O1, O2 = BLOCKS[0].start, BLOCKS[1].start
 C1, C2 = BLOCKS[0].cols, BLOCKS[1].cols
-H, ACC = 0, NH
+H = 0  # scratch rows: the hidden layer, then one spare row (kept: the buffer layout)
 N_STATE = NH + 1
 SB = W0 + BLOCKS[-1].stop  # first scratch row in the lane buffer
 ROWS_IN = tuple(R_IN0 + i for i in range(NI))
 ROWS_H = tuple(SB + H + j for j in range(NH))
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
 
-
-@nb.njit(**_JIT)
+@helper
 def step(S, n):
     """Forward pass only, straight into the motor rows."""
-    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_IN, SB + H, SB + ACC)
-    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, R_OUT0, SB + ACC)
-    err = lane_row(S, R_ERR)
+    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_IN, SB + H)
+    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, R_OUT0)
+    err = row(S, R_ERR)
+    zero = like(S, 0.0)
     for k in range(n):
-        err[k] = 0.0
+        err[k] = zero
 
 
 def act_reference(genome: np.ndarray, s: np.ndarray) -> np.ndarray:

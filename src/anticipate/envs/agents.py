@@ -10,10 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numba as nb
+from typing import Any
+
 import numpy as np
 
-from anticipate import controllers
+from anticipate import _jit, controllers, lifetime
 from anticipate._math import PRECISIONS
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
@@ -24,22 +25,23 @@ from anticipate.controllers.base import (
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
 
 
+STEP: Any = None  # placeholder: _compiled_step binds each controller's step here
+
+
 def _step_template(S, n):
-    STEP(S, n)  # noqa: F821  (bound per controller by _compiled_step)
+    STEP(S, n)
 
 
 _STEPS: dict[str, object] = {}
 
 
 def _compiled_step(controller: Controller):
-    """``controller.step`` compiled as the kernel compiles it (``lifetime.KERNEL_JIT``:
+    """``controller.step`` compiled as the kernel compiles it (``_jit.KERNEL``:
     multiply-adds may fuse), so that the agent computes the kernel's bits."""
-    from anticipate.lifetime import KERNEL_JIT, _bind, _source_tag
-
     if controller.name not in _STEPS:
-        name = f"_step_{controller.name}_{_source_tag(controller)}"
-        _STEPS[controller.name] = nb.njit(**KERNEL_JIT)(
-            _bind(_step_template, name, {"STEP": controller.step}))
+        name = f"_step_{controller.name}_{lifetime.source_tag(controller)}"
+        _STEPS[controller.name] = _jit.kernel(
+            lifetime.bind(_step_template, name, {"STEP": controller.step}))
     return _STEPS[controller.name]
 
 

@@ -13,29 +13,27 @@ import math
 from typing import Any
 
 import gymnasium as gym
-import numba as nb
 import numpy as np
 from gymnasium import spaces
 
-from anticipate import sensing, sensors, world
+from anticipate import codes, sensing, sensors, world
+from anticipate._jit import kernel
 from anticipate._math import PRECISIONS
-from anticipate.lifetime import KERNEL_JIT
 from anticipate.config import Config, preset
 
-#: outcome names in ``info["outcome"]`` (the kernel's, plus "running" before an episode ends)
-OUTCOMES = ("running", "target", "crash", "timeout")
+#: outcome names in ``info["outcome"]``: the kernel's step events (codes.EVENTS; "running"
+#: before an episode ends).  The functions below are compiled as the kernel is (multiply-adds
+#: may fuse), so that the arithmetic, and with it every bit of a noise-free trace, is the kernel's.
+OUTCOMES = codes.EVENTS
 OBSERVATIONS = ("pairs", "raw")
 MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target (as the kernel)
 RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
 RENDER_BORDER = 0.01  # m of frame drawn around the arena
 
 
-#: compiled as the kernel is (multiply-adds may fuse), so that the arithmetic, and with it
-#: every bit of a noise-free trace, is the kernel's
-_JIT = KERNEL_JIT
 
 
-@nb.njit(**_JIT)
+@kernel
 def _move_and_test(x, y, th, c, s, v_left, v_right, dt, wheel_base, radius, width, height,
                    tx, ty, target_radius):
     """``world.move``, then the crash and target tests, as the kernel's ``_act``."""
@@ -44,14 +42,14 @@ def _move_and_test(x, y, th, c, s, v_left, v_right, dt, wheel_base, radius, widt
             world.in_target(x, y, tx, ty, target_radius))
 
 
-@nb.njit(**_JIT)
+@kernel
 def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, out):
     """The 8 readings of the curve model (before noise): ``sensing.curve_sensor`` per sensor."""
     for i in range(8):
         out[i] = sensing.curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p)
 
 
-@nb.njit(**_JIT)
+@kernel
 def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, step, out):
     """The 8 readings of the sampled-table model (before noise): ``sensing.table_sensor``."""
     for i in range(8):
@@ -59,7 +57,7 @@ def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, ste
                                       values, first, step)
 
 
-@nb.njit(**_JIT)
+@kernel
 def _noisy(r, z, sigma, out_raw, out_pairs):
     """Noise on each reading (``sensing.add_noise``), then the 4 pair means."""
     for i in range(8):
@@ -472,5 +470,5 @@ class KheperaArenaEnv(gym.Env):
 
 
 def _check_colour(colour: str) -> None:
-    if colour not in sensing.COLOURS:
+    if colour not in codes.COLOURS:
         raise ValueError(f"wall_colour {colour!r}; allowed: 'dark', 'white'")
