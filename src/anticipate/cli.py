@@ -11,7 +11,9 @@
 
 A mistake a user can make (bad value, bad file, bad directory) prints one line
 ``error: ...`` and exits with code 2 (``--debug`` shows the traceback); Ctrl-C exits 130
-after saying how to resume.
+after saying how to resume.  The study commands (longrun, trajectories, reproduce, plot) are
+in :mod:`anticipate.cli_study`; the errors, exit codes and checks both use are in
+:mod:`anticipate.cli_common`.
 """
 
 from __future__ import annotations
@@ -19,28 +21,26 @@ from __future__ import annotations
 import argparse
 import errno
 import json
-import shlex
 import signal
 import sys
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+from anticipate import cli_study
+from anticipate.cli_common import (
+    EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
+    EXIT_USAGE,
+    Terminated,
+    UserError,
+    check_arch,
+    check_count,
+    resume_command,
+)
 
-from anticipate import config as config_mod
-
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
-EXIT_TERMINATED = 128 + signal.SIGTERM
-
-
-class UserError(Exception):
-    """Raised for problems the user can fix; printed as one line."""
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (a job scheduler's stop) is handled like Ctrl-C: finish the write in progress,
-    say how to resume, exit 143."""
+if TYPE_CHECKING:  # importing config validates its presets, which loads numba: not for --help
+    from anticipate.config import Config
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,32 +50,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"error: {message} (see: {self.prog} --help)\n")
 
 
-def check_count(name: str, value: int | None, lo: int, hi: int | None = None) -> None:
-    """A command-line integer ``name`` must lie in [lo, hi]; else a one-line UserError."""
-    if value is None:
-        return
-    if value < lo or (hi is not None and value > hi):
-        allowed = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
-        raise UserError(f"invalid value for {name}: {value}; allowed: {allowed}")
-
-
-def resume_command(argv: list[str], drop: tuple[str, ...] = ("--force",)) -> str:
-    """The command line that resumes an interrupted command: the same one, without ``--force``
-    (which would start it over)."""
-    return shlex.join(["anticipate", *[a for a in argv if a not in drop]])
-
-
 def _user_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions that are a mistake the user can fix: one line ``error: ...``, exit 2."""
+    from anticipate.config import ConfigError
     from anticipate.runs import RunError
+    from anticipate.schedule import ScheduleError
     from anticipate.sensors import SampleFileError
 
-    errs: list[type[BaseException]] = [UserError, config_mod.ConfigError, RunError, SampleFileError]
-    try:
-        from anticipate.schedule import ScheduleError
-        errs.append(ScheduleError)
-    except ImportError:  # pragma: no cover
-        pass
-    return tuple(errs)
+    return (UserError, ConfigError, RunError, SampleFileError, ScheduleError)
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
@@ -85,29 +67,23 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
                    help="override one setting, e.g. --set evolution.generations=50 (repeatable)")
 
 
-def _load(args: argparse.Namespace, extra: list[str] = ()) -> config_mod.Config:
-    return config_mod.load_config(args.preset or "paper", args.config, [*args.overrides, *extra])
+def _load(args: argparse.Namespace, extra: list[str] = ()) -> Config:
+    from anticipate.config import load_config
+
+    return load_config(args.preset or "paper", args.config, [*args.overrides, *extra])
 
 
 # ----------------------------------------------------------------------------- commands
 
 def cmd_config_show(args: argparse.Namespace) -> int:
-    print(config_mod.to_toml(_load(args)), end="")
+    from anticipate.config import to_toml
+
+    print(to_toml(_load(args)), end="")
     return 0
 
 
-def _check_arch(arch: str, flag: str = "--arch") -> str:
-    from anticipate import controllers
-    if arch not in controllers.REGISTRY:
-        import difflib
-        close = difflib.get_close_matches(arch, list(controllers.ARCHITECTURES), n=1)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        raise UserError(f"unknown architecture {arch!r} in {flag}; {hint}"
-                        f"allowed: {', '.join(controllers.ARCHITECTURES)}")
-    return arch
-
-
 def cmd_evolve(args: argparse.Namespace) -> int:
+    from anticipate import config as config_mod
     from anticipate import experiments, runs
 
     if args.resume:
@@ -127,7 +103,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         cfg = _load(args)
         flags = {}
         if args.arch:
-            flags["controller.arch"] = ("--arch", _check_arch(args.arch))
+            flags["controller.arch"] = ("--arch", check_arch(args.arch))
         if args.seed is not None:
             flags["run.seed"] = ("--seed", args.seed)
         if args.threads is not None:
@@ -168,7 +144,11 @@ def _evolve_state(out: Path, generations: int) -> str:
     if done == generations:
         what += " (the final re-evaluation was not finished)"
     return f"{what} are in {ckpt}; {resume}"
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from anticipate import controllers, lifetime
     from anticipate.rng import MAX_STEPS
 
@@ -179,7 +159,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     archs = [args.arch] if args.arch else list(controllers.ARCHITECTURES)
     results = []
     for arch in archs:
-        ctrl = controllers.get(_check_arch(arch))
+        ctrl = controllers.get(check_arch(arch))
         params = lifetime.KernelParams(epoch_steps=args.steps, noise_sigma=0.03,
                                        learning_rate=0.1 if ctrl.learns else 0.0,
                                        precision=args.precision)
@@ -234,11 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON line per architecture")
     p.set_defaults(func=cmd_bench)
 
-    try:
-        from anticipate import cli_study
-        cli_study.add_commands(sub, _add_config_args)
-    except ImportError:  # the study commands are optional while they are being built
-        pass
+    cli_study.add_commands(sub)
     return ap
 
 
@@ -313,8 +289,5 @@ class _sigterm_as_interrupt:
             signal.signal(signal.SIGTERM, self.previous)
 
 
-if __name__ == "__main__":
-    # `python -m anticipate.cli`: run the imported module, so that its UserError is the one
-    # the other modules raise
-    from anticipate.cli import main as _main
-    sys.exit(_main())
+if __name__ == "__main__":  # python -m anticipate.cli
+    sys.exit(main())

@@ -10,13 +10,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-EXIT_INTERRUPTED = 130
+from anticipate.cli_common import (
+    EXIT_INTERRUPTED,
+    UserError,
+    check_arch,
+    check_champion,
+    check_count,
+    check_schedule,
+    prepare_out,
+    resume_command,
+)
 
 #: the most epochs of one long life (its tables hold ~25 bytes per epoch and life)
 MAX_EPOCHS = 10_000_000
@@ -27,62 +34,6 @@ def _interrupted(what: str, how: str) -> int:
     return EXIT_INTERRUPTED
 
 
-def _checks():
-    from anticipate.cli import UserError, check_count, resume_command
-    return UserError, check_count, resume_command
-
-
-def _champion(path: str, arch: str | None):
-    from anticipate import runs
-    from anticipate.cli import _check_arch
-
-    if arch is not None:
-        _check_arch(arch)
-    return runs.load_champion(path, arch=arch)
-
-
-def _schedule(text: str, flag: str, epochs: int | None = None):
-    from anticipate.schedule import ScheduleError, parse_schedule
-
-    try:
-        s = parse_schedule(text)
-        if epochs is not None:
-            s.colours(epochs)
-    except ScheduleError as e:
-        raise ScheduleError(f"{flag}: {e}") from None
-    return s
-
-
-def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
-                recursive: bool = False) -> Path:
-    """Check an output directory before work starts: create it (or say why it cannot be),
-    check it can be written, and refuse one that holds something other than this command's
-    own files (``own``: the names that mark them) unless ``force``."""
-    from anticipate.runs import RunError, is_temp_file, remove_temp_files
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise RunError(f"--out {out} exists and is not a directory; choose a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
-    except OSError as e:
-        raise RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
-    os.close(fd)
-    os.unlink(probe)
-    names = {p.name for p in out.iterdir() if not is_temp_file(p)}
-    if names and not names & set(own) and not force:
-        raise RunError(f"--out {out} is not empty and holds no {what}; choose another --out, "
-                       "or pass --force to write there anyway")
-    remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
-    return out
-
-
 # ------------------------------------------------------------------------------------ longrun
 
 #: what a long life writes in its --out (removed by ``longrun --force``)
@@ -91,11 +42,10 @@ LONGRUN_FILES = ("longrun.json", "life.npz", "life.npz.partial.npz", "life.csv",
 def cmd_longrun(args: argparse.Namespace) -> int:
     from anticipate import study
 
-    UserError, check_count, resume_command = _checks()
     check_count("--epochs", args.epochs, 1, MAX_EPOCHS)
     check_count("--seed", args.seed, 0)
-    _champion(args.champion, args.arch)
-    _schedule(args.schedule, "--schedule", args.epochs)
+    check_champion(args.champion, args.arch)
+    check_schedule(args.schedule, "--schedule", args.epochs)
     out = prepare_out(args.out, LONGRUN_FILES, args.force, "long life")
     if args.force:  # start over, whatever --out holds of a long life
         for name in LONGRUN_FILES:
@@ -139,11 +89,10 @@ def _longrun_state(out: Path, epochs: int) -> str:
 def cmd_trajectories(args: argparse.Namespace) -> int:
     from anticipate import plots, runs, study
 
-    UserError, check_count, _ = _checks()
     check_count("--starts", args.starts, 1, 200)
     check_count("--seed", args.seed, 0)
-    champ = _champion(args.champion, args.arch)
-    sched = _schedule(args.adapt, "--adapt")
+    champ = check_champion(args.champion, args.arch)
+    sched = check_schedule(args.adapt, "--adapt")
     if sched.covered_epochs is None:
         raise UserError(f"--adapt {args.adapt!r} must be a fixed number of epochs, e.g. white:100 "
                         "(no open-ended alternate)")
@@ -177,7 +126,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from anticipate import config as config_mod
     from anticipate import controllers, experiments, runs, study
 
-    UserError, check_count, resume_command = _checks()
     archs = [a.strip() for a in args.archs.split(",") if a.strip()]
     if not archs:
         raise UserError(f"--archs {args.archs!r} names no architecture; allowed: a comma-separated "
@@ -185,9 +133,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.scale not in study.SCALES:
         raise UserError(f"unknown scale {args.scale!r} in --scale; allowed: {', '.join(study.SCALES)}")
     check_count("--runs", args.runs, 1, 10_000)
-    from anticipate.cli import _check_arch
     for a in archs:
-        _check_arch(a, "--archs")
+        check_arch(a, "--archs")
     scale = study.SCALES[args.scale]
     n_runs = args.runs or scale.runs
     # every run's config, and its sensor table, before any work
@@ -260,7 +207,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_commands(sub, add_config_args) -> None:
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add longrun, trajectories, reproduce and plot to the subcommands ``sub`` of the
+    ``anticipate`` parser."""
     p = sub.add_parser("longrun", help="a champion's long life (paper §2.3, §4.2)")
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
     p.add_argument("--epochs", type=int, default=1000, help="epochs of life (default 1000)")
