@@ -179,6 +179,54 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compile(args: argparse.Namespace) -> int:
+    import time
+
+    from anticipate import compiling, controllers
+    from anticipate._math import PRECISIONS
+    from anticipate.sensing import MODELS
+
+    archs = _list_arg(args.archs, "--archs", list(controllers.ARCHITECTURES), check_arch)
+    precisions = _list_arg(args.precision, "--precision", list(PRECISIONS))
+    models = _list_arg(args.models, "--models", list(MODELS))
+    check_count("--jobs", args.jobs, 0)
+
+    def progress(c, done: int, total: int) -> None:
+        if not args.json:
+            what = "cached" if c.cached else f"compiled in {c.seconds:.1f} s"
+            print(f"[{done}/{total}] {c.variant.label}: {what}", flush=True)
+
+    t0 = time.perf_counter()
+    try:
+        done = compiling.compile_variants(compiling.variants(archs, precisions, models),
+                                          args.jobs or 0, progress)
+    except compiling.CompileError as e:
+        raise UserError(str(e)) from None
+    total = time.perf_counter() - t0
+    n_new = sum(not c.cached for c in done)
+    if args.json:
+        print(json.dumps({"compile_s": round(total, 3), "kernels": [c.as_dict() for c in done]}))
+    else:
+        print(f"{n_new} kernel variant(s) compiled, {len(done) - n_new} cached, in {total:.1f} s")
+    return 0
+
+
+def _list_arg(text: str | None, flag: str, allowed: list[str], check=None) -> list[str]:
+    """A comma-separated list option; each item must be one of ``allowed``."""
+    if not text:
+        return allowed[:1] if flag != "--archs" else allowed
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    for t in items:
+        if check is not None:
+            check(t, flag)
+        elif t not in allowed:
+            raise UserError(f"invalid value for {flag}: {t!r}; allowed: {', '.join(allowed)} "
+                            "(comma-separated)")
+    if not items:
+        raise UserError(f"invalid value for {flag}: {text!r}; allowed: {', '.join(allowed)}")
+    return items
+
+
 # ----------------------------------------------------------------------------- parser
 
 def build_parser() -> argparse.ArgumentParser:
@@ -202,6 +250,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress line")
     _add_config_args(p)
     p.set_defaults(func=cmd_evolve)
+
+    p = sub.add_parser("compile", help="compile the kernel variants runs need, in parallel")
+    p.add_argument("--archs", help="comma-separated architectures (default: all registered)")
+    p.add_argument("--precision", help="comma-separated: float32,float64 (default float32)")
+    p.add_argument("--models", help="comma-separated sensor models: curve,table (default curve)")
+    p.add_argument("--jobs", type=int, default=0, help="child processes at a time (0: one a core)")
+    p.add_argument("--json", action="store_true", help="last line: {compile_s, kernels}")
+    p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("bench", help="time the compiled lifetime kernel")
     p.add_argument("--arch", help="one architecture (default: all)")

@@ -91,28 +91,22 @@ def generation_colour(cfg: config_mod.Config, generation: int) -> int:
     return first if generation % 2 == 0 else 1 - first
 
 
-def evaluate(cfg: config_mod.Config, genomes: np.ndarray, generation: int,
-             threads: int | None = None) -> Lives:
-    """One life of ``evolution.epochs`` epochs per genome, in the generation's wall colour
-    (paper §2.1); fitness of a life = sum of its epochs' ``T - t``."""
-    ctrl = controllers.get(cfg.controller.arch)
+def _evaluation_lives(cfg: config_mod.Config, genomes: np.ndarray, generation: int) -> tuple:
+    """(genomes, colours, start keys, noise keys) of a generation's lives."""
     n = genomes.shape[0]
     seed = cfg.run.seed
-    colours = np.full((1, cfg.evolution.epochs), generation_colour(cfg, generation), np.int8)
+    colours = np.full((n, cfg.evolution.epochs), generation_colour(cfg, generation), np.int8)
     if cfg.evolution.common_starts:
         starts = np.repeat(life_keys((seed, STARTS, generation), 1), n)
     else:
         starts = life_keys((seed, STARTS, generation), n)
     noise = life_keys((seed, NOISE, generation), n)
-    return lifetime.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfg),
-                              threads=cfg.run.threads if threads is None else threads)
+    return genomes, colours, starts, noise
 
 
-def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
-    """Each individual lives ``final_lives`` independent lives of ``epochs`` epochs, the wall
-    colour alternating by life from ``first_colour`` (SPEC §1); returns fitness[individual,
-    life]."""
-    ctrl = controllers.get(cfg.controller.arch)
+def _reevaluation_lives(cfg: config_mod.Config, population: np.ndarray) -> tuple:
+    """(genomes, colours, start keys, noise keys) of the final re-evaluation's lives:
+    individual i's lives are rows i*L .. i*L + L - 1."""
     ev = cfg.evolution
     n, L = population.shape[0], ev.final_lives
     seed = cfg.run.seed
@@ -124,9 +118,57 @@ def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
     else:
         starts = life_keys((seed, REEVAL_STARTS), n * L)
     noise = np.concatenate([life_keys((seed, REEVAL_NOISE, i), L) for i in range(n)])
-    res = lifetime.run_lives(ctrl, np.repeat(population, L, axis=0), colours, starts, noise,
-                             kernel_params(cfg), threads=cfg.run.threads)
-    return res.life_fitness.reshape(n, L)
+    return np.repeat(population, L, axis=0), colours, starts, noise
+
+
+def run_batch(cfgs: list[config_mod.Config], batches: list[tuple],
+              threads: int | None = None) -> list[Lives]:
+    """The lives of several runs in one kernel call: ``batches[j]`` = (genomes, colours,
+    start keys, noise keys) of run ``cfgs[j]``, whose learning rate its lives get.  Returns
+    each run's :class:`Lives`, equal to what a call of its own would give (a life's result
+    depends on its genome and keys only).  The configs must share :func:`batch_key`."""
+    ctrl = controllers.get(cfgs[0].controller.arch)
+    sizes = [len(b[0]) for b in batches]
+    rates = np.concatenate([np.full(k, kernel_params(c).learning_rate) for c, k in zip(cfgs, sizes)])
+    genomes, colours, starts, noise = (np.concatenate([b[i] for b in batches]) for i in range(4))
+    res = lifetime.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfgs[0]),
+                             threads=cfgs[0].run.threads if threads is None else threads,
+                             learning_rates=rates)
+    out, lo = [], 0
+    for k in sizes:
+        sl = slice(lo, lo + k)
+        out.append(Lives(res.outcome[sl], res.step[sl], res.fitness[sl], res.error[sl],
+                         res.weight_norm[sl], res.final_weights[sl], res.traces[:0],
+                         int(res.step[sl].sum(dtype=np.int64))))
+        lo += k
+    return out
+
+
+def evaluate(cfg: config_mod.Config, genomes: np.ndarray, generation: int,
+             threads: int | None = None) -> Lives:
+    """One life of ``evolution.epochs`` epochs per genome, in the generation's wall colour
+    (paper §2.1); fitness of a life = sum of its epochs' ``T - t``."""
+    return run_batch([cfg], [_evaluation_lives(cfg, genomes, generation)], threads)[0]
+
+
+def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
+                   generations: list[int]) -> list[Lives]:
+    """:func:`evaluate` of several runs (one generation each) in one kernel call."""
+    return run_batch(cfgs, [_evaluation_lives(c, g, gen) for c, g, gen in zip(cfgs, genomes, generations)])
+
+
+def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
+    """Each individual lives ``final_lives`` independent lives of ``epochs`` epochs, the wall
+    colour alternating by life from ``first_colour`` (SPEC §1); returns fitness[individual,
+    life]."""
+    return reevaluate_batch([cfg], [population])[0]
+
+
+def reevaluate_batch(cfgs: list[config_mod.Config], populations: list[np.ndarray]) -> list[np.ndarray]:
+    """:func:`reevaluate` of several runs in one kernel call."""
+    lives = run_batch(cfgs, [_reevaluation_lives(c, p) for c, p in zip(cfgs, populations)])
+    return [lv.life_fitness.reshape(len(p), c.evolution.final_lives)
+            for c, p, lv in zip(cfgs, populations, lives)]
 
 
 class Progress:
@@ -176,23 +218,101 @@ def _write_generations(out: Path, rows: np.ndarray) -> None:
     runs.write_csv(out / "generations.csv", GENERATION_COLUMNS, table)
 
 
+TIMING_HEADER = "generation,seconds,robot_steps"
+
+
 def _read_timing(path: Path, generations: int) -> list[str]:
     """The rows of timing.csv for the first ``generations`` generations (those a resumed run
-    keeps; a row for a generation the checkpoint does not hold is dropped)."""
+    keeps; a row for a generation the checkpoint does not hold is dropped).  Rows of an older
+    timing.csv without the robot_steps column are kept as they are."""
     try:
         lines = path.read_text().splitlines()[1:]
     except OSError:
         return []
     keep = []
     for line in lines:
-        g, _, sec = line.partition(",")
-        if g.isdigit() and int(g) == len(keep) and int(g) < generations and sec:
+        g, _, rest = line.partition(",")
+        if g.isdigit() and int(g) == len(keep) and int(g) < generations and rest:
             keep.append(line)
     return keep
 
 
 def _timing_text(rows: list[str]) -> str:
-    return "\n".join(["generation,seconds", *rows]) + "\n"
+    return "\n".join([TIMING_HEADER, *rows]) + "\n"
+
+
+class Evolution:
+    """One evolution run between generations: its run directory, ES and rows (``evolve``'s
+    body, so that :func:`evolve_batch` can step several runs in one kernel call).
+
+    ``ask()`` gives the genomes of the next generation; ``tell(X, lives, seconds)`` selects,
+    then writes the generation's row, timing and checkpoint atomically; ``finish(scores)``
+    writes the re-evaluation and the champion.  A run stepped alone or inside a batch writes
+    the same bytes (``timing.csv`` aside: wall-clock seconds)."""
+
+    def __init__(self, cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
+                 force: bool = False) -> None:
+        ctrl = controllers.get(cfg.controller.arch)
+        kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
+        self.cfg = cfg
+        cfg_toml = config_mod.to_toml(cfg)
+        self.cfg_hash = config_mod.config_hash(cfg)
+        self.out = out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force)
+        self.ckpt = ckpt = out / "checkpoint.npz"
+        ev = cfg.evolution
+        start_over = ("delete it and resume again to start this run over from generation 0, "
+                      "or restore the run's own checkpoint")
+        if resume and ckpt.exists():
+            try:
+                d = runs.load_npz(ckpt, ("rows", "config_hash", "es_parents", "es_generation"),
+                                  "checkpoint")
+            except runs.RunError as e:
+                raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; {start_over}") from None
+            if str(d["config_hash"]) != self.cfg_hash:
+                raise runs.RunError(f"checkpoint {ckpt} belongs to another config "
+                                    f"(hash {d['config_hash']}, this run {self.cfg_hash}); {start_over}")
+            state = ESState.from_arrays({k[3:]: v for k, v in d.items() if k.startswith("es_")})
+            if state.parents.shape != (ev.mu, ctrl.n_genes):
+                raise runs.RunError(f"checkpoint {ckpt} holds parents of shape {state.parents.shape}, "
+                                    f"this run needs {(ev.mu, ctrl.n_genes)}; {start_over}")
+            self.es = EvolutionStrategy.from_state(ev, state, cfg.controller.genome_bound)
+            self.rows = d["rows"].tolist()
+        else:
+            self.es = EvolutionStrategy.from_config(cfg, ctrl.n_genes)
+            self.rows = []
+        _write_generations(out, np.array(self.rows).reshape(-1, len(GENERATION_COLUMNS)))
+        self.timing = out / "timing.csv"
+        self.times = _read_timing(self.timing, len(self.rows))
+        runs.atomic_write_text(self.timing, _timing_text(self.times))
+
+    @property
+    def generation(self) -> int:
+        return self.es.generation
+
+    @property
+    def done(self) -> bool:
+        return self.es.generation >= self.cfg.evolution.generations
+
+    def ask(self) -> np.ndarray:
+        return self.es.ask()
+
+    def tell(self, X: np.ndarray, lives: Lives, seconds: float) -> dict[str, float]:
+        """Select from this generation's ``lives`` (of the genomes ``X``), then write."""
+        g = self.es.generation
+        m = self.es.tell(X, lives.life_fitness.astype(np.float64))
+        colour = generation_colour(self.cfg, g)
+        self.rows.append([g, colour, m["best"], m["mean"], m["median"], m["std"], m["evaluations"]])
+        self.times.append(f"{g},{seconds:.6f},{lives.robot_steps}")
+        with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
+            runs.save_npz(self.ckpt, _checkpoint_arrays(self.es.state, self.rows, self.cfg_hash))
+            _write_generations(self.out, np.array(self.rows))
+            runs.atomic_write_text(self.timing, _timing_text(self.times))
+        m["colour"] = colour
+        return m
+
+    def finish(self, scores: np.ndarray) -> EvolveResult:
+        champ = write_champion(self.cfg, self.es.state.parents, scores, self.out)
+        return EvolveResult(champ, np.array(self.rows), self.out)
 
 
 def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
@@ -205,65 +325,81 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
     from the checkpoint; the files come out byte-identical to an uninterrupted run.
     ``stop_after`` stops after that many generations (a test hook; returns None).
     """
-    ctrl = controllers.get(cfg.controller.arch)
-    kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
-    cfg_toml = config_mod.to_toml(cfg)
-    cfg_hash = config_mod.config_hash(cfg)
-    out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force)
-    ckpt = out / "checkpoint.npz"
+    run = Evolution(cfg, out, resume=resume, force=force)
     ev = cfg.evolution
-    start_over = ("delete it and resume again to start this run over from generation 0, "
-                  "or restore the run's own checkpoint")
-    if resume and ckpt.exists():
-        try:
-            d = runs.load_npz(ckpt, ("rows", "config_hash", "es_parents", "es_generation"),
-                              "checkpoint")
-        except runs.RunError as e:
-            raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; {start_over}") from None
-        if str(d["config_hash"]) != cfg_hash:
-            raise runs.RunError(f"checkpoint {ckpt} belongs to another config "
-                                f"(hash {d['config_hash']}, this run {cfg_hash}); {start_over}")
-        state = ESState.from_arrays({k[3:]: v for k, v in d.items() if k.startswith("es_")})
-        if state.parents.shape != (ev.mu, ctrl.n_genes):
-            raise runs.RunError(f"checkpoint {ckpt} holds parents of shape {state.parents.shape}, "
-                                f"this run needs {(ev.mu, ctrl.n_genes)}; {start_over}")
-        es = EvolutionStrategy.from_state(ev, state, cfg.controller.genome_bound)
-        rows = d["rows"].tolist()
-    else:
-        es = EvolutionStrategy.from_config(cfg, ctrl.n_genes)
-        rows = []
-    _write_generations(out, np.array(rows).reshape(-1, len(GENERATION_COLUMNS)))
-    timing = out / "timing.csv"
-    times = _read_timing(timing, len(rows))
-    runs.atomic_write_text(timing, _timing_text(times))
     bar = Progress(ev.generations, f"evolve {cfg.controller.arch} seed {cfg.run.seed}", progress)
     done_now = 0
-    while es.generation < ev.generations:
+    while not run.done:
         if stop_after is not None and done_now >= stop_after:
             bar.close()
             return None
-        g = es.generation
+        g = run.generation
         t0 = time.perf_counter()
-        X = es.ask()
-        fitness = evaluate(cfg, X, g).life_fitness.astype(np.float64)
-        m = es.tell(X, fitness)
-        colour = generation_colour(cfg, g)
-        rows.append([g, colour, m["best"], m["mean"], m["median"], m["std"], m["evaluations"]])
-        times.append(f"{g},{time.perf_counter() - t0:.6f}")
-        with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
-            runs.save_npz(ckpt, _checkpoint_arrays(es.state, rows, cfg_hash))
-            _write_generations(out, np.array(rows))
-            runs.atomic_write_text(timing, _timing_text(times))
+        X = run.ask()
+        m = run.tell(X, evaluate(cfg, X, g), time.perf_counter() - t0)
         done_now += 1
-        bar.update(g + 1, f"{COLOURS[colour]:5s} best {m['best']:6.0f} mean {m['mean']:7.1f}")
+        bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} mean {m['mean']:7.1f}")
     bar.close()
-    champ = final_champion(cfg, es.state.parents, out)
-    return EvolveResult(champ, np.array(rows), out)
+    return run.finish(reevaluate(cfg, run.es.state.parents))
+
+
+def batch_key(cfg: config_mod.Config) -> tuple:
+    """Runs whose configs have equal keys can share kernel calls (:func:`evolve_batch`): the
+    same architecture and kernel parameters but for the learning rate (per life)."""
+    from dataclasses import replace as dc_replace
+
+    return (cfg.controller.arch, dc_replace(kernel_params(cfg), learning_rate=0.0),
+            cfg.run.threads)
+
+
+def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
+                 resume: bool | list[bool] = False, progress: bool = True,
+                 label: str | None = None) -> list[EvolveResult]:
+    """Evolve several runs in lockstep: each generation, the lives of every run go into one
+    kernel call, so the lanes stay busy (a lane whose life ends takes the next life of any
+    run); then each run's final re-evaluation, also in one call.
+
+    Each run's files are byte-identical to the same run evolved alone by :func:`evolve`
+    (every life's result is a function of its own genome and keys only; ``timing.csv`` aside,
+    which holds each run's share of the wall time by robot-steps).  The configs must share
+    :func:`batch_key` (seeds and learning rates may differ); runs may be at different
+    generations (resumed)."""
+    if not cfgs:
+        return []
+    if len({batch_key(c) for c in cfgs}) != 1:
+        raise ValueError("evolve_batch: the configs differ in more than seed and learning rate")
+    resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
+    batch = [Evolution(c, o, resume=r) for c, o, r in zip(cfgs, outs, resumes)]
+    total = max(c.evolution.generations for c in cfgs)
+    bar = Progress(total, label or f"evolve {cfgs[0].controller.arch} x{len(cfgs)} runs", progress)
+    while True:
+        live = [r for r in batch if not r.done]
+        if not live:
+            break
+        t0 = time.perf_counter()
+        asks = [r.ask() for r in live]
+        lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live])
+        seconds = time.perf_counter() - t0
+        steps = sum(lv.robot_steps for lv in lives) or 1
+        for r, X, lv in zip(live, asks, lives):
+            r.tell(X, lv, seconds * lv.robot_steps / steps)
+        g = min(r.generation for r in batch)
+        best = max(r.rows[-1][2] for r in live)
+        bar.update(g, f"{len(live)} runs, best {best:6.0f}")
+    bar.close()
+    scores = reevaluate_batch([r.cfg for r in batch], [r.es.state.parents for r in batch])
+    return [r.finish(sc) for r, sc in zip(batch, scores)]
 
 
 def final_champion(cfg: config_mod.Config, population: np.ndarray, out: Path) -> runs.Champion:
     """Re-evaluate the final population (SPEC §1) and write reevaluation.csv, champion.npz."""
-    scores = reevaluate(cfg, population)
+    return write_champion(cfg, population, reevaluate(cfg, population), out)
+
+
+def write_champion(cfg: config_mod.Config, population: np.ndarray, scores: np.ndarray,
+                   out: Path) -> runs.Champion:
+    """The champion by re-evaluation ``scores[individual, life]``: reevaluation.csv and
+    champion.npz."""
     by = scores.mean(axis=1) if cfg.evolution.champion_by == "mean" else scores.max(axis=1)
     best = int(np.argmax(by))  # ties: the first (the best-ranked parent)
     header = ["individual", "mean", "max", "min"] + [f"life{j}" for j in range(scores.shape[1])]

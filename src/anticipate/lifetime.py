@@ -74,7 +74,7 @@ __all__ = [
     "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "OUTCOMES", "TARGET", "TIMEOUT",
     "TRACE_FIELDS", "Kernel", "KernelParams", "KernelScalars", "Lives", "Variant",
     "compiled_kernel", "default_threads", "is_compiled", "run_lives", "start_state",
-    "throughput", "warm",
+    "robot_steps_total", "throughput", "warm",
 ]
 
 #: fields of a trace row (one row a step of a traced epoch)
@@ -620,6 +620,15 @@ def default_threads() -> int:
     return nb.config.NUMBA_NUM_THREADS
 
 
+_WORK = [0]  # robot-steps simulated by this process (robot_steps_total)
+
+
+def robot_steps_total() -> int:
+    """Robot-steps every :func:`run_lives` of this process has simulated so far: a work
+    meter, for throughput figures of whole protocols (``reproduce``'s timing.json)."""
+    return _WORK[0]
+
+
 _POOL: ThreadPoolExecutor | None = None
 _POOL_LOCK = threading.Lock()
 
@@ -652,6 +661,13 @@ def _run_units(kernel: Kernel, n: int, unit: int, threads: int, *args: Any) -> N
 
     for f in [_pool().submit(work) for _ in range(threads)]:
         f.result()
+
+
+def _kernel_array(a: Any, dtype: Any) -> np.ndarray:
+    """``a`` as the kernel's argument type: C-contiguous, ``dtype`` and writable.  Writable
+    too: numba types a read-only array apart, so a read-only view (``broadcast_to``) would
+    need a kernel compiled for it instead of the cached one."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 
 def run_lives(
@@ -687,18 +703,18 @@ def run_lives(
     draws and noise are keyed by the absolute epoch, so segments of a life run one after the
     other, each from the previous one's final weights, equal the life run in one go).
     """
-    genomes = np.ascontiguousarray(genomes, dtype=np.float64)
+    genomes = _kernel_array(genomes, np.float64)
     if genomes.ndim != 2 or genomes.shape[1] != controller.n_genes:
         raise ValueError(f"{controller.name} needs genomes of shape (n, {controller.n_genes}), "
                          f"got {genomes.shape}")
     n = genomes.shape[0]
-    colours = np.ascontiguousarray(np.broadcast_to(colours, (n, np.shape(colours)[-1])), dtype=np.int8)
+    colours = _kernel_array(np.broadcast_to(colours, (n, np.shape(colours)[-1])), np.int8)
     n_epochs = colours.shape[1]
-    start_keys = np.ascontiguousarray(start_keys, dtype=np.uint64).reshape(n)
-    noise_keys = np.ascontiguousarray(noise_keys, dtype=np.uint64).reshape(n)
+    start_keys = _kernel_array(np.reshape(start_keys, n), np.uint64)
+    noise_keys = _kernel_array(np.reshape(noise_keys, n), np.uint64)
     if learning_rates is None:
         learning_rates = np.full(n, float(params.learning_rate))
-    learning_rates = np.ascontiguousarray(np.broadcast_to(learning_rates, (n,)), dtype=np.float64)
+    learning_rates = _kernel_array(np.broadcast_to(learning_rates, (n,)), np.float64)
     sc, curve, values = params.scalars(epoch0)
     trace = list(trace or [])
     trace_slot = np.full((n, n_epochs), -1, dtype=np.int64)
@@ -732,8 +748,10 @@ def run_lives(
     if fresh and announce:
         print(f"anticipate: compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
     fitness = np.where(out.outcome == TARGET, params.epoch_steps - out.when, 0).astype(np.int32)
+    steps = int(out.when.sum(dtype=np.int64))
+    _WORK[0] += steps
     return Lives(out.outcome, out.when, fitness, out.err_mean, out.wnorm, out.final_w,
-                 out.traces[: len(trace)], int(out.when.sum(dtype=np.int64)))
+                 out.traces[: len(trace)], steps)
 
 
 def throughput(controller: Controller, genomes: np.ndarray, params: KernelParams,

@@ -17,14 +17,17 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import dataclass
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate import controllers, lifetime, runs, stats
-from anticipate.experiments import LONG_NOISE, LONG_STARTS, Progress, evolve, kernel_params
+from anticipate import compiling, controllers, lifetime, runs, stats
+from anticipate.experiments import (
+    LONG_NOISE, LONG_STARTS, Progress, evolve, evolve_batch, kernel_params,
+)
 from anticipate.rng import life_keys
 from anticipate.schedule import COLOURS, DARK, WHITE, parse_schedule
 
@@ -33,6 +36,20 @@ LIFE_COLUMNS = ["epoch", "colour", "outcome", "step", "fitness", "prediction_err
 
 
 # ------------------------------------------------------------------------------ long lives
+
+@dataclass
+class LongLife:
+    """One table of long lives: ``champions`` (one architecture) live ``epochs`` epochs with
+    the wall colour following ``schedule``, learning on or frozen, stored in ``out_npz``."""
+
+    champions: list[runs.Champion]
+    epochs: int
+    schedule: str
+    out_npz: Path
+    seed: int = 0
+    learning: bool = True
+    label: str = "long life"
+
 
 def long_lives(
     champions: list[runs.Champion], epochs: int, schedule: str, out_npz: str | Path, *,
@@ -48,63 +65,124 @@ def long_lives(
     bits.  All champions must share an architecture and world/sensor settings (the first
     champion's config is used).
     """
-    out_npz = Path(out_npz)
-    partial = out_npz.with_name(out_npz.name + ".partial.npz")
-    if out_npz.exists():
-        partial.unlink(missing_ok=True)  # left by a kill between the two last writes
-        return runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
-    out_npz.parent.mkdir(parents=True, exist_ok=True)
-    if not champions:
-        raise runs.RunError("no champion to live a long life")
-    cfg = champions[0].config
-    ctrl = controllers.get(champions[0].arch)
-    for c in champions:
-        if c.arch != ctrl.name:
-            raise runs.RunError(f"long lives of mixed architectures ({c.arch} and {ctrl.name})")
-    colours = parse_schedule(schedule).colours(epochs)
-    params = kernel_params(cfg, learning=learning)
-    n = len(champions)
-    start_keys = life_keys((seed, LONG_STARTS), n)
-    noise_keys = life_keys((seed, LONG_NOISE), n)
-    fields = ("outcome", "step", "fitness", "error", "weight_norm")
-    # what this long life is: a partial file of another one must not be continued
-    ident = hashlib.sha256(np.stack([c.genome for c in champions]).tobytes()
-                           + repr((epochs, schedule, seed, learning,
-                                   [c.config_hash for c in champions])).encode()).hexdigest()[:16]
-    if partial.exists():
-        d = runs.load_npz(partial, (*fields, "weights", "done", "schedule", "ident"), "partial long life")
-        if str(d["ident"]) != ident:
-            raise runs.RunError(f"{partial} belongs to another long life; delete it to start over")
-        done = int(d["done"])
-        acc = {k: [d[k]] for k in fields}
-        weights = d["weights"]
-    else:
-        done = 0
-        acc = {k: [] for k in fields}
-        weights = np.stack([c.genome for c in champions])
-    bar = Progress(epochs, label, progress)
-    while done < epochs:
-        stop = min(epochs, done + segment)
-        res = lifetime.run_lives(ctrl, weights, colours[done:stop], start_keys, noise_keys,
-                                 params, threads=cfg.run.threads, epoch0=done)
-        for k, v in zip(fields, (res.outcome, res.step, res.fitness, res.error, res.weight_norm)):
-            acc[k].append(v)
-        weights = res.final_weights
-        done = stop
-        merged = {k: np.concatenate(v, axis=1) for k, v in acc.items()}
-        acc = {k: [v] for k, v in merged.items()}
-        runs.save_npz(partial, {**merged, "weights": weights, "done": np.array(done),
-                                "schedule": np.array(schedule), "ident": np.array(ident)})
-        crashes = int((merged["outcome"] == lifetime.CRASH).sum())
-        bar.update(done, f"{n} lives, {crashes} crashes so far")
-    bar.close()
-    d = runs.load_npz(partial, fields, "partial long life")
-    table = {k: d[k] for k in fields}
-    table.update(colour=colours, final_weights=d["weights"], schedule=np.array(schedule),
-                 learning=np.array(learning))
-    runs.save_npz(out_npz, table)
-    partial.unlink(missing_ok=True)
-    return table
+    job = LongLife(champions, epochs, schedule, Path(out_npz), seed, learning, label)
+    return long_lives_batch([job], segment=segment, progress=progress)[0]
+
+
+_FIELDS = ("outcome", "step", "fitness", "error", "weight_norm")
+
+
+def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
+                     progress: bool = True) -> list[dict[str, np.ndarray]]:
+    """Several long-life tables (:class:`LongLife`) in shared kernel calls: a segment of every
+    unfinished table at the same epoch goes into one call, so more lanes are busy (the
+    learning lives and their frozen controls, the adaptation scenarios).  Each table's files
+    are byte-identical to :func:`long_lives` of that table alone (a life's result depends on
+    its genome, keys and learning rate only); each resumes from its own partial file."""
+    state = [_LongLifeState(j) for j in jobs]
+    open_ = [st for st in state if st.table is None]
+    keys = {(st.job.champions[0].arch, replace(kernel_params(st.cfg), learning_rate=0.0))
+            for st in open_}
+    if len(keys) > 1:
+        raise runs.RunError("a batch of long lives must share the architecture and the world "
+                            f"and sensor settings; got {len(keys)} kinds")
+    bars = {id(st): Progress(st.job.epochs, st.job.label, progress) for st in open_}
+    while open_:
+        done = min(st.done for st in open_)
+        group = [st for st in open_ if st.done == done]
+        stop = [min(st.job.epochs, done + segment) for st in group]
+        span = min(stop) - done  # equal spans: one colours array of one width
+        cfg = group[0].cfg
+        ctrl = controllers.get(group[0].job.champions[0].arch)
+        params = kernel_params(cfg)
+        rates = np.concatenate([np.full(st.n, params.learning_rate if st.job.learning else 0.0)
+                                for st in group])
+        res = lifetime.run_lives(
+            ctrl, np.concatenate([st.weights for st in group]),
+            np.concatenate([np.broadcast_to(st.colours[done:done + span], (st.n, span))
+                            for st in group]),
+            np.concatenate([st.start_keys for st in group]),
+            np.concatenate([st.noise_keys for st in group]),
+            params, threads=cfg.run.threads, epoch0=done, learning_rates=rates)
+        lo = 0
+        for st in group:
+            sl = slice(lo, lo + st.n)
+            lo += st.n
+            st.advance({k: getattr(res, k)[sl] for k in _FIELDS}, res.final_weights[sl], span)
+            crashes = int((st.merged["outcome"] == lifetime.CRASH).sum())
+            bars[id(st)].update(st.done, f"{st.n} lives, {crashes} crashes so far")
+            if st.done == st.job.epochs:
+                bars[id(st)].close()
+                st.finish()
+        open_ = [st for st in state if st.table is None]
+    return [st.table for st in state]
+
+
+class _LongLifeState:
+    """A long-life table between segments: its partial file, weights and rows so far."""
+
+    def __init__(self, job: LongLife) -> None:
+        self.job = job
+        out_npz = job.out_npz = Path(job.out_npz)
+        self.partial = out_npz.with_name(out_npz.name + ".partial.npz")
+        self.table: dict[str, np.ndarray] | None = None
+        if out_npz.exists():
+            self.partial.unlink(missing_ok=True)  # left by a kill between the two last writes
+            self.table = runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
+            return
+        out_npz.parent.mkdir(parents=True, exist_ok=True)
+        champions = job.champions
+        if not champions:
+            raise runs.RunError("no champion to live a long life")
+        self.cfg = champions[0].config
+        arch = champions[0].arch
+        for c in champions:
+            if c.arch != arch:
+                raise runs.RunError(f"long lives of mixed architectures ({c.arch} and {arch})")
+        self.colours = parse_schedule(job.schedule).colours(job.epochs)
+        kernel_params(self.cfg, learning=job.learning)  # a bad table file fails here
+        self.n = n = len(champions)
+        self.start_keys = life_keys((job.seed, LONG_STARTS), n)
+        self.noise_keys = life_keys((job.seed, LONG_NOISE), n)
+        # what this long life is: a partial file of another one must not be continued
+        self.ident = hashlib.sha256(
+            np.stack([c.genome for c in champions]).tobytes()
+            + repr((job.epochs, job.schedule, job.seed, job.learning,
+                    [c.config_hash for c in champions])).encode()).hexdigest()[:16]
+        if self.partial.exists():
+            d = runs.load_npz(self.partial, (*_FIELDS, "weights", "done", "schedule", "ident"),
+                              "partial long life")
+            if str(d["ident"]) != self.ident:
+                raise runs.RunError(f"{self.partial} belongs to another long life; delete it to "
+                                    "start over")
+            self.done = int(d["done"])
+            self.merged = {k: d[k] for k in _FIELDS}
+            self.weights = d["weights"]
+        else:
+            self.done = 0
+            self.merged = {k: np.zeros((n, 0), dtype=np.float64) for k in _FIELDS}
+            self.weights = np.stack([c.genome for c in champions])
+
+    def advance(self, rows: dict[str, np.ndarray], weights: np.ndarray, span: int) -> None:
+        """Append a segment of ``span`` epochs and write the partial file."""
+        if self.done == 0:
+            self.merged = dict(rows)
+        else:
+            self.merged = {k: np.concatenate([self.merged[k], rows[k]], axis=1) for k in _FIELDS}
+        self.weights = weights
+        self.done += span
+        runs.save_npz(self.partial, {**self.merged, "weights": weights, "done": np.array(self.done),
+                                     "schedule": np.array(self.job.schedule),
+                                     "ident": np.array(self.ident)})
+
+    def finish(self) -> None:
+        d = runs.load_npz(self.partial, _FIELDS, "partial long life")
+        table = {k: d[k] for k in _FIELDS}
+        table.update(colour=self.colours, final_weights=d["weights"],
+                     schedule=np.array(self.job.schedule), learning=np.array(self.job.learning))
+        runs.save_npz(self.job.out_npz, table)
+        self.partial.unlink(missing_ok=True)
+        self.table = table
 
 
 def write_life_table(table: dict[str, np.ndarray], life: int, path: str | Path) -> None:
@@ -280,52 +358,129 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
             print(f"[{step[0]}/{total} | {time.perf_counter() - t0:6.1f} s] {message}",
                   file=sys.stderr, flush=True)
 
-    # 1. evolve every (arch, seed); each run directory resumes on its own
+    # 0. every kernel variant the protocol needs, compiled up front in parallel
+    meter = _PhaseMeter()
+    with meter.phase("compile"):
+        say(f"compile the kernels of {', '.join(archs)} (cached after the first time)", counts=False)
+        compiling.compile_variants(compiling.variants(archs, [base.run.precision], [base.sensors.model]))
+    # 1. evolve every (arch, seed): the unfinished runs of an architecture in lockstep, one
+    # kernel call a generation (byte-identical to evolving each alone); each resumes on its own
     champions: dict[str, list[runs.Champion]] = {}
-    for a in archs:
-        champions[a] = []
-        for seed in range(1, n_runs + 1):
-            d = out / "evolve" / a / f"seed{seed:02d}"
-            say(f"evolve {a} seed {seed}")
-            cfg = run_config(scale, list(overrides), a, seed)
-            if not (d / "champion.npz").exists():
-                evolve(cfg, d, resume=(d / "config.toml").exists(), progress=progress)
-            champions[a].append(runs.load_champion(d, arch=a, config=cfg))
+    with meter.phase("evolve"):
+        for a in archs:
+            cfgs = [run_config(scale, list(overrides), a, seed) for seed in range(1, n_runs + 1)]
+            dirs = [out / "evolve" / a / f"seed{seed:02d}" for seed in range(1, n_runs + 1)]
+            todo = [i for i, d in enumerate(dirs) if not (d / "champion.npz").exists()]
+            for i in range(n_runs):
+                if i not in todo:
+                    say(f"evolve {a} seed {i + 1}: done already")
+            if todo:
+                say(f"evolve {a}: seeds {', '.join(str(i + 1) for i in todo)} in lockstep",
+                    counts=False)
+                evolve_batch([cfgs[i] for i in todo], [dirs[i] for i in todo],
+                             resume=[(dirs[i] / "config.toml").exists() for i in todo],
+                             progress=progress, label=f"evolve {a} x{len(todo)}")
+                for i in todo:
+                    say(f"evolve {a} seed {i + 1}")
+            champions[a] = [runs.load_champion(d, arch=a, config=c) for d, c in zip(dirs, cfgs)]
     # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
     long_schedule = f"alternate:{scale.switch}"
+    meter.start("long_lives")
     for a in archs:
         say(f"long lives {a}: {scale.long_epochs} epochs, {long_schedule}")
-        table = long_lives(champions[a], scale.long_epochs, long_schedule,
-                           out / "longlife" / f"{a}.npz", progress=progress, label=f"long life {a}")
-        if controllers.get(a).learns:
+        jobs = [LongLife(champions[a], scale.long_epochs, long_schedule, out / "longlife" / f"{a}.npz",
+                         label=f"long life {a}")]
+        if controllers.get(a).learns:  # the frozen control in the same kernel calls
             say(f"frozen control {a}: the same lives, learning off")
-            long_lives(champions[a], scale.long_epochs, long_schedule, out / "frozen" / f"{a}.npz",
-                       learning=False, progress=progress, label=f"frozen control {a}")
+            jobs.append(LongLife(champions[a], scale.long_epochs, long_schedule,
+                                 out / "frozen" / f"{a}.npz", learning=False,
+                                 label=f"frozen control {a}"))
+        table = long_lives_batch(jobs, progress=progress)[0]
         free = [i for i in range(len(champions[a])) if not (table["outcome"][i] == lifetime.CRASH).any()]
         ext = out / "extended" / f"{a}.npz"
         say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
         if free:
+            meter.start("extended")
             long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule, ext,
                        progress=progress, label=f"extended {a}")
             runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
+        meter.start("long_lives")
+    meter.stop()
     # 4. adaptation scenarios (adaptive architectures only)
+    meter.start("scenarios")
     for a in archs:
         if not controllers.get(a).learns:
             continue
+        jobs = []
         for name, sched in scenarios(scale).items():
             say(f"scenario {a} {name}: {sched}")
-            long_lives(champions[a], scale.scenario_epochs, sched,
-                       out / "scenarios" / f"{a}__{name}.npz", progress=progress,
-                       label=f"{name} {a}")
+            jobs.append(LongLife(champions[a], scale.scenario_epochs, sched,
+                                 out / "scenarios" / f"{a}__{name}.npz", label=f"{name} {a}"))
+        long_lives_batch(jobs, progress=progress)  # every scenario in the same kernel calls
     # 5. trajectories of each architecture's best champion (by re-evaluation score)
+    meter.start("trajectories")
     for a in archs:
         best = max(champions[a], key=lambda c: c.score)
         say(f"trajectories {a}: best champion, {scale.starts} start points")
         trajectories(best, scale.starts, f"white:{scale.phase}", out / "trajectories" / f"{a}.npz")
-    say("figures and summary")
-    plot_study(out)
+    with meter.phase("figures"):
+        say("figures and summary")
+        plot_study(out)
+    timing = meter.as_dict()
+    runs.atomic_write_text(out / "timing.json", json.dumps(timing, indent=1) + "\n")
+    tot = timing["total"]
     say(f"done: {out / 'summary.md'}", counts=False)
+    if progress:
+        print(f"reproduce: {tot['seconds']:.1f} s in all ({timing['compile_s']:.1f} s compiling), "
+              f"{tot['robot_steps']:,} robot-steps at {tot['robot_steps_per_s'] / 1e6:.2f} M/s "
+              f"(phases in {out / 'timing.json'})", file=sys.stderr, flush=True)
     return out
+
+
+class _PhaseMeter:
+    """Wall time and the kernel's robot-steps per phase of ``reproduce`` (timing.json).  A
+    phase may be entered several times (long lives of each architecture, with the extended
+    lives between them); its figures add up.  Only the work of this invocation counts: a
+    rerun that skips finished work reports what it did."""
+
+    PHASES = ("evolve", "long_lives", "extended", "scenarios", "trajectories", "figures")
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+        self.acc = {p: [0.0, 0] for p in ("compile", *self.PHASES)}
+        self.current: tuple[str, float, int] | None = None
+
+    def start(self, name: str) -> None:
+        self.stop()
+        self.current = (name, time.perf_counter(), lifetime.robot_steps_total())
+
+    def stop(self) -> None:
+        if self.current is not None:
+            name, t, n = self.current
+            self.acc[name][0] += time.perf_counter() - t
+            self.acc[name][1] += lifetime.robot_steps_total() - n
+            self.current = None
+
+    @contextmanager
+    def phase(self, name: str):
+        self.start(name)
+        try:
+            yield
+        finally:
+            self.stop()
+
+    def as_dict(self) -> dict:
+        self.stop()
+
+        def entry(seconds: float, steps: int) -> dict:
+            return {"seconds": round(seconds, 3), "robot_steps": int(steps),
+                    "robot_steps_per_s": round(steps / seconds, 1) if seconds > 0 else 0.0}
+
+        total_s = time.perf_counter() - self.t0
+        total_n = sum(n for _, n in self.acc.values())
+        return {"compile_s": round(self.acc["compile"][0], 3),
+                "phases": {p: entry(*self.acc[p]) for p in self.PHASES},
+                "total": entry(total_s, total_n)}
 
 
 # ------------------------------------------------------------------------------ figures, summary

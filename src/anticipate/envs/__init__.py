@@ -15,12 +15,13 @@ does in the compiled kernel.  Needs the optional extra: ``pip install "anticipat
 
 from __future__ import annotations
 
-try:
-    import gymnasium
-except ImportError as err:  # pragma: no cover - exercised in a subprocess by the tests
+import importlib.util
+
+if importlib.util.find_spec("gymnasium") is None:  # exercised in a subprocess by the tests
     raise ImportError(
-        'anticipate.envs needs Gymnasium, an optional extra: pip install "anticipate[gym]"'
-    ) from err
+        'anticipate.envs needs Gymnasium, an optional extra: pip install "anticipate[gym]"')
+
+import gymnasium  # noqa: E402  (after the check that names the extra)
 
 from anticipate.envs.agents import ControllerAgent, load_champion, random_genome
 from anticipate.envs.khepera import KheperaArenaEnv
