@@ -187,4 +187,6 @@ CONTROLLER = Controller(
     learns=True,
     description="agent 4-5-2 + model [h, a] -> 5 -> 4 predicted inputs; "
                 "back-propagation of the prediction error into all 101 weights (paper §3-4)",
+    learning_rate_setting="aaa_learning_rate",
+    learning_rate_default=0.1,  # eta (assumption, SPEC §1)
 )

@@ -87,4 +87,6 @@ CONTROLLER = Controller(
     learns=True,
     description="agent and teacher, no hidden layer; the agent follows the teacher "
                 "by the delta rule (Nolfi & Parisi 1997)",
+    learning_rate_setting="autoteaching_learning_rate",
+    learning_rate_default=0.2,  # eta (assumption, SPEC §1)
 )

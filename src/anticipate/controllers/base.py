@@ -140,7 +140,17 @@ def layout(*blocks: Block) -> tuple[Block, ...]:
 
 @dataclass(frozen=True)
 class Controller:
-    """An architecture: its genome layout, its scratch size and its compiled step."""
+    """An architecture: its genome layout, its scratch size, its compiled step and the one
+    setting it reads.
+
+    ``learning_rate_setting`` names the ``[controller]`` key of :mod:`anticipate.config` that
+    holds this architecture's learning rate (``"aaa_learning_rate"``); the kernel hands its
+    value to the step in row ``R_LR``.  It is ``None`` exactly when ``learns`` is false: a
+    controller that does not learn reads no rate.  ``learning_rate_default`` is the default
+    of that key, our assumption for this architecture; the config declares the key with it,
+    so the value lives beside the learning rule it tunes.  It stays ``None`` for a controller
+    that reads a key another architecture declares.
+    """
 
     name: str
     blocks: tuple[Block, ...]
@@ -148,6 +158,19 @@ class Controller:
     step: Any  # a numba dispatcher: step(S, n) on a lane buffer, see the module docstring
     learns: bool
     description: str
+    learning_rate_setting: str | None = None  # a [controller] key; None when learns is False
+    learning_rate_default: float | None = None  # that key's default, where this module declares it
+
+    def __post_init__(self) -> None:
+        # a learning controller without a rate would silently learn nothing (R_LR = 0)
+        if self.learns != (self.learning_rate_setting is not None):
+            raise ValueError(
+                f"controller {self.name!r}: learning_rate_setting must name a [controller] key "
+                f"exactly when learns is true (learns={self.learns}, "
+                f"learning_rate_setting={self.learning_rate_setting!r})")
+        if self.learning_rate_default is not None and self.learning_rate_setting is None:
+            raise ValueError(f"controller {self.name!r}: learning_rate_default without a "
+                             "learning_rate_setting to declare")
 
     @property
     def n_genes(self) -> int:
