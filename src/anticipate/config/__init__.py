@@ -8,7 +8,7 @@ A :class:`Config` is a tree of frozen dataclasses, one per TOML section::
     [evolution]   (mu + lam) / (mu, lam) ES operators and budget     (paper §2.1)
     [run]         seed, threads
 
-Every field carries its meaning and unit in ``field(metadata={"doc": ..., "unit": ...})``;
+Every field carries its meaning and unit in ``_setting(default, doc, unit, ...)``;
 :func:`to_toml` writes them as comments above each key, so a run directory's
 ``config.toml`` documents itself. Values are validated when a section is constructed, so a
 ``Config`` that exists is a valid one; loaders add the file (and, for TOML syntax errors, the
@@ -25,22 +25,25 @@ Layering, lowest first: a named preset (:data:`PRESETS`: ``paper``, ``nolfi1997`
     True
     >>> replace(cfg, **{"evolution.mu": 2}).evolution.mu
     2
+
+This module holds the sections and the presets; how a setting is declared and checked is in
+``_settings.py``, TOML reading and writing in ``_toml.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import math
-import numbers
-import re
-import tomllib
-import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
+
+from anticipate.config import _toml
+from anticipate.config._settings import (
+    ConfigError, _field_names, _fail, _Section, _setting, _suggest, _unknown_key,
+)
 
 __all__ = [
     "ConfigError",
@@ -64,208 +67,6 @@ __all__ = [
     "from_dict",
     "field_docs",
 ]
-
-# TOML integers are 64-bit signed; keep every int inside that range so a config always
-# round-trips through any TOML reader.
-_INT_MIN, _INT_MAX = -(2**63), 2**63 - 1
-
-
-class ConfigError(ValueError):
-    """An invalid configuration: one line naming the key, the value and what is allowed.
-
-    ``str(err)`` is ``problem [in source[, line N]][; hint]``, e.g.
-    ``unknown key 'evolution.mutaton_rate' in run.toml; did you mean 'evolution.mutation_rate'?``.
-    The parts are kept as attributes (``key``, ``source``, ``line``) for programs.
-    """
-
-    def __init__(
-        self,
-        problem: str,
-        hint: str = "",
-        *,
-        key: str | None = None,
-        source: str | None = None,
-        line: int | None = None,
-    ) -> None:
-        self.problem = problem
-        self.hint = hint
-        self.key = key
-        self.source = source
-        self.line = line
-        super().__init__(self._compose())
-
-    def _compose(self) -> str:
-        text = self.problem
-        if self.source:
-            text += f" in {self.source}"
-            if self.line is not None:
-                text += f", line {self.line}"
-        if self.hint:
-            text += f"; {self.hint}"
-        return text
-
-    def located(self, source: str | None, line: int | None = None) -> ConfigError:
-        """The same error, attributed to ``source`` (kept if it already names one)."""
-        if self.source or not source:
-            return self
-        return ConfigError(self.problem, self.hint, key=self.key, source=source, line=line)
-
-
-# ---------------------------------------------------------------------------------------------
-# field declarations
-
-
-def _setting(
-    default: Any,
-    doc: str,
-    unit: str = "",
-    *,
-    ge: float | None = None,
-    gt: float | None = None,
-    le: float | None = None,
-    lt: float | None = None,
-    choices: tuple[str, ...] | None = None,
-) -> Any:
-    """A dataclass field with its documentation, unit and simple range/choice constraints."""
-    meta = {"doc": doc, "unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "choices": choices}
-    return field(default=default, metadata=meta)
-
-
-def _type_name(tp: Any) -> str:
-    if tp is bool:
-        return "a boolean (true/false)"
-    if tp is int:
-        return "an integer"
-    if tp is float:
-        return "a finite number"
-    if tp is str:
-        return "a string"
-    return "an array of finite numbers"
-
-
-def _allowed(tp: Any, meta: Mapping[str, Any]) -> str:
-    """Human description of what a field accepts, e.g. ``a finite number in [0, 1]``."""
-    if meta.get("choices"):
-        return "one of " + ", ".join(repr(c) for c in meta["choices"])
-    text = _type_name(tp)
-    lo = ("[", meta["ge"]) if meta.get("ge") is not None else ("(", meta.get("gt"))
-    hi = ("]", meta["le"]) if meta.get("le") is not None else (")", meta.get("lt"))
-    fmt = lambda v: repr(v) if not isinstance(v, float) or not v.is_integer() else str(int(v))
-    if lo[1] is not None and hi[1] is not None:
-        text += f" in {lo[0]}{fmt(lo[1])}, {fmt(hi[1])}{hi[0]}"
-    elif lo[1] is not None:
-        text += f" {'>=' if lo[0] == '[' else '>'} {fmt(lo[1])}"
-    elif hi[1] is not None:
-        text += f" {'<=' if hi[0] == ']' else '<'} {fmt(hi[1])}"
-    return text
-
-
-def _is_int(v: Any) -> bool:
-    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
-
-
-def _is_real(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool) and not _is_bool_like(v)
-
-
-def _is_bool_like(v: Any) -> bool:
-    # numpy.bool_ is not a numbers.Real, but guard against any bool subclass-like scalar
-    return type(v).__name__ in ("bool", "bool_")
-
-
-def _coerce(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> Any:
-    """Type-check ``value`` for a field of type ``tp``; return it in canonical Python form."""
-
-    def bad_type() -> ConfigError:
-        return ConfigError(
-            f"invalid type for '{key}': {value!r} ({type(value).__name__})",
-            f"allowed: {_allowed(tp, meta)}",
-            key=key,
-        )
-
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        if _is_bool_like(value):
-            return bool(value)
-        raise bad_type()
-    if tp is int:
-        if not _is_int(value):
-            raise bad_type()
-        value = int(value)
-        if not _INT_MIN <= value <= _INT_MAX:
-            raise ConfigError(
-                f"invalid value for '{key}': {value!r}", "allowed: a 64-bit integer", key=key
-            )
-        return value
-    if tp is float:
-        if not _is_real(value):
-            raise bad_type()
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(
-                f"invalid value for '{key}': {value!r}",
-                f"allowed: {_allowed(tp, meta)}",
-                key=key,
-            )
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise bad_type()
-        return value
-    # tuple[float, ...]
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise bad_type()
-    items = []
-    for v in value:
-        if not _is_real(v) or not math.isfinite(float(v)):
-            raise bad_type()
-        items.append(float(v))
-    return tuple(items)
-
-
-def _check_range(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> None:
-    ok = True
-    if meta.get("choices") is not None and value not in meta["choices"]:
-        ok = False
-    if tp in (int, float):
-        if meta.get("ge") is not None and not value >= meta["ge"]:
-            ok = False
-        if meta.get("gt") is not None and not value > meta["gt"]:
-            ok = False
-        if meta.get("le") is not None and not value <= meta["le"]:
-            ok = False
-        if meta.get("lt") is not None and not value < meta["lt"]:
-            ok = False
-    if not ok:
-        raise ConfigError(
-            f"invalid value for '{key}': {value!r}", f"allowed: {_allowed(tp, meta)}", key=key
-        )
-
-
-def _fail(key: str, value: Any, allowed: str) -> ConfigError:
-    return ConfigError(f"invalid value for '{key}': {value!r}", f"allowed: {allowed}", key=key)
-
-
-class _Section:
-    """Mixin: type-checks, canonicalises and range-checks every field on construction."""
-
-    SECTION: ClassVar[str] = ""
-
-    def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            key = f"{self.SECTION}.{f.name}"
-            tp = hints[f.name]
-            if tp not in (bool, int, float, str):
-                tp = tuple
-            value = _coerce(key, tp, f.metadata, getattr(self, f.name))
-            _check_range(key, tp, f.metadata, value)
-            object.__setattr__(self, f.name, value)
-        self._check()
-
-    def _check(self) -> None:
-        """Constraints between fields of the section."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -574,13 +375,6 @@ PRESETS: dict[str, Config] = {
 }
 
 
-def _suggest(word: str, candidates: Sequence[str]) -> str:
-    close = difflib.get_close_matches(word, list(candidates), n=1)
-    if close:
-        return f"did you mean {close[0]!r}?"
-    return "allowed: " + ", ".join(map(repr, candidates))
-
-
 def preset(name: str) -> Config:
     """The named preset (see :data:`PRESETS`)."""
     return _preset(name)
@@ -595,43 +389,51 @@ def _preset(name: str) -> Config:
 
 
 # ---------------------------------------------------------------------------------------------
-# dict / dotted-key access
+# loading and writing (the TOML details are in _toml.py)
 
 
-def _all_keys() -> list[str]:
-    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in dataclasses.fields(cls)]
+def load_config(
+    preset: str = "paper",
+    file: str | Path | None = None,
+    overrides: Sequence[str] = (),
+) -> Config:
+    """Resolve a configuration: ``preset``, then ``file`` (TOML), then ``--set`` overrides.
+
+    Each override is ``"section.key=value"``; ``value`` is read as a TOML value
+    (``evolution.generations=50``, ``sensors.model="table"``) and, if that fails, as a bare
+    string (``sensors.model=table``); it is then type-checked against the field.
+    """
+    cfg = _preset(preset)
+    if file is not None:
+        path = Path(file)
+        cfg = from_toml(_toml.read_text(path), source=str(path), base=cfg)
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    values: dict[str, Any] = {}
+    items: dict[str, str] = {}
+    for item in overrides:
+        key, value = _toml.parse_override(item, SECTIONS)
+        section, _, name = key.partition(".")
+        if section not in SECTIONS or name not in _field_names(SECTIONS[section]):
+            raise _unknown_key(key, f"--set {item}", SECTIONS)
+        values[key], items[key] = value, item  # a later --set of the same key wins
+    if values:
+        # applied together, so that `model=table` and `table_file=...` may come in any order
+        try:
+            cfg = with_overrides(cfg, values)
+        except ConfigError as err:
+            item = items.get(err.key or "")
+            if not item:  # a constraint between keys: name the --set items of its section
+                section = (err.key or "").partition(".")[0]
+                item = ", ".join(v for k, v in items.items() if k.partition(".")[0] == section)
+            raise err.located(f"--set {item}" if item else "--set") from None
+    return validate(cfg)
 
 
-def _unknown_key(key: str, source: str | None) -> ConfigError:
-    keys = _all_keys()
-    name = key.rsplit(".", 1)[-1]
-    same_name = [k for k in keys if k.rsplit(".", 1)[-1] == name]
-    if same_name:
-        hint = f"did you mean {same_name[0]!r}?"
-    else:
-        close = difflib.get_close_matches(key, keys, n=1)
-        if not close:  # a misspelt key in the right section
-            section = key.split(".", 1)[0]
-            names = [k for k in keys if k.startswith(section + ".")]
-            close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
-        hint = f"did you mean {close[0]!r}?" if close else "see to_toml(Config()) for all keys"
-    return ConfigError(f"unknown key {key!r}", hint, key=key, source=source)
-
-
-def _field_names(cls: type) -> set[str]:
-    return {f.name for f in dataclasses.fields(cls)}
-
-
-def as_dict(cfg: Config) -> dict[str, dict[str, Any]]:
-    """``{section: {key: value}}`` of plain Python values (tuples as lists)."""
-    out: dict[str, dict[str, Any]] = {}
-    for name in SECTIONS:
-        section = getattr(cfg, name)
-        out[name] = {
-            f.name: list(v) if isinstance(v := getattr(section, f.name), tuple) else v
-            for f in dataclasses.fields(section)
-        }
-    return out
+def from_toml(text: str, source: str = "<string>", base: Config | None = None) -> Config:
+    """Parse TOML text; keys given override ``base`` (default: the ``paper`` preset, or the
+    preset named by a top-level ``preset = "..."``)."""
+    return from_dict(_toml.parse(text, source), source=source, base=base)
 
 
 def from_dict(
@@ -650,23 +452,7 @@ def from_dict(
         except ConfigError as err:
             raise err.located(source) from None
     cfg = base if base is not None else _PAPER
-    changes: dict[str, dict[str, Any]] = {}
-    for name, table in d.items():
-        if name == "preset":
-            continue
-        if name not in SECTIONS:
-            if isinstance(table, Mapping) or "." in name:
-                raise ConfigError(f"unknown section {name!r}", _suggest(name, list(SECTIONS)),
-                                  key=name, source=source)
-            raise _unknown_key(name, source)
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"invalid value for '{name}': {table!r}",
-                              f"allowed: a [{name}] table", key=name, source=source)
-        names = _field_names(SECTIONS[name])
-        for key, value in table.items():
-            if key not in names:
-                raise _unknown_key(f"{name}.{key}", source)
-            changes.setdefault(name, {})[key] = value
+    changes = _toml.section_changes(d, SECTIONS, source)
     try:
         sections = {
             name: dataclasses.replace(getattr(cfg, name), **changes[name]) for name in changes
@@ -684,7 +470,7 @@ def with_overrides(
     for dotted, value in overrides.items():
         section, sep, key = str(dotted).partition(".")
         if not sep or section not in SECTIONS or "." in key:
-            raise _unknown_key(str(dotted), source)
+            raise _unknown_key(str(dotted), source, SECTIONS)
         nested.setdefault(section, {})[key] = value
     return from_dict(nested, source=source, base=cfg)
 
@@ -692,6 +478,18 @@ def with_overrides(
 def replace(cfg: Config, **dotted: Any) -> Config:
     """``replace(cfg, **{"evolution.generations": 5})``: a validated copy with those values."""
     return with_overrides(cfg, dotted)
+
+
+def as_dict(cfg: Config) -> dict[str, dict[str, Any]]:
+    """``{section: {key: value}}`` of plain Python values (tuples as lists)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in SECTIONS:
+        section = getattr(cfg, name)
+        out[name] = {
+            f.name: list(v) if isinstance(v := getattr(section, f.name), tuple) else v
+            for f in dataclasses.fields(section)
+        }
+    return out
 
 
 def field_docs() -> dict[str, tuple[str, str]]:
@@ -703,41 +501,6 @@ def field_docs() -> dict[str, tuple[str, str]]:
     }
 
 
-# ---------------------------------------------------------------------------------------------
-# TOML
-
-
-def _toml_string(s: str) -> str:
-    out = ['"']
-    for ch in s:
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif ch in "\b\t\n\f\r":
-            out.append({"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)  # shortest round-trip repr; always valid TOML for finite floats
-    if isinstance(v, str):
-        return _toml_string(v)
-    if isinstance(v, tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} as TOML")
-
-
 def to_toml(cfg: Config, comments: bool = True) -> str:
     """The whole resolved config as TOML, sections in order; with comments, each key has a
     ``# doc [unit]`` line above it. ``tomllib.loads`` reads it back exactly."""
@@ -746,106 +509,8 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
         lines.append("# anticipate configuration (every value resolved; see SPEC §1)")
         lines.append(f"# config_hash = {config_hash(cfg)}")
         lines.append("")
-    for name in SECTIONS:
-        section = getattr(cfg, name)
-        if comments:
-            lines.append(f"# {type(section).__doc__.strip().splitlines()[0]}")
-        lines.append(f"[{name}]")
-        for f in dataclasses.fields(section):
-            if comments:
-                unit = f.metadata["unit"]
-                allowed = _allowed(typing.get_type_hints(type(section))[f.name], f.metadata)
-                allowed = allowed.replace("an array of finite numbers", "array of numbers")
-                lines.append(f"# {f.metadata['doc']}" + (f" [{unit}]" if unit else ""))
-                lines.append(f"#   allowed: {allowed}")
-            lines.append(f"{f.name} = {_toml_value(getattr(section, f.name))}")
-        lines.append("")
+    lines += _toml.render({name: getattr(cfg, name) for name in SECTIONS}, comments)
     return "\n".join(lines)
-
-
-_TOML_POS = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
-
-
-def _parse_toml(text: str, source: str) -> dict[str, Any]:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        msg = str(err)
-        m = _TOML_POS.search(msg)
-        line = int(m.group(1)) if m else getattr(err, "lineno", None)
-        if m:
-            msg = f"{msg[: m.start()]} (column {m.group(2)})"
-        raise ConfigError("malformed TOML", msg, source=source, line=line) from None
-
-
-def from_toml(text: str, source: str = "<string>", base: Config | None = None) -> Config:
-    """Parse TOML text; keys given override ``base`` (default: the ``paper`` preset, or the
-    preset named by a top-level ``preset = "..."``)."""
-    return from_dict(_parse_toml(text, source), source=source, base=base)
-
-
-def _parse_override(item: str) -> tuple[str, Any]:
-    """``"section.key=value"`` -> (key, value); value is a TOML value or else a bare string."""
-    key, sep, raw = item.partition("=")
-    key, raw = key.strip(), raw.strip()
-    if not sep or not key:
-        raise ConfigError(
-            f"malformed override {item!r}", "allowed: section.key=value", source="--set"
-        )
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    section, _, name = key.partition(".")
-    cls = SECTIONS.get(section)
-    is_str_field = cls is not None and typing.get_type_hints(cls).get(name) is str
-    if is_str_field and not isinstance(value, str):
-        value = raw  # a string field: `sensors.table_file=2024` means the text "2024"
-    return key, value
-
-
-def load_config(
-    preset: str = "paper",
-    file: str | Path | None = None,
-    overrides: Sequence[str] = (),
-) -> Config:
-    """Resolve a configuration: ``preset``, then ``file`` (TOML), then ``--set`` overrides.
-
-    Each override is ``"section.key=value"``; ``value`` is read as a TOML value
-    (``evolution.generations=50``, ``sensors.model="table"``) and, if that fails, as a bare
-    string (``sensors.model=table``); it is then type-checked against the field.
-    """
-    cfg = _preset(preset)
-    if file is not None:
-        path = Path(file)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise ConfigError(f"cannot read config file ({err.strerror or err})",
-                              "allowed: the path of a readable TOML file",
-                              source=str(path)) from None
-        cfg = from_toml(text, source=str(path), base=cfg)
-    if isinstance(overrides, str):
-        overrides = [overrides]
-    values: dict[str, Any] = {}
-    items: dict[str, str] = {}
-    for item in overrides:
-        key, value = _parse_override(item)
-        section, _, name = key.partition(".")
-        if section not in SECTIONS or name not in _field_names(SECTIONS[section]):
-            raise _unknown_key(key, f"--set {item}")
-        values[key], items[key] = value, item  # a later --set of the same key wins
-    if values:
-        # applied together, so that `model=table` and `table_file=...` may come in any order
-        try:
-            cfg = with_overrides(cfg, values)
-        except ConfigError as err:
-            item = items.get(err.key or "")
-            if not item:  # a constraint between keys: name the --set items of its section
-                section = (err.key or "").partition(".")[0]
-                item = ", ".join(v for k, v in items.items() if k.partition(".")[0] == section)
-            raise err.located(f"--set {item}" if item else "--set") from None
-    return validate(cfg)
 
 
 def config_hash(cfg: Config) -> str:
