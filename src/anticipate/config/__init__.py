@@ -14,6 +14,11 @@ Every field carries its meaning and unit in ``_setting(default, doc, unit, ...)`
 ``Config`` that exists is a valid one; loaders add the file (and, for TOML syntax errors, the
 line) to the :class:`ConfigError`.
 
+Two registries feed it.  ``controller.arch`` is one of the architectures registered in
+:mod:`anticipate.controllers` (``controllers.register``), read when a value is checked; each
+controller names the ``[controller]`` key of its learning rate and declares that key's
+default.  Presets are registered here with :func:`register_preset`.
+
 Layering, lowest first: a named preset (:data:`PRESETS`: ``paper``, ``nolfi1997``,
 ``quick``), then a TOML file (which may name its own ``preset = "..."``), then
 ``--set section.key=value`` overrides::
@@ -35,11 +40,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
+from anticipate import controllers
 from anticipate.config import _toml
 from anticipate.config._settings import (
     ConfigError, _field_names, _fail, _Section, _setting, _suggest, _unknown_key,
@@ -55,7 +62,9 @@ __all__ = [
     "Config",
     "SECTIONS",
     "PRESETS",
+    "PRESET_DOCS",
     "preset",
+    "register_preset",
     "validate",
     "to_toml",
     "from_toml",
@@ -67,6 +76,21 @@ __all__ = [
     "from_dict",
     "field_docs",
 ]
+
+
+def _architectures() -> tuple[str, ...]:
+    """The choices of ``controller.arch``: the registered controllers, read each time a value
+    is checked or written, so that one registered after this module was imported counts."""
+    return tuple(controllers.REGISTRY)
+
+
+def _declared_default(setting: str) -> float:
+    """The default of the learning-rate key ``setting``, as the controller that reads it
+    declares (``learning_rate_default``): the value sits beside the rule it tunes."""
+    for c in controllers.REGISTRY.values():
+        if c.learning_rate_setting == setting and c.learning_rate_default is not None:
+            return c.learning_rate_default
+    raise LookupError(f"no registered controller declares a default for controller.{setting}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -181,14 +205,17 @@ class ControllerConfig(_Section):
     arch: str = _setting(
         "aaa",
         "architecture: 'reactive' (no learning), 'autoteaching' (Nolfi & Parisi 1997) or 'aaa'",
-        choices=("reactive", "autoteaching", "aaa"),
+        choices=_architectures,
     )
     learning: bool = _setting(True, "whether the weights keep learning during life")
+    # one key per learning rule; its default is declared by the controller module that reads it
     aaa_learning_rate: float = _setting(
-        0.1, "back-propagation step eta of the AAA architecture (assumption)", "1", ge=0.0
+        _declared_default("aaa_learning_rate"),
+        "back-propagation step eta of the AAA architecture (assumption)", "1", ge=0.0,
     )
     autoteaching_learning_rate: float = _setting(
-        0.2, "delta-rule step eta of the auto-teaching agent (assumption)", "1", ge=0.0
+        _declared_default("autoteaching_learning_rate"),
+        "delta-rule step eta of the auto-teaching agent (assumption)", "1", ge=0.0,
     )
     init_range: float = _setting(
         1.0, "initial genes are uniform in [-init_range, init_range]", "1", gt=0.0
@@ -204,15 +231,20 @@ class ControllerConfig(_Section):
                 self.init_range,
                 f"0 < init_range <= genome_bound ({self.genome_bound!r})",
             )
+        # a registered controller may name a key that does not exist: say so here, not in a run
+        setting = controllers.get(self.arch).learning_rate_setting
+        rates = [f.name for f in dataclasses.fields(self) if f.name.endswith("_learning_rate")]
+        if setting is not None and setting not in rates:
+            raise _fail("controller.arch", self.arch,
+                        f"an architecture whose learning_rate_setting is one of "
+                        f"{', '.join(map(repr, rates))} (this one names {setting!r})")
 
     @property
     def learning_rate(self) -> float:
-        """The learning rate of ``arch`` (0 for ``reactive``); ``learning`` is not applied."""
-        return {
-            "aaa": self.aaa_learning_rate,
-            "autoteaching": self.autoteaching_learning_rate,
-            "reactive": 0.0,
-        }[self.arch]
+        """The learning rate of ``arch``: the ``[controller]`` key its controller names in
+        ``learning_rate_setting`` (0 for one that does not learn); ``learning`` is not applied."""
+        setting = controllers.get(self.arch).learning_rate_setting
+        return 0.0 if setting is None else getattr(self, setting)
 
 
 @dataclass(frozen=True)
@@ -348,14 +380,39 @@ def validate(cfg: Config) -> Config:
 # ---------------------------------------------------------------------------------------------
 # presets
 
-_PAPER = Config()
+#: Named presets, in registration order: the lowest layer of a config (see the module
+#: docstring).  Add one with :func:`register_preset`; :data:`PRESET_DOCS` says what each is for.
+PRESETS: dict[str, Config] = {}
+#: preset name -> one line on what it is for
+PRESET_DOCS: dict[str, str] = {}
 
-#: Named presets. ``paper``: SPEC §1 defaults (the paper's modified ES). ``nolfi1997``: the
-#: original (20,100)-ES of Nolfi & Parisi, uniform mutation of amplitude 1, no crossover.
-#: ``quick``: a tiny budget for smoke tests.
-PRESETS: dict[str, Config] = {
-    "paper": _PAPER,
-    "nolfi1997": dataclasses.replace(
+_PRESET_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+def register_preset(name: str, config: Config, doc: str) -> Config:
+    """Make ``config`` the preset ``name`` (``--preset name``, or ``preset = "name"`` in a
+    TOML file), with a one-line ``doc``; returns ``config``.
+
+    A name is bound once: ``--preset name`` must mean the same config wherever it is given in
+    one process.  Registering an equal config again does nothing.
+    """
+    if not isinstance(name, str) or not _PRESET_NAME.fullmatch(name):
+        raise ValueError(f"preset name {name!r}: allowed: letters, digits, '_', '.', '-'")
+    if not isinstance(config, Config):
+        raise TypeError(f"preset {name!r}: a Config, got {type(config).__name__}")
+    if not isinstance(doc, str) or not doc.strip():
+        raise ValueError(f"preset {name!r}: a one-line doc saying what it is for")
+    if name in PRESETS and PRESETS[name] != config:
+        raise ValueError(f"preset {name!r} is already registered to another config")
+    PRESETS[name] = config
+    PRESET_DOCS[name] = doc.strip()
+    return config
+
+
+_PAPER = register_preset("paper", Config(), "SPEC §1 defaults (the paper's modified ES)")
+register_preset(
+    "nolfi1997",
+    dataclasses.replace(
         _PAPER,
         evolution=dataclasses.replace(
             _PAPER.evolution,
@@ -365,14 +422,19 @@ PRESETS: dict[str, Config] = {
             crossover_rate=0.0,
         ),
     ),
-    "quick": dataclasses.replace(
+    "the original (20,100)-ES of Nolfi & Parisi: uniform mutation of amplitude 1, no crossover",
+)
+register_preset(
+    "quick",
+    dataclasses.replace(
         _PAPER,
         world=dataclasses.replace(_PAPER.world, epoch_steps=100),
         evolution=dataclasses.replace(
             _PAPER.evolution, generations=5, mu=4, lam=12, epochs=2, final_lives=2
         ),
     ),
-}
+    "a tiny budget for smoke tests",
+)
 
 
 def preset(name: str) -> Config:

@@ -12,7 +12,7 @@ import difflib
 import math
 import numbers
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import field
 from typing import Any, ClassVar
 
@@ -65,6 +65,10 @@ class ConfigError(ValueError):
 # ---------------------------------------------------------------------------------------------
 # field declarations
 
+#: the allowed strings of a choice setting: fixed, or read from a registry at validation time
+Choices = tuple[str, ...] | Callable[[], Sequence[str]]
+
+
 def _setting(
     default: Any,
     doc: str,
@@ -74,11 +78,23 @@ def _setting(
     gt: float | None = None,
     le: float | None = None,
     lt: float | None = None,
-    choices: tuple[str, ...] | None = None,
+    choices: Choices | None = None,
 ) -> Any:
-    """A dataclass field with its documentation, unit and simple range/choice constraints."""
+    """A dataclass field with its documentation, unit and simple range/choice constraints.
+
+    ``choices`` is a tuple of strings, or a function returning them: a registry's names
+    (``controller.arch``), read each time a value is checked or documented, so that what is
+    registered after import is accepted and listed."""
     meta = {"doc": doc, "unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "choices": choices}
     return field(default=default, metadata=meta)
+
+
+def _choices(meta: Mapping[str, Any]) -> tuple[str, ...] | None:
+    """The allowed strings of a field now (``None``: not a choice field)."""
+    choices = meta.get("choices")
+    if callable(choices):
+        return tuple(choices())
+    return choices
 
 
 def _type_name(tp: Any) -> str:
@@ -95,8 +111,9 @@ def _type_name(tp: Any) -> str:
 
 def _allowed(tp: Any, meta: Mapping[str, Any]) -> str:
     """Human description of what a field accepts, e.g. ``a finite number in [0, 1]``."""
-    if meta.get("choices"):
-        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    choices = _choices(meta)
+    if choices:
+        return "one of " + ", ".join(repr(c) for c in choices)
     text = _type_name(tp)
     lo = ("[", meta["ge"]) if meta.get("ge") is not None else ("(", meta.get("gt"))
     hi = ("]", meta["le"]) if meta.get("le") is not None else (")", meta.get("lt"))
@@ -180,7 +197,8 @@ def _coerce(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> Any:
 
 def _check_range(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> None:
     ok = True
-    if meta.get("choices") is not None and value not in meta["choices"]:
+    choices = _choices(meta)
+    if choices is not None and value not in choices:
         ok = False
     if tp in (int, float):
         if meta.get("ge") is not None and not value >= meta["ge"]:
@@ -192,9 +210,13 @@ def _check_range(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> None
         if meta.get("lt") is not None and not value < meta["lt"]:
             ok = False
     if not ok:
-        raise ConfigError(
-            f"invalid value for '{key}': {value!r}", f"allowed: {_allowed(tp, meta)}", key=key
-        )
+        hint = f"allowed: {_allowed(tp, meta)}"
+        # a registry can list many names: point at the one that was probably meant
+        if callable(meta.get("choices")) and isinstance(value, str):
+            close = difflib.get_close_matches(value, list(choices or ()), n=1)
+            if close:
+                hint += f"; did you mean {close[0]!r}?"
+        raise ConfigError(f"invalid value for '{key}': {value!r}", hint, key=key)
 
 
 def _fail(key: str, value: Any, allowed: str) -> ConfigError:

@@ -1,0 +1,178 @@
+"""The controller and preset registries drive the config (issue 15, item 2): a new
+architecture or preset is one module (or one value) and one ``register`` line, with no edit
+of ``anticipate.config``.  tests/toy_controller.py is such an architecture."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+
+import numpy as np
+import pytest
+import toy_controller
+
+from anticipate import controllers, runs
+from anticipate.cli import main
+from anticipate.config import (
+    PRESET_DOCS, PRESETS, ConfigError, ControllerConfig, config_hash, from_toml, load_config,
+    preset, register_preset, replace, to_toml,
+)
+from anticipate.controllers.base import Controller
+from test_config_pins import PINNED
+
+
+@pytest.fixture
+def registries():
+    """Whatever a test registers is gone after it: the registries are process-wide, and
+    the pinned TOML (tests/test_config_pins.py) lists the registered architectures."""
+    saved = [(d, dict(d)) for d in (controllers.REGISTRY, PRESETS, PRESET_DOCS)]
+    yield
+    for d, items in saved:
+        d.clear()
+        d.update(items)
+
+
+def _learner(name: str, setting: str) -> Controller:
+    """A learning architecture reading ``setting`` (the toy's step: it is never run here)."""
+    return dataclasses.replace(toy_controller.CONTROLLER, name=name, learns=True,
+                               learning_rate_setting=setting)
+
+
+# --- controllers -----------------------------------------------------------------------------
+
+
+def test_builtin_learning_rates_come_from_their_controllers():
+    """Each architecture's rate is the [controller] key its module names, with the default
+    its module declares; one that does not learn reads none."""
+    cfg = ControllerConfig()
+    for c in controllers.REGISTRY.values():
+        rate = ControllerConfig(arch=c.name).learning_rate
+        if c.learns:
+            assert rate == getattr(cfg, c.learning_rate_setting) == c.learning_rate_default
+        else:
+            assert c.learning_rate_setting is None and rate == 0.0
+    assert (cfg.aaa_learning_rate, cfg.autoteaching_learning_rate) == (0.1, 0.2)
+    over = replace(load_config(), **{"controller.arch": "autoteaching",
+                                     "controller.autoteaching_learning_rate": 0.05})
+    assert over.controller.learning_rate == 0.05
+
+
+def test_arch_is_checked_against_the_registry_when_validated(registries, capsys):
+    """An unregistered name is refused with the registered ones and the closest; once
+    registered (after the config was imported) it is accepted and listed by config show."""
+    with pytest.raises(ConfigError) as e:
+        load_config(overrides=["controller.arch=toy"])
+    assert str(e.value) == ("invalid value for 'controller.arch': 'toy' in --set "
+                            "controller.arch=toy; allowed: one of 'reactive', 'autoteaching', "
+                            "'aaa'")
+    with pytest.raises(ConfigError, match=r"allowed: one of .*; did you mean 'autoteaching'\?"):
+        ControllerConfig(arch="autoteach")
+
+    assert controllers.register(toy_controller.CONTROLLER) is toy_controller.CONTROLLER
+    cfg = load_config("quick", overrides=["controller.arch=toy"])
+    assert cfg.controller.arch == "toy" and cfg.controller.learning_rate == 0.0
+    assert "toy" in controllers.ARCHITECTURES
+    listed = "#   allowed: one of 'reactive', 'autoteaching', 'aaa', 'toy'"
+    assert listed in to_toml(cfg)
+    capsys.readouterr()
+    assert main(["config", "show", "--set", "controller.arch=toy"]) == 0
+    assert listed in capsys.readouterr().out
+    assert from_toml(to_toml(cfg)) == cfg
+    with pytest.raises(ConfigError, match=r"did you mean 'toy'\?"):
+        ControllerConfig(arch="tyo")
+
+
+def test_registering_changes_no_stored_hash(registries):
+    """config_hash hashes values, not the comments that list the registry: registering an
+    architecture leaves every pinned hash where it was."""
+    controllers.register(toy_controller.CONTROLLER)
+    for name, overrides, expected, _ in PINNED:
+        assert config_hash(load_config(name, overrides=list(overrides))) == expected
+
+
+def test_register_refuses_what_would_make_a_name_ambiguous(registries):
+    """The same object twice is fine; another controller under a taken name, a name that
+    cannot name a kernel, or something that is not a Controller is refused."""
+    controllers.register(controllers.get("aaa"))
+    other = dataclasses.replace(toy_controller.CONTROLLER, name="aaa")
+    with pytest.raises(ValueError, match="'aaa' is already registered"):
+        controllers.register(other)
+    with pytest.raises(ValueError, match="not a Python identifier"):
+        controllers.register(dataclasses.replace(toy_controller.CONTROLLER, name="toy-2"))
+    with pytest.raises(TypeError):
+        controllers.register("toy")  # type: ignore[arg-type]
+    assert controllers.get("aaa").name == "aaa" and "toy-2" not in controllers.REGISTRY
+
+
+def test_a_learning_controller_must_name_its_rate():
+    """learns and learning_rate_setting go together: a learner without a rate would learn
+    nothing, a non-learner with one would be misread."""
+    with pytest.raises(ValueError, match="exactly when learns is true"):
+        dataclasses.replace(toy_controller.CONTROLLER, learns=True)
+    with pytest.raises(ValueError, match="exactly when learns is true"):
+        dataclasses.replace(toy_controller.CONTROLLER, learning_rate_setting="aaa_learning_rate")
+
+
+def test_a_learning_controller_reads_the_key_it_names(registries):
+    """A registered learner reads the [controller] key it names; a key that does not exist
+    is refused when the config is validated, naming the keys there are."""
+    controllers.register(_learner("toylearner", "aaa_learning_rate"))
+    cfg = load_config(overrides=["controller.arch=toylearner", "controller.aaa_learning_rate=0.3"])
+    assert cfg.controller.learning_rate == 0.3
+    controllers.register(_learner("toybad", "toy_learning_rate"))
+    with pytest.raises(ConfigError) as e:
+        load_config(overrides=["controller.arch=toybad"])
+    assert str(e.value) == (
+        "invalid value for 'controller.arch': 'toybad' in --set controller.arch=toybad; "
+        "allowed: an architecture whose learning_rate_setting is one of 'aaa_learning_rate', "
+        "'autoteaching_learning_rate' (this one names 'toy_learning_rate')")
+
+
+def test_a_fourth_architecture_evolves_from_the_command_line(registries, tmp_path, capsys):
+    """`anticipate evolve --arch toy` runs a controller defined outside the package after its
+    one register line: the kernel compiles for it, the run directory holds its champion."""
+    controllers.register(toy_controller.CONTROLLER)
+    out = tmp_path / "toy"
+    assert main(["evolve", "--arch", "toy", "--preset", "quick", "--seed", "1", "--out", str(out),
+                 "--set", "evolution.generations=2", "--quiet"]) == 0
+    champion = runs.load_champion(out, arch="toy")
+    assert champion.arch == "toy" and champion.genome.shape == (10,)
+    assert np.isfinite(champion.score)
+    stored = tomllib.loads((out / "config.toml").read_text())
+    assert stored["controller"]["arch"] == "toy"
+    assert runs.stored_config(out).controller.arch == "toy"
+    assert len(runs.read_csv(out / "generations.csv")["generation"]) == 2
+
+
+# --- presets ---------------------------------------------------------------------------------
+
+
+def test_builtin_presets_are_registered_with_docs():
+    """paper, nolfi1997 and quick, in that order, each with a line on what it is for."""
+    assert list(PRESETS) == ["paper", "nolfi1997", "quick"]
+    assert list(PRESET_DOCS) == list(PRESETS) and all(PRESET_DOCS.values())
+
+
+def test_register_preset_is_one_line(registries, tmp_path):
+    """A registered preset works everywhere a preset name does: --preset, a TOML file's
+    ``preset = "..."``; a misspelt one gets the closest name."""
+    long = register_preset("paperlong", replace(preset("paper"), **{"evolution.generations": 400}),
+                           "the paper's protocol, twice the generations")
+    assert load_config("paperlong") == long and PRESET_DOCS["paperlong"].startswith("the paper")
+    f = tmp_path / "run.toml"
+    f.write_text('preset = "paperlong"\n[run]\nseed = 4\n')
+    assert load_config(file=f).evolution.generations == 400
+    with pytest.raises(ConfigError, match=r"unknown preset 'paperlng'; did you mean 'paperlong'\?"):
+        load_config("paperlng")
+
+
+def test_register_preset_refuses_rebinding_a_name(registries):
+    """A preset name means one config in a process; an equal config again is fine."""
+    register_preset("quick", preset("quick"), "a tiny budget for smoke tests")
+    with pytest.raises(ValueError, match="'quick' is already registered"):
+        register_preset("quick", preset("paper"), "not quick")
+    with pytest.raises(ValueError, match="one-line doc"):
+        register_preset("nodoc", preset("paper"), "")
+    with pytest.raises(TypeError):
+        register_preset("notaconfig", {"run": {}}, "a dict")  # type: ignore[arg-type]
+    assert preset("quick").evolution.generations == 5
