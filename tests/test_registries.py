@@ -5,6 +5,8 @@ of ``anticipate.config``.  tests/toy_controller.py is such an architecture."""
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 import tomllib
 
 import numpy as np
@@ -88,6 +90,14 @@ def test_registering_changes_no_stored_hash(registries):
     controllers.register(toy_controller.CONTROLLER)
     for name, overrides, expected, _ in PINNED:
         assert config_hash(load_config(name, overrides=list(overrides))) == expected
+
+
+def test_controllers_do_not_import_the_config():
+    """Data flows one way: the config reads the controller registry, a controller never reads
+    the config (so there is no import cycle to break, now or when one is added)."""
+    code = ("import sys, anticipate.controllers; "
+            "sys.exit('anticipate.config' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
 def test_register_refuses_what_would_make_a_name_ambiguous(registries):
