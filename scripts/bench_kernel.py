@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "full", "lanes"))
     a = ap.parse_args()
     ctrl = controllers.get(a.arch)
-    params = lifetime.KernelParams(noise_sigma=0.03, learning_rate=0.1 if ctrl.learns else 0.0,
+    params = lifetime.KernelParams(noise_sigma=0.03, learning_rate=ctrl.learning_rate_default or 0.0,
                                    precision=a.precision)
     genomes = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
     full = {"auto": None, "full": True, "lanes": False}[a.variant]

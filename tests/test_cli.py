@@ -35,9 +35,9 @@ COMMANDS = _commands(build_parser())
 
 
 def test_the_parser_defines_the_documented_commands():
-    """The study commands come from cli_study: all seven commands must be there."""
+    """The study commands come from cli_study: all eight commands must be there."""
     top = {c[0] for c in COMMANDS}
-    assert top == {"config", "evolve", "bench", "longrun", "trajectories", "reproduce", "plot"}
+    assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce", "plot"}
     assert ("config", "show") in COMMANDS
 
 
@@ -109,3 +109,29 @@ def test_exit_codes_are_defined_once():
         assigned = {t.id for n in ast.walk(tree) if isinstance(n, ast.Assign)
                     for t in n.targets if isinstance(t, ast.Name)}
         assert not assigned & {"EXIT_USAGE", "EXIT_INTERRUPTED", "EXIT_TERMINATED"}, f
+
+
+def test_compile_reports_every_variant_as_json(capsys):
+    """`anticipate compile --json`: the last line names each variant it compiled or found in
+    the cache, both lane modes of each architecture."""
+    import json
+
+    assert main(["compile", "--archs", "reactive", "--json"]) == 0
+    last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert last["compile_s"] >= 0
+    kinds = {(k["arch"], k["lanes"], k["precision"], k["model"]) for k in last["kernels"]}
+    assert kinds == {("reactive", "all", "float32", "curve"), ("reactive", "active", "float32", "curve")}
+    assert main(["compile", "--archs", "reactive", "--json"]) == 0  # now all cached
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert all(k["cached"] for k in again["kernels"])
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["compile", "--archs", "aaaa"], "did you mean 'aaa'"),
+    (["compile", "--precision", "float16"], "--precision"),
+    (["compile", "--models", "lidar"], "--models"),
+])
+def test_compile_refuses_bad_lists_in_one_line(capsys, argv, what):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert what in err and len(err.splitlines()) == 1

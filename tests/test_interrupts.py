@@ -60,9 +60,10 @@ def _interrupt(argv: list[str], started: Path, delay: float, sig: int) -> tuple[
 
 
 def _tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` by relative path (timing.csv, wall-clock seconds, left out)."""
+    """Every file under ``d`` by relative path (timing.csv and timing.json, wall-clock
+    seconds, left out)."""
     return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name != "timing.csv"}
+            if p.is_file() and p.name not in ("timing.csv", "timing.json")}
 
 
 def _no_temp_files(d: Path) -> bool:

@@ -94,6 +94,19 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
         assert (out / f).exists(), f
     md = (out / "summary.md").read_text()
     assert "Mann-Whitney" in md and "≈400" in md
+    # timing.json: seconds and the kernel's robot-steps per phase, adding up to the total
+    timing = json.loads((out / "timing.json").read_text())
+    assert set(timing["phases"]) == {"evolve", "long_lives", "extended", "scenarios",
+                                     "trajectories", "figures"}
+    ph = timing["phases"]
+    assert ph["evolve"]["robot_steps"] > 0 and ph["long_lives"]["robot_steps"] > 0
+    assert ph["figures"]["robot_steps"] == 0
+    assert timing["total"]["robot_steps"] == sum(p["robot_steps"] for p in ph.values())
+    assert timing["total"]["seconds"] >= sum(p["seconds"] for p in ph.values())
+    per_gen = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
+    assert list(per_gen) == ["generation", "seconds", "robot_steps"]
+    gens = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")
+    assert len(per_gen["robot_steps"]) == len(gens["generation"]) and (per_gen["robot_steps"] > 0).all()
     t = runs.load_npz(out / "longlife" / "aaa.npz", ("outcome", "colour"), "table")
     assert list(t["colour"][:20]) == [DARK] * 10 + [WHITE] * 10
     # rerunning skips what is finished

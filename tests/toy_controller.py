@@ -15,30 +15,27 @@ block      genes  rows x columns
 
 from __future__ import annotations
 
-import numba as nb
-
+from anticipate._jit import helper
+from anticipate._math import like
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, lane_row, layout, sigmoid_layer,
+    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
 )
 
 NI, NM = 4, 2
 BLOCKS = layout(Block("W", NM, NI + 1, "motors (left, right)", "[s0..s3, bias]"))
 O, C = BLOCKS[0].start, BLOCKS[0].cols
-ACC = 0
-N_STATE = 1
-SB = W0 + BLOCKS[-1].stop  # first scratch row in the lane buffer
+N_STATE = 0
 ROWS_IN = tuple(R_IN0 + i for i in range(NI))
 
-_JIT = dict(inline="always", cache=True, error_model="numpy")
 
-
-@nb.njit(**_JIT)
+@helper
 def step(S, n):
     """Sensors straight to the motor rows; no learning error."""
-    sigmoid_layer(S, n, NM, W0 + O, C, ROWS_IN, R_OUT0, SB + ACC)
-    err = lane_row(S, R_ERR)
+    sigmoid_layer(S, n, NM, W0 + O, C, ROWS_IN, R_OUT0)
+    err = row(S, R_ERR)
+    zero = like(S, 0.0)
     for k in range(n):
-        err[k] = 0.0
+        err[k] = zero
 
 
 CONTROLLER = Controller(

@@ -61,7 +61,9 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 
 def _add_config_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default=None, help="named preset: paper, nolfi1997, quick")
+    p.add_argument("--preset", default=None,
+                   help="named preset: paper, nolfi1997, quick or a registered one "
+                        "(config show --presets lists them)")
     p.add_argument("--config", default=None, metavar="FILE", help="a TOML file of settings")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting, e.g. --set evolution.generations=50 (repeatable)")
@@ -76,8 +78,12 @@ def _load(args: argparse.Namespace, extra: list[str] = ()) -> Config:
 # ----------------------------------------------------------------------------- commands
 
 def cmd_config_show(args: argparse.Namespace) -> int:
-    from anticipate.config import to_toml
+    from anticipate.config import PRESET_DOCS, to_toml
 
+    if args.presets:
+        for name, doc in PRESET_DOCS.items():
+            print(f"{name:12s} {doc}")
+        return 0
     print(to_toml(_load(args)), end="")
     return 0
 
@@ -161,7 +167,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for arch in archs:
         ctrl = controllers.get(check_arch(arch))
         params = lifetime.KernelParams(epoch_steps=args.steps, noise_sigma=0.03,
-                                       learning_rate=0.1 if ctrl.learns else 0.0,
+                                       learning_rate=ctrl.learning_rate_default or 0.0,
                                        precision=args.precision)
         genomes = np.random.default_rng(0).uniform(-1, 1, (args.robots, ctrl.n_genes))
         compile_s, rates, _ = lifetime.throughput(ctrl, genomes, params, args.repeats,
@@ -238,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     csub = p.add_subparsers(dest="config_command", required=True)
     ps = csub.add_parser("show", help="print the resolved config as TOML")
     _add_config_args(ps)
+    ps.add_argument("--presets", action="store_true", help="list the registered presets")
     ps.set_defaults(func=cmd_config_show)
 
     p = sub.add_parser("evolve", help="evolve one controller (paper §2.1)")

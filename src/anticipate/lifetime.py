@@ -479,7 +479,9 @@ def _compile_in_child(controller: Controller, model: int, precision: str, full: 
     """
     from anticipate import controllers as registry
 
-    if _IN_CHILD or registry.REGISTRY.get(controller.name) is not controller:
+    # a child process knows the package's controllers only, not one registered from outside
+    if (_IN_CHILD or registry.REGISTRY.get(controller.name) is not controller
+            or not controller.step.py_func.__module__.startswith("anticipate.")):
         return
     model_name = {v: k for k, v in sensing.MODELS.items()}[model]
     try:
