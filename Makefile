@@ -1,6 +1,6 @@
 # Two commands set everything up on a fresh machine with Python >= 3.11 and pip:
 #   make reproduce   the paper's whole protocol (venv, install, run, figures)  -> runs/paper
-#   make test        the test suite
+#   make test        lint, then the test suite (kernels compiled first, in parallel)
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -15,12 +15,16 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: $(STAMP)
+	$(BIN)/anticipate compile
 	$(BIN)/anticipate reproduce --scale paper --out runs/paper
 
 quick: $(STAMP)
+	$(BIN)/anticipate compile
 	$(BIN)/anticipate reproduce --scale quick --out runs/quick
 
 test: $(STAMP)
+	$(BIN)/ruff check src tests scripts examples
+	$(BIN)/anticipate compile
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -68,3 +68,25 @@ def test_long_lives_in_shared_calls_equal_each_alone(tmp_path):
             assert np.array_equal(t[k], alone[k]), (j.out_npz.name, k)
         assert (tmp_path / "a" / j.out_npz.name).read_bytes() == j.out_npz.read_bytes()
     assert not (tables[0]["weight_norm"] == tables[1]["weight_norm"]).all()  # frozen differs
+
+
+def test_per_life_learning_rates_equal_separate_calls():
+    """run_lives with learning_rates [0.1, 0, 0.1, 0] gives each life what a call with that
+    rate for every life gives (the frozen control can share a call with the learning life),
+    and the work meter counts every robot-step."""
+    from anticipate import controllers, lifetime, rng
+
+    ctrl = controllers.get("aaa")
+    g = np.random.default_rng(3).uniform(-2, 2, (4, ctrl.n_genes))
+    colours = np.zeros((1, 3), np.int8)
+    sk, nk = rng.life_keys(1, 4), rng.life_keys(2, 4)
+    before = lifetime.robot_steps_total()
+    mixed = lifetime.run_lives(ctrl, g, colours, sk, nk, lifetime.KernelParams(epoch_steps=200),
+                               learning_rates=np.array([0.1, 0.0, 0.1, 0.0]))
+    assert lifetime.robot_steps_total() - before == mixed.robot_steps
+    for lr, rows in ((0.1, [0, 2]), (0.0, [1, 3])):
+        alone = lifetime.run_lives(ctrl, g, colours, sk, nk,
+                                   lifetime.KernelParams(epoch_steps=200, learning_rate=lr))
+        for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
+            assert np.array_equal(getattr(mixed, k)[rows], getattr(alone, k)[rows]), (lr, k)
+    assert np.array_equal(mixed.final_weights[1], np.float32(g[1]).astype(np.float64))

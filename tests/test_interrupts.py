@@ -195,7 +195,10 @@ def _reproduce(out: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def reproduce_ref(tmp_path_factory) -> tuple[Path, float]:
     ref = tmp_path_factory.mktemp("reproduce") / "ref"
-    return ref, _timed(_reproduce(ref))
+    _timed(_reproduce(ref))
+    # timed a second time, from scratch but warm (kernels compiled and cached): the first
+    # run's one-time costs would put the kill moments after the subprocess has finished
+    return ref, _timed(_reproduce(ref.with_name("ref2")))
 
 
 def test_ctrl_c_during_reproduce_keeps_finished_work(reproduce_ref, tmp_path):

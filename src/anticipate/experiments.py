@@ -212,10 +212,10 @@ def _checkpoint_arrays(state: ESState, rows: list[list[float]], cfg_hash: str) -
     return arrays
 
 
-def _write_generations(out: Path, rows: np.ndarray) -> None:
+def _write_generations(out: Path, rows: np.ndarray, durable: bool = True) -> None:
     table = [[int(r[0]), COLOURS[int(r[1])], float(r[2]), float(r[3]), float(r[4]), float(r[5]),
               int(r[6])] for r in rows]
-    runs.write_csv(out / "generations.csv", GENERATION_COLUMNS, table)
+    runs.write_csv(out / "generations.csv", GENERATION_COLUMNS, table, durable)
 
 
 TIMING_HEADER = "generation,seconds,robot_steps"
@@ -305,12 +305,14 @@ class Evolution:
         self.times.append(f"{g},{seconds:.6f},{lives.robot_steps}")
         with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
             runs.save_npz(self.ckpt, _checkpoint_arrays(self.es.state, self.rows, self.cfg_hash))
-            _write_generations(self.out, np.array(self.rows))
-            runs.atomic_write_text(self.timing, _timing_text(self.times))
+            # rebuilt from the checkpoint on resume / informative: no fsync (runs.atomic_write_bytes)
+            _write_generations(self.out, np.array(self.rows), durable=False)
+            runs.atomic_write_text(self.timing, _timing_text(self.times), durable=False)
         m["colour"] = colour
         return m
 
     def finish(self, scores: np.ndarray) -> EvolveResult:
+        _write_generations(self.out, np.array(self.rows))  # durable, before the champion
         champ = write_champion(self.cfg, self.es.state.parents, scores, self.out)
         return EvolveResult(champ, np.array(self.rows), self.out)
 

@@ -325,9 +325,10 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
             y_[k] = 0.5 * sc.height
             c_[k] = 1.0
             ir_[k] = 1.0
+    used = min(LANES, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
     while active > 0:
         if MODEL != MODEL_CURVE:  # the table model is not vectorised
-            for k in range(LANES):
+            for k in range(used):
                 for i in range(8):
                     row(S, R_RAW + i)[k] = table_sensor(
                         i, x_[k], y_[k], row(S, R_TH)[k], ir_[k], w.width, w.height, w.radius,
@@ -336,14 +337,14 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
         STEP(S, LANES if FULL else active_lanes(S))  # the controller: learn and act
         n_events = ACT(S, w)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
-        for k in range(LANES):
+        for k in range(used):
             b = slot[k]
             if b >= 0:
                 t = np.int64(t_[k]) - 1
                 _record_trace(S, k, t, out.traces[b, t], n_genes)
         if n_events == 0:
             continue
-        for k in range(LANES):
+        for k in range(used):
             ev = np.int64(event_[k])
             if ev == EV_NONE or life[k] < 0:
                 continue

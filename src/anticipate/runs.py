@@ -43,10 +43,15 @@ class RunError(Exception):
     """A problem a user can fix (bad directory, bad file): one line, no traceback."""
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` via a temporary file and a rename; on failure (a full or
     read-only disk, a Ctrl-C in the middle) the previous version of ``path`` is left intact,
-    the temporary file is removed, and a :class:`RunError` says so."""
+    the temporary file is removed, and a :class:`RunError` says so.
+
+    ``durable``: fsync before the rename, so the file survives a power loss too (~1 ms here).
+    A file that is rebuilt from the checkpoint on resume (generations.csv) or only informs
+    (timing.csv) skips it: a killed process loses nothing either way, and an evolution writes
+    these every generation."""
     path = Path(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -63,7 +68,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             os.fchmod(f.fileno(), mode)
             f.write(data)
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException as e:  # OSError, or KeyboardInterrupt between write and rename
         try:
@@ -121,8 +127,8 @@ def deferred_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM))
                 os.kill(os.getpid(), sig)
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
+def atomic_write_text(path: str | Path, text: str, durable: bool = True) -> None:
+    atomic_write_bytes(path, text.encode(), durable)
 
 
 def save_npz(path: str | Path, arrays: Mapping[str, Any]) -> None:
@@ -171,14 +177,16 @@ def _first_sentence(e: BaseException) -> str:
     return text[:120] or type(e).__name__
 
 
-def write_csv(path: str | Path, header: list[str], rows: list[list[Any]]) -> None:
-    """A CSV with a header line, written atomically; floats in repr form (round-trip exact)."""
+def write_csv(path: str | Path, header: list[str], rows: list[list[Any]],
+              durable: bool = True) -> None:
+    """A CSV with a header line, written atomically (``durable``: see
+    :func:`atomic_write_bytes`); floats in repr form (round-trip exact)."""
     def cell(v: Any) -> str:
         if isinstance(v, (float, np.floating)):
             return repr(float(v))
         return str(v)
     lines = [",".join(header)] + [",".join(cell(v) for v in row) for row in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
+    atomic_write_text(path, "\n".join(lines) + "\n", durable)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
