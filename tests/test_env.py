@@ -21,7 +21,7 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import anticipate.envs  # noqa: E402, F401  (registers the environment)
-from anticipate import codes, controllers, sensing  # noqa: E402
+from anticipate import codes, controllers  # noqa: E402
 from anticipate.config import preset, replace, to_toml  # noqa: E402
 from anticipate.envs import ENV_ID, ControllerAgent, KheperaArenaEnv, load_champion  # noqa: E402
 from anticipate.lifetime import TRACE_FIELDS, KernelParams, run_lives, start_state  # noqa: E402

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from anticipate import controllers, lifetime, world
+from anticipate.codes import DARK, WHITE
 from anticipate.lifetime import CRASH, TARGET, TIMEOUT, KernelParams, run_lives
 from anticipate.rng import life_keys
-from anticipate.codes import DARK, WHITE
 
 AAA = controllers.get("aaa")
 REACTIVE = controllers.get("reactive")

@@ -11,13 +11,22 @@ import tomllib
 
 import numpy as np
 import pytest
-import toy_controller
 
+import toy_controller
 from anticipate import controllers, runs
 from anticipate.cli import main
 from anticipate.config import (
-    PRESET_DOCS, PRESETS, ConfigError, ControllerConfig, config_hash, from_toml, load_config,
-    preset, register_preset, replace, to_toml,
+    PRESET_DOCS,
+    PRESETS,
+    ConfigError,
+    ControllerConfig,
+    config_hash,
+    from_toml,
+    load_config,
+    preset,
+    register_preset,
+    replace,
+    to_toml,
 )
 from anticipate.controllers.base import Controller
 from test_config_pins import PINNED

@@ -18,7 +18,15 @@ from __future__ import annotations
 from anticipate._jit import helper
 from anticipate._math import like
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
+    R_ERR,
+    R_IN0,
+    R_OUT0,
+    W0,
+    Block,
+    Controller,
+    layout,
+    row,
+    sigmoid_layer,
 )
 
 NI, NM = 4, 2

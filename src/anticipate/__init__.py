@@ -61,18 +61,20 @@ _LAZY: dict[str, str] = {
 __all__ = ["__version__", "make_env", *_LAZY]
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ imports them
-    from anticipate.config import PRESETS, Config, load_config
-    from anticipate.experiments import evolve
-    from anticipate.runs import Champion, load_champion
-    from anticipate.study import SCALES, long_lives, longrun, reproduce, trajectories
+    # re-exported through _LAZY (which __all__ spreads), so unused here on purpose
+    from anticipate.config import PRESETS, Config, load_config  # noqa: F401
+    from anticipate.experiments import evolve  # noqa: F401
+    from anticipate.runs import Champion, load_champion  # noqa: F401
+    from anticipate.study import SCALES, long_lives, longrun, reproduce, trajectories  # noqa: F401
 
 
 def make_env(**kwargs: Any) -> Any:
     """``gymnasium.make("anticipate/KheperaArena-v0", **kwargs)``: the arena as a Gymnasium
     environment (spec sheet: :class:`anticipate.envs.KheperaArenaEnv`).  Needs the optional
     extra ``pip install "anticipate[gym]"``; importing :mod:`anticipate.envs` registers it."""
-    from anticipate import envs  # says how to install Gymnasium when it is missing
+    from anticipate import envs  # first: it says how to install Gymnasium when it is missing
 
+    # isort: split
     import gymnasium
 
     return gymnasium.make(envs.ENV_ID, **kwargs)

@@ -339,7 +339,7 @@ class _sigterm_as_interrupt:
         self.fired = True
         raise Terminated()
 
-    def __enter__(self) -> "_sigterm_as_interrupt":
+    def __enter__(self) -> _sigterm_as_interrupt:
         if threading.current_thread() is threading.main_thread():
             try:
                 self.previous = signal.signal(signal.SIGTERM, self._handler)

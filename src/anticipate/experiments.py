@@ -30,10 +30,10 @@ import numpy as np
 
 from anticipate import config as config_mod
 from anticipate import controllers, lifetime, runs, sensors
+from anticipate.codes import COLOURS, DARK, WHITE
 from anticipate.evolution import ESState, EvolutionStrategy
 from anticipate.lifetime import KernelParams, Lives
 from anticipate.rng import life_keys
-from anticipate.codes import COLOURS, DARK, WHITE
 
 STARTS, NOISE, REEVAL_STARTS, REEVAL_NOISE, LONG_STARTS, LONG_NOISE = range(1, 7)
 

@@ -56,19 +56,62 @@ import numpy as np
 from anticipate import _jit, _math, codes, lanes, rng, sensing, sensors, world
 from anticipate._math import PRECISIONS, like
 from anticipate.codes import (
-    CRASH, DARK, EV_CRASH, EV_NONE, EV_TARGET, EV_TIMEOUT, OUTCOMES, TARGET, TIMEOUT,
+    CRASH,
+    DARK,
+    EV_CRASH,
+    EV_NONE,
+    EV_TARGET,
+    EV_TIMEOUT,
+    OUTCOMES,
+    TARGET,
+    TIMEOUT,
 )
 from anticipate.controllers import Controller
 from anticipate.controllers import base as controllers_base
 from anticipate.lanes import (
-    LANES, R_C, R_EPOCH, R_ERR, R_ERRSUM, R_EVENT, R_FIRST, R_IN0, R_IRHO, R_LANES, R_LR,
-    R_OUT0, R_OUT1, R_RAW, R_S, R_T, R_TH, R_TX, R_TY, R_X, R_Y, W0, active_lanes, at, row,
+    LANES,
+    R_C,
+    R_EPOCH,
+    R_ERR,
+    R_ERRSUM,
+    R_EVENT,
+    R_FIRST,
+    R_IN0,
+    R_IRHO,
+    R_LANES,
+    R_LR,
+    R_OUT0,
+    R_OUT1,
+    R_RAW,
+    R_S,
+    R_T,
+    R_TH,
+    R_TX,
+    R_TY,
+    R_X,
+    R_Y,
+    W0,
+    active_lanes,
+    at,
+    row,
 )
 from anticipate.rng import NORMAL_TABLES, counter, uniform
 from anticipate.sensing import (
-    MODEL_CURVE, add_noise, curve_sensor, noise_normals, pair_means, table_sensor,
+    MODEL_CURVE,
+    add_noise,
+    curve_sensor,
+    noise_normals,
+    pair_means,
+    table_sensor,
 )
-from anticipate.world import in_target, move, start_pose, target_position, touches_wall, wheel_speeds
+from anticipate.world import (
+    in_target,
+    move,
+    start_pose,
+    target_position,
+    touches_wall,
+    wheel_speeds,
+)
 
 __all__ = [
     "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "OUTCOMES", "TARGET", "TIMEOUT",

@@ -26,14 +26,14 @@ import tempfile
 import threading
 import zipfile
 import zlib
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any
 
 import numpy as np
 
 from anticipate import config as config_mod
-
 
 _UMASK = os.umask(0o022)  # read the process's umask (and put it back at once)
 os.umask(_UMASK)

@@ -23,7 +23,6 @@ import math
 import numpy as np
 
 from anticipate._jit import helper, plain
-from anticipate.codes import DARK
 from anticipate._math import like
 from anticipate.rng import counter, normal_pair
 from anticipate.sensors import SENSOR_ANGLES, ir_curve, table_reading

@@ -23,10 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import config as config_mod
 from anticipate import compiling, controllers, lifetime, runs, stats
+from anticipate import config as config_mod
 from anticipate.experiments import (
-    LONG_NOISE, LONG_STARTS, Progress, evolve, evolve_batch, kernel_params,
+    LONG_NOISE,
+    LONG_STARTS,
+    Progress,
+    evolve_batch,
+    kernel_params,
 )
 from anticipate.rng import life_keys
 from anticipate.schedule import COLOURS, DARK, WHITE, parse_schedule

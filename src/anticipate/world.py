@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import math
 
-
 from anticipate._jit import helper
 from anticipate._math import cos_small, like, sin_small, sinc_small
+
 
 @helper
 def wheel_speeds(o_left: float, o_right: float, max_speed: float) -> tuple[float, float]:

@@ -49,7 +49,13 @@ from typing import Any, ClassVar
 from anticipate import controllers
 from anticipate.config import _toml
 from anticipate.config._settings import (
-    ConfigError, _field_names, _fail, _Section, _setting, _suggest, _unknown_key,
+    ConfigError,
+    _fail,
+    _field_names,
+    _Section,
+    _setting,
+    _suggest,
+    _unknown_key,
 )
 
 __all__ = [

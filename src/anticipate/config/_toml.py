@@ -18,9 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from anticipate.config._settings import (
-    ConfigError, _allowed, _field_names, _suggest, _unknown_key,
+    ConfigError,
+    _allowed,
+    _field_names,
+    _suggest,
+    _unknown_key,
 )
-
 
 # ---------------------------------------------------------------------------------------------
 # writing

@@ -29,7 +29,18 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, Block, Controller, at, layout, row,
+    R_ERR,
+    R_FIRST,
+    R_IN0,
+    R_LR,
+    R_OUT0,
+    R_OUT1,
+    W0,
+    Block,
+    Controller,
+    at,
+    layout,
+    row,
     sigmoid_layer,
 )
 

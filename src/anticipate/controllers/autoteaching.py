@@ -24,7 +24,16 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_LR, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
+    R_ERR,
+    R_IN0,
+    R_LR,
+    R_OUT0,
+    W0,
+    Block,
+    Controller,
+    layout,
+    row,
+    sigmoid_layer,
 )
 
 NI, NM = 4, 2

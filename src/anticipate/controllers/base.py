@@ -38,8 +38,20 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import sigmoid
 from anticipate.lanes import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, at,
-    buffer_rows, new_buffer, row,
+    LANES,
+    R_ERR,
+    R_FIRST,
+    R_IN0,
+    R_LANES,
+    R_LR,
+    R_OUT0,
+    R_OUT1,
+    W0,
+    active_lanes,
+    at,
+    buffer_rows,
+    new_buffer,
+    row,
 )
 
 #: what a controller module needs, in one import (the lane-buffer names come from lanes.py)

@@ -19,7 +19,15 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
+    R_ERR,
+    R_IN0,
+    R_OUT0,
+    W0,
+    Block,
+    Controller,
+    layout,
+    row,
+    sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2

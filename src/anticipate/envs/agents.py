@@ -9,7 +9,6 @@ does in ``anticipate evolve`` (tests/test_env.py compares the two trace by trace
 from __future__ import annotations
 
 from pathlib import Path
-
 from typing import Any
 
 import numpy as np
@@ -19,7 +18,15 @@ from anticipate._math import PRECISIONS
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LR, R_OUT0, R_OUT1, W0, new_buffer,
+    LANES,
+    R_ERR,
+    R_FIRST,
+    R_IN0,
+    R_LR,
+    R_OUT0,
+    R_OUT1,
+    W0,
+    new_buffer,
 )
 
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
