@@ -33,7 +33,8 @@ def main() -> int:
     ap.add_argument("--robots", type=int, default=10_000)
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--archs", default="aaa,autoteaching,reactive")
-    ap.add_argument("--yardstick", type=Path, default=ROOT.parent / "shared" / "bench" / "yardstick.py")
+    ap.add_argument("--yardstick", type=Path,
+                    default=ROOT.parent / "shared" / "bench" / "yardstick.py")
     ap.add_argument("--evolve", action="store_true", help="also time a paper-scale evolve run")
     args = ap.parse_args()
     if not args.yardstick.exists():
@@ -51,7 +52,8 @@ def main() -> int:
     print(f"yardstick: {y / 1e6:.2f} M robot-steps/s (runs: {y0 / 1e6:.2f}, {y1 / 1e6:.2f})")
     for r in results:
         print(f"{r['arch']:13s} {r['robot_steps_per_s'] / 1e6:7.2f} M robot-steps/s  "
-              f"= {r['robot_steps_per_s'] / y:5.1f} x yardstick   (compile/load {r['compile_s']} s)")
+              f"= {r['robot_steps_per_s'] / y:5.1f} x yardstick   "
+              f"(compile/load {r['compile_s']} s)")
     if args.evolve:
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()

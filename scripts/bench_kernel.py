@@ -31,14 +31,15 @@ def main() -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "full", "lanes"))
     a = ap.parse_args()
     ctrl = controllers.get(a.arch)
-    params = lifetime.KernelParams(noise_sigma=0.03, learning_rate=ctrl.learning_rate_default or 0.0,
+    params = lifetime.KernelParams(noise_sigma=0.03,
+                                   learning_rate=ctrl.learning_rate_default or 0.0,
                                    precision=a.precision)
     genomes = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
     full = {"auto": None, "full": True, "lanes": False}[a.variant]
     _, wall, cpu = lifetime.throughput(ctrl, genomes, params, a.repeats, a.threads, full)
     print(f"{a.arch} {a.precision} variant={a.variant} threads={a.threads}: wall best "
-          f"{max(wall) / 1e6:.2f} median {np.median(wall) / 1e6:.2f}, cpu best {max(cpu) / 1e6:.2f} "
-          f"median {np.median(cpu) / 1e6:.2f} M robot-steps/s")
+          f"{max(wall) / 1e6:.2f} median {np.median(wall) / 1e6:.2f}, "
+          f"cpu best {max(cpu) / 1e6:.2f} median {np.median(cpu) / 1e6:.2f} M robot-steps/s")
 
 
 if __name__ == "__main__":

@@ -114,7 +114,8 @@ def errors(pred: np.ndarray, table: SampleTable) -> dict[str, float]:
 def orientation_check(table: SampleTable) -> None:
     """Evidence for the table's handedness: refit the curve reading column k as beta = +k * 2 deg.
 
-    ``SampleTable.geometry`` reads it clockwise (beta = -k * 2 deg); the wrong reading fits far worse.
+    ``SampleTable.geometry`` reads it clockwise (beta = -k * 2 deg); the wrong reading fits far
+    worse.
     """
     d, c, s = table.geometry()
     # beta -> -beta: a = phi + k*2deg; mirror through the sensor angles: a' = 2 phi - a
@@ -129,7 +130,8 @@ def orientation_check(table: SampleTable) -> None:
 
     best = min((least_squares(res, np.asarray(x0, float), bounds=(LOWER, UPPER), x_scale="jac",
                               diff_step=1e-4) for x0 in STARTS), key=lambda r: r.cost)
-    print(f"# orientation read counter-clockwise instead: curve rmse {np.sqrt(np.mean(best.fun**2)):.4f}")
+    print("# orientation read counter-clockwise instead: "
+          f"curve rmse {np.sqrt(np.mean(best.fun**2)):.4f}")
 
 
 def tilt_study(table: SampleTable, p: np.ndarray) -> None:
@@ -146,11 +148,14 @@ def tilt_study(table: SampleTable, p: np.ndarray) -> None:
 
     r = least_squares(lambda x: tilted(x) - table.values.ravel(), np.append(p, 0.05),
                       bounds=(LOWER + [-0.6], UPPER + [0.6]), x_scale="jac", diff_step=1e-4)
-    print(f"# shared lobe tilt a0 = {np.degrees(r.x[-1]):+.1f} deg: rmse {np.sqrt(np.mean(r.fun**2)):.4f}")
+    print(f"# shared lobe tilt a0 = {np.degrees(r.x[-1]):+.1f} deg: "
+          f"rmse {np.sqrt(np.mean(r.fun**2)):.4f}")
     per = []
     for i in range(table.n_sensors):
-        ri = least_squares(lambda x: tilted(np.append(p, x), slice(i, i + 1)) - table.values[..., i].ravel(),
-                           [0.0], bounds=([-0.6], [0.6]), diff_step=1e-3)
+        def res(x: np.ndarray, i: int = i) -> np.ndarray:  # sensor i's residuals
+            return tilted(np.append(p, x), slice(i, i + 1)) - table.values[..., i].ravel()
+
+        ri = least_squares(res, [0.0], bounds=([-0.6], [0.6]), diff_step=1e-3)
         per.append(np.degrees(ri.x[0]))
     print("# per-sensor tilt (deg, curve fixed): " + " ".join(f"{x:+.0f}" for x in per))
 
@@ -174,15 +179,20 @@ def plot(table: SampleTable, p: np.ndarray, q: np.ndarray, path: str) -> None:
     ax[0].plot(rim_mm, mean(table.values), "k-", label="table (mean of sensors)")
     ax[0].plot(rim_mm, mean(fc), "C0-", label="curve")
     ax[0].plot(rim_mm, mean(fr), "C1--", label="one ray")
-    ax[0].set(xlabel="rim distance (mm)", ylabel="reading", title="sensor facing the wall (|a| <= 1 deg)")
+    ax[0].set(xlabel="rim distance (mm)", ylabel="reading",
+              title="sensor facing the wall (|a| <= 1 deg)")
     ax[0].legend()
     bins = np.arange(-90, 91, 4)
     for j, t in enumerate((0, 5, 9)):
-        for f, style, lab in ((table.values, "-", "table"), (fc, "-.", "curve"), (fr, ":", "one ray")):
+        for f, style, lab in ((table.values, "-", "table"), (fc, "-.", "curve"),
+                              (fr, ":", "one ray")):
             idx = np.digitize(a[t].ravel(), bins)
-            m = [f[t].ravel()[idx == b].mean() if np.any(idx == b) else np.nan for b in range(1, len(bins))]
-            ax[1].plot(bins[:-1] + 2, m, style, color=f"C{j}", label=f"{lab}, rim {rim_mm[t]:.0f} mm")
-    ax[1].set(xlabel="incidence a (deg)", ylabel="reading", title="angular response (mean of sensors)")
+            m = [f[t].ravel()[idx == b].mean() if np.any(idx == b) else np.nan
+                 for b in range(1, len(bins))]
+            ax[1].plot(bins[:-1] + 2, m, style, color=f"C{j}",
+                       label=f"{lab}, rim {rim_mm[t]:.0f} mm")
+    ax[1].set(xlabel="incidence a (deg)", ylabel="reading",
+              title="angular response (mean of sensors)")
     ax[1].legend(fontsize=6, ncol=3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -191,7 +201,8 @@ def plot(table: SampleTable, p: np.ndarray, q: np.ndarray, path: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default = os.environ.get("ANTICIPATE_SAMPLE_FILE", str(DEFAULT_SAMPLE))
-    ap.add_argument("sample", nargs="?", default=default, help=f"a .sample file (default {default})")
+    ap.add_argument("sample", nargs="?", default=default,
+                    help=f"a .sample file (default {default})")
     ap.add_argument("--plot", metavar="FILE", help="write a comparison PNG")
     ap.add_argument("--checks", action="store_true",
                     help="also check the table's handedness and fit an asymmetric (tilted) lobe")
@@ -205,10 +216,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# fitted on {table.path}: {table.values.size} entries")
     literals = ", ".join(f"{x:.6g}" for x in p)
     print(f"CURVE_PARAMS = np.array([{literals}])  # {', '.join(CURVE_PARAM_NAMES)}")
-    for name, x in zip(CURVE_PARAM_NAMES, p):
+    for name, x in zip(CURVE_PARAM_NAMES, p, strict=True):
         print(f"#   {name:8s} = {x * 1e3:7.2f} mm")
-    print("# one-ray baseline (d_sat, d_max, decay) = (" + ", ".join(f"{x * 1e3:.2f} mm" for x in q) + ")")
-    print(f"# {'':8s} {'rmse':>7s} {'max':>7s} {'lobes rmse':>11s} {'lobes bias':>11s} {'front rmse':>11s}")
+    print("# one-ray baseline (d_sat, d_max, decay) = ("
+          + ", ".join(f"{x * 1e3:.2f} mm" for x in q) + ")")
+    print(f"# {'':8s} {'rmse':>7s} {'max':>7s} {'lobes rmse':>11s} {'lobes bias':>11s} "
+          f"{'front rmse':>11s}")
     for name, e in (("curve", ec), ("one ray", er)):
         print(
             f"# {name:8s} {e['rmse']:7.4f} {e['max']:7.4f} {e['rmse_side_lobes']:11.4f}"
@@ -217,7 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     print("# lobes: rim distance <= 15 mm, 40 <= |a| <= 75 deg (bias: mean of model - table)")
     print("# front: |a| <= 15 deg")
     print(
-        f"# floor of any function of (d, |a|) shared by all sensors: rmse {shared_floor(table, True):.4f}"
+        "# floor of any function of (d, |a|) shared by all sensors: "
+        f"rmse {shared_floor(table, True):.4f}"
         f" (of (d, signed a): {shared_floor(table, False):.4f})"
     )
     if args.checks:

@@ -88,11 +88,13 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
     while done < epochs:
         stop = min(epochs, done + segment)
         n_ep = stop - done
-        trace = [(i, 0) for i in range(lives)] + ([(i, n_ep - 1) for i in range(lives)] if n_ep > 1 else [])
+        trace = [(i, 0) for i in range(lives)]
+        trace += [(i, n_ep - 1) for i in range(lives)] if n_ep > 1 else []
         with np.errstate(all="raise"), warnings.catch_warnings():
             warnings.simplefilter("error")
-            res = lifetime.run_lives(ctrl, weights, np.broadcast_to(schedule[done:stop], (lives, n_ep)),
-                                     starts, noise, params, trace=trace, epoch0=done, announce=False)
+            colours = np.broadcast_to(schedule[done:stop], (lives, n_ep))
+            res = lifetime.run_lives(ctrl, weights, colours, starts, noise, params, trace=trace,
+                                     epoch0=done, announce=False)
             tr = res.traces
             ok = np.isfinite(tr[:, :, ix["out0"]])  # rows past an epoch's end are NaN
             motors = tr[:, :, ix["out0"]:ix["out0"] + 2][ok]
@@ -111,14 +113,16 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
             # the first step of the segment's first epoch acts with the incoming weights
             for i in range(lives):
                 a, p = forward(arch, weights[i], tr[i, 0, ix["in0"]:ix["in0"] + 4])
+                kernel_motors = tr[i, 0, ix["out0"]:ix["out0"] + 2]
                 out["max_motor_mismatch"] = max(out["max_motor_mismatch"],
-                                                float(np.abs(a - tr[i, 0, ix["out0"]:ix["out0"] + 2]).max()))
+                                                float(np.abs(a - kernel_motors).max()))
                 if p is not None:
                     if not np.all((p >= 0.0) & (p <= 1.0)):
                         fail.append(f"sensor prediction outside [0, 1] at epoch {done}")
                     out["min_prediction"] = min(out["min_prediction"], float(p.min()))
                     out["max_prediction"] = max(out["max_prediction"], float(p.max()))
-            out["max_abs_weight"] = max(out["max_abs_weight"], float(np.abs(res.final_weights).max()))
+            out["max_abs_weight"] = max(out["max_abs_weight"],
+                                        float(np.abs(res.final_weights).max()))
             out["min_motor"] = min(out["min_motor"], float(motors.min()))
             out["max_motor"] = max(out["max_motor"], float(motors.max()))
             out["max_error"] = max(out["max_error"], float(errors.max()))
@@ -127,7 +131,8 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
         weights = res.final_weights
         done = stop
     if out["max_motor_mismatch"] > MOTOR_TOLERANCE[precision]:
-        fail.append(f"numpy forward pass differs from the kernel by {out['max_motor_mismatch']:.3g}")
+        fail.append("numpy forward pass differs from the kernel by "
+                    f"{out['max_motor_mismatch']:.3g}")
     if arch != "aaa":
         out["min_prediction"] = out["max_prediction"] = float("nan")
     return out

@@ -23,10 +23,10 @@ From Python (the README's "From Python" section runs this end to end)::
 
     import anticipate
     cfg = anticipate.load_config("quick", overrides=["evolution.generations=2"])
-    anticipate.evolve(cfg, "runs/x")                     # what `anticipate evolve` does
+    anticipate.evolve(cfg, "runs/x")           # what `anticipate evolve` does
     champion = anticipate.load_champion("runs/x")
     life = anticipate.longrun("runs/x", 100, "alternate:10", "runs/x-life")
-    env = anticipate.make_env()                          # gymnasium.make("anticipate/KheperaArena-v0")
+    env = anticipate.make_env()                # gymnasium.make("anticipate/KheperaArena-v0")
 
 The names are imported on first use (PEP 562), so ``import anticipate`` loads neither numba
 nor any kernel; the kernel compiles (or loads from its disk cache) at the first evaluation.

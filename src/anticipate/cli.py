@@ -146,7 +146,8 @@ def _evolve_state(out: Path, generations: int) -> str:
         done = int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
     except runs.RunError:
         done = None
-    what = f"{done} of {generations} generations" if done is not None else "the last completed generation"
+    what = (f"{done} of {generations} generations" if done is not None
+            else "the last completed generation")
     if done == generations:
         what += " (the final re-evaluation was not finished)"
     return f"{what} are in {ckpt}; {resume}"

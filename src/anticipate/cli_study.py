@@ -96,7 +96,8 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
     if sched.covered_epochs is None:
         raise UserError(f"--adapt {args.adapt!r} must be a fixed number of epochs, e.g. white:100 "
                         "(no open-ended alternate)")
-    out = prepare_out(args.out, ("trajectories.json", "trajectories.npz"), args.force, "trajectories")
+    out = prepare_out(args.out, ("trajectories.json", "trajectories.npz"), args.force,
+                      "trajectories")
     npz, marker = out / "trajectories.npz", out / "trajectories.json"
     ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist(),
                         "starts": args.starts, "adapt": args.adapt, "seed": args.seed})
@@ -109,8 +110,9 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
         npz.unlink()
     runs.atomic_write_text(marker, ident)
     t = study.trajectories(champ, args.starts, args.adapt, npz, seed=args.seed)
-    paths = plots.plot_trajectories(study.trajectory_panels(t, args.adapt), out / "trajectories",
-                                    title=f"{champ.arch} champion: the same {args.starts} start points")
+    paths = plots.plot_trajectories(
+        study.trajectory_panels(t, args.adapt), out / "trajectories",
+        title=f"{champ.arch} champion: the same {args.starts} start points")
     print(f"trajectories -> {npz}, {paths[0]}")
     return 0
 
@@ -131,7 +133,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"--archs {args.archs!r} names no architecture; allowed: a comma-separated "
                         f"list of {', '.join(controllers.ARCHITECTURES)}")
     if args.scale not in study.SCALES:
-        raise UserError(f"unknown scale {args.scale!r} in --scale; allowed: {', '.join(study.SCALES)}")
+        raise UserError(f"unknown scale {args.scale!r} in --scale; "
+                        f"allowed: {', '.join(study.SCALES)}")
     check_count("--runs", args.runs, 1, 10_000)
     for a in archs:
         check_arch(a, "--archs")
@@ -192,12 +195,14 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if (d / "reproduce.json").exists():
         paths = study.plot_study(d)
     elif (d / "life.npz").exists():
-        t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"), "long-life table")
+        t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"),
+                          "long-life table")
         paths = plots.plot_lifetime_bars(t["outcome"][0], t["step"][0], t["colour"], d / "lifetime",
                                          title=f"long life ({t['schedule']})")
     elif (d / "trajectories.npz").exists():
         t = runs.load_npz(d / "trajectories.npz", ("traces_initial_dark", "adapt"), "trajectories")
-        paths = plots.plot_trajectories(study.trajectory_panels(t, str(t["adapt"])), d / "trajectories")
+        paths = plots.plot_trajectories(study.trajectory_panels(t, str(t["adapt"])),
+                                        d / "trajectories")
     else:
         raise runs.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or "
                             "trajectories.npz); allowed: a reproduce, longrun or trajectories "
@@ -214,12 +219,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
     p.add_argument("--epochs", type=int, default=1000, help="epochs of life (default 1000)")
     p.add_argument("--schedule", default="alternate:10",
-                   help="wall colours, e.g. alternate:10, white:100,dark:900, white:100,alternate:100")
+                   help="wall colours, e.g. alternate:10, white:100,dark:900, "
+                        "white:100,alternate:100")
     p.add_argument("--seed", type=int, default=0, help="seed of the start draws and noise")
-    p.add_argument("--frozen", action="store_true", help="learning off: the genome's weights all life")
+    p.add_argument("--frozen", action="store_true",
+                   help="learning off: the genome's weights all life")
     p.add_argument("--arch", help="refuse a champion of another architecture")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--force", action="store_true", help="start over: replace the long life --out holds")
+    p.add_argument("--force", action="store_true",
+                   help="start over: replace the long life --out holds")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_longrun)
 

@@ -63,7 +63,8 @@ def default_jobs() -> int:
 
 
 def compile_variants(todo: Iterable[Variant], jobs: int = 0,
-                     progress: Callable[[Compiled, int, int], None] | None = None) -> list[Compiled]:
+                     progress: Callable[[Compiled, int, int], None] | None = None,
+                     ) -> list[Compiled]:
     """Compile every variant of ``todo`` that is not cached, ``jobs`` children at a time
     (0: one a core); returns one :class:`Compiled` a variant, in the order given.
 

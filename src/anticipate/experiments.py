@@ -129,7 +129,8 @@ def run_batch(cfgs: list[config_mod.Config], batches: list[tuple],
     depends on its genome and keys only).  The configs must share :func:`batch_key`."""
     ctrl = controllers.get(cfgs[0].controller.arch)
     sizes = [len(b[0]) for b in batches]
-    rates = np.concatenate([np.full(k, kernel_params(c).learning_rate) for c, k in zip(cfgs, sizes)])
+    rates = np.concatenate([np.full(k, kernel_params(c).learning_rate)
+                            for c, k in zip(cfgs, sizes, strict=True)])
     genomes, colours, starts, noise = (np.concatenate([b[i] for b in batches]) for i in range(4))
     res = lifetime.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfgs[0]),
                              threads=cfgs[0].run.threads if threads is None else threads,
@@ -154,7 +155,8 @@ def evaluate(cfg: config_mod.Config, genomes: np.ndarray, generation: int,
 def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
                    generations: list[int]) -> list[Lives]:
     """:func:`evaluate` of several runs (one generation each) in one kernel call."""
-    return run_batch(cfgs, [_evaluation_lives(c, g, gen) for c, g, gen in zip(cfgs, genomes, generations)])
+    return run_batch(cfgs, [_evaluation_lives(c, g, gen)
+                            for c, g, gen in zip(cfgs, genomes, generations, strict=True)])
 
 
 def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
@@ -164,11 +166,13 @@ def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
     return reevaluate_batch([cfg], [population])[0]
 
 
-def reevaluate_batch(cfgs: list[config_mod.Config], populations: list[np.ndarray]) -> list[np.ndarray]:
+def reevaluate_batch(cfgs: list[config_mod.Config],
+                     populations: list[np.ndarray]) -> list[np.ndarray]:
     """:func:`reevaluate` of several runs in one kernel call."""
-    lives = run_batch(cfgs, [_reevaluation_lives(c, p) for c, p in zip(cfgs, populations)])
+    lives = run_batch(cfgs, [_reevaluation_lives(c, p)
+                             for c, p in zip(cfgs, populations, strict=True)])
     return [lv.life_fitness.reshape(len(p), c.evolution.final_lives)
-            for c, p, lv in zip(cfgs, populations, lives)]
+            for c, p, lv in zip(cfgs, populations, lives, strict=True)]
 
 
 class Progress:
@@ -267,14 +271,17 @@ class Evolution:
                 d = runs.load_npz(ckpt, ("rows", "config_hash", "es_parents", "es_generation"),
                                   "checkpoint")
             except runs.RunError as e:
-                raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; {start_over}") from None
+                why = str(e).split("; rerun or resume")[0]
+                raise runs.RunError(f"{why}; {start_over}") from None
             if str(d["config_hash"]) != self.cfg_hash:
                 raise runs.RunError(f"checkpoint {ckpt} belongs to another config "
-                                    f"(hash {d['config_hash']}, this run {self.cfg_hash}); {start_over}")
+                                    f"(hash {d['config_hash']}, this run {self.cfg_hash}); "
+                                    f"{start_over}")
             state = ESState.from_arrays({k[3:]: v for k, v in d.items() if k.startswith("es_")})
             if state.parents.shape != (ev.mu, ctrl.n_genes):
-                raise runs.RunError(f"checkpoint {ckpt} holds parents of shape {state.parents.shape}, "
-                                    f"this run needs {(ev.mu, ctrl.n_genes)}; {start_over}")
+                raise runs.RunError(f"checkpoint {ckpt} holds parents of shape "
+                                    f"{state.parents.shape}, this run needs "
+                                    f"{(ev.mu, ctrl.n_genes)}; {start_over}")
             self.es = EvolutionStrategy.from_state(ev, state, cfg.controller.genome_bound)
             self.rows = d["rows"].tolist()
         else:
@@ -338,7 +345,8 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
         X = run.ask()
         m = run.tell(X, evaluate(cfg, X, g), time.perf_counter() - t0)
         done_now += 1
-        bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} mean {m['mean']:7.1f}")
+        bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} "
+                          f"mean {m['mean']:7.1f}")
     bar.close()
     return run.finish(reevaluate(cfg, run.es.state.parents))
 
@@ -369,7 +377,7 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
     if len({batch_key(c) for c in cfgs}) != 1:
         raise ValueError("evolve_batch: the configs differ in more than seed and learning rate")
     resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
-    batch = [Evolution(c, o, resume=r) for c, o, r in zip(cfgs, outs, resumes)]
+    batch = [Evolution(c, o, resume=r) for c, o, r in zip(cfgs, outs, resumes, strict=True)]
     total = max(c.evolution.generations for c in cfgs)
     bar = Progress(total, label or f"evolve {cfgs[0].controller.arch} x{len(cfgs)} runs", progress)
     while True:
@@ -381,14 +389,14 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
         lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live])
         seconds = time.perf_counter() - t0
         steps = sum(lv.robot_steps for lv in lives) or 1
-        for r, X, lv in zip(live, asks, lives):
+        for r, X, lv in zip(live, asks, lives, strict=True):
             r.tell(X, lv, seconds * lv.robot_steps / steps)
         g = min(r.generation for r in batch)
         best = max(r.rows[-1][2] for r in live)
         bar.update(g, f"{len(live)} runs, best {best:6.0f}")
     bar.close()
     scores = reevaluate_batch([r.cfg for r in batch], [r.es.state.parents for r in batch])
-    return [r.finish(sc) for r, sc in zip(batch, scores)]
+    return [r.finish(sc) for r, sc in zip(batch, scores, strict=True)]
 
 
 def final_champion(cfg: config_mod.Config, population: np.ndarray, out: Path) -> runs.Champion:

@@ -103,7 +103,8 @@ def new_buffer(controller: Any, genomes: np.ndarray, dtype: Any = np.float64) ->
     genomes = np.atleast_2d(np.asarray(genomes, dtype=np.float64))
     n = genomes.shape[0]
     if not 1 <= n <= LANES or genomes.shape[1] != controller.n_genes:
-        raise ValueError(f"need 1..{LANES} genomes of {controller.n_genes} genes, got {genomes.shape}")
+        raise ValueError(f"need 1..{LANES} genomes of {controller.n_genes} genes, "
+                         f"got {genomes.shape}")
     S = np.zeros(buffer_rows(controller.n_genes, controller.n_state) * LANES, dtype=dtype)
     rows = W0 + np.arange(controller.n_genes)
     for k in range(n):

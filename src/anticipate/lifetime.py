@@ -126,8 +126,10 @@ TRACE_FIELDS = ("step", "x", "y", "th", "target_x", "target_y",
                 "in0", "in1", "in2", "in3", "out0", "out1", "error", "weight_norm", "event")
 N_TRACE = len(TRACE_FIELDS)
 _TR = {name: i for i, name in enumerate(TRACE_FIELDS)}
-TR_STEP, TR_X, TR_Y, TR_TH, TR_TX, TR_TY, TR_R0 = (_TR[n] for n in ("step", "x", "y", "th", "target_x", "target_y", "r0"))
-TR_IN0, TR_OUT0, TR_ERR, TR_WN, TR_EV = (_TR[n] for n in ("in0", "out0", "error", "weight_norm", "event"))
+TR_STEP, TR_X, TR_Y, TR_TH, TR_TX, TR_TY, TR_R0 = (
+    _TR[n] for n in ("step", "x", "y", "th", "target_x", "target_y", "r0"))
+TR_IN0, TR_OUT0, TR_ERR, TR_WN, TR_EV = (
+    _TR[n] for n in ("in0", "out0", "error", "weight_norm", "event"))
 
 MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
 #: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``):
@@ -258,7 +260,8 @@ def _sense(S, nkey, epoch0, w, p):
     width, height, radius, sigma = w.width, w.height, w.radius, w.noise_sigma
     for k in range(n):
         t = S[at(R_T, k)] + one
-        x, y, c, s, ir = S[at(R_X, k)], S[at(R_Y, k)], S[at(R_C, k)], S[at(R_S, k)], S[at(R_IRHO, k)]
+        x, y, c, s, ir = (S[at(R_X, k)], S[at(R_Y, k)], S[at(R_C, k)], S[at(R_S, k)],
+                          S[at(R_IRHO, k)])
         if MODEL == MODEL_CURVE:  # a compile-time constant
             r0 = curve_sensor(0, x, y, c, s, ir, width, height, radius, p)
             r1 = curve_sensor(1, x, y, c, s, ir, width, height, radius, p)
@@ -269,10 +272,12 @@ def _sense(S, nkey, epoch0, w, p):
             r6 = curve_sensor(6, x, y, c, s, ir, width, height, radius, p)
             r7 = curve_sensor(7, x, y, c, s, ir, width, height, radius, p)
         else:  # the table readings were filled in lane by lane before this loop
-            r0, r1, r2, r3 = S[at(R_RAW, k)], S[at(R_RAW + 1, k)], S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)]
-            r4, r5, r6, r7 = S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)], S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)]
-        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(nkey[k], epoch0 + np.int64(S[at(R_EPOCH, k)]),
-                                                       np.int64(t), NORMAL_TABLE)
+            r0, r1, r2, r3 = (S[at(R_RAW, k)], S[at(R_RAW + 1, k)],
+                              S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)])
+            r4, r5, r6, r7 = (S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)],
+                              S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)])
+        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(
+            nkey[k], epoch0 + np.int64(S[at(R_EPOCH, k)]), np.int64(t), NORMAL_TABLE)
         r0 = add_noise(r0, z0, sigma)
         r1 = add_noise(r1, z1, sigma)
         r2 = add_noise(r2, z2, sigma)
@@ -282,9 +287,12 @@ def _sense(S, nkey, epoch0, w, p):
         r6 = add_noise(r6, z6, sigma)
         r7 = add_noise(r7, z7, sigma)
         s0, s1, s2, s3 = pair_means(r0, r1, r2, r3, r4, r5, r6, r7)
-        S[at(R_RAW, k)], S[at(R_RAW + 1, k)], S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)] = r0, r1, r2, r3
-        S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)], S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)] = r4, r5, r6, r7
-        S[at(R_IN0, k)], S[at(R_IN0 + 1, k)], S[at(R_IN0 + 2, k)], S[at(R_IN0 + 3, k)] = s0, s1, s2, s3
+        (S[at(R_RAW, k)], S[at(R_RAW + 1, k)],
+         S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)]) = r0, r1, r2, r3
+        (S[at(R_RAW + 4, k)], S[at(R_RAW + 5, k)],
+         S[at(R_RAW + 6, k)], S[at(R_RAW + 7, k)]) = r4, r5, r6, r7
+        (S[at(R_IN0, k)], S[at(R_IN0 + 1, k)],
+         S[at(R_IN0 + 2, k)], S[at(R_IN0 + 3, k)]) = s0, s1, s2, s3
         S[at(R_FIRST, k)] = one if t == one else zero
         S[at(R_T, k)] = t
 
@@ -453,7 +461,8 @@ class Variant:
 
     @property
     def label(self) -> str:
-        return f"{self.arch}/{self.model}/{self.precision}/{'all-lanes' if self.full else 'active-lanes'}"
+        mode = "all-lanes" if self.full else "active-lanes"
+        return f"{self.arch}/{self.model}/{self.precision}/{mode}"
 
 
 def source_tag(controller: Controller) -> str:
@@ -491,7 +500,8 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
     key = (controller.name, model, precision, full)
     if key in _COMPILED:
         return _COMPILED[key]
-    tag = f"{controller.name}_m{model}_{precision}_{'full' if full else 'part'}_{source_tag(controller)}"
+    mode = "full" if full else "part"
+    tag = f"{controller.name}_m{model}_{precision}_{mode}_{source_tag(controller)}"
     consts = {"MODEL": model, "REAL": PRECISIONS[precision], "FULL": full,
               "NORMAL_TABLE": NORMAL_TABLES[precision]}
     jit = _jit.kernel
@@ -499,7 +509,8 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
     weight_norm = jit(bind(_weight_norm, f"_weight_norm_{tag}", consts))
     sense = jit(bind(_sense, f"_sense_{tag}", consts))
     act = jit(bind(_act, f"_act_{tag}", consts))
-    record = jit(bind(_record_trace, f"_record_trace_{tag}", {**consts, "WEIGHT_NORM": weight_norm}))
+    record = jit(bind(_record_trace, f"_record_trace_{tag}",
+                      {**consts, "WEIGHT_NORM": weight_norm}))
     run_unit = jit(bind(_run_unit, f"_run_unit_{tag}", {
         **consts, "STEP": controller.step, "SENSE": sense, "ACT": act,
         "START_EPOCH": start_epoch, "WEIGHT_NORM": weight_norm, "_record_trace": record}))
@@ -617,13 +628,15 @@ class KernelParams:
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision {self.precision!r} must be one of {sorted(PRECISIONS)}")
         if self.sensor_model not in sensing.MODELS:
-            raise ValueError(f"sensor_model {self.sensor_model!r} must be one of {sorted(sensing.MODELS)}")
+            raise ValueError(f"sensor_model {self.sensor_model!r} must be one of "
+                             f"{sorted(sensing.MODELS)}")
         real = PRECISIONS[self.precision]
         curve = tuple(real(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
         if self.sensor_model == "curve" and not sensing.far_walls_out_of_range(
                 self.arena_width, self.arena_height, curve[1]):
             raise ValueError(f"arena {self.arena_width} m x {self.arena_height} m is too small for "
-                             f"the IR curve: half its shorter side must be >= d_max = {float(curve[1])} m")
+                             "the IR curve: half its shorter side must be "
+                             f">= d_max = {float(curve[1])} m")
         first = step = 0.0
         if self.sensor_model == "table":
             if self.table is None:
@@ -791,7 +804,8 @@ def run_lives(
     if n:
         _run_units(kernel, n, unit, threads, inputs, sc, curve, values, controller.n_state, out)
     if fresh and announce:
-        print(f"anticipate: compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+        print(f"anticipate: compiled in {time.perf_counter() - t0:.1f} s", file=sys.stderr,
+              flush=True)
     fitness = np.where(out.outcome == TARGET, params.epoch_steps - out.when, 0).astype(np.int32)
     steps = int(out.when.sum(dtype=np.int64))
     _WORK[0] += steps

@@ -187,10 +187,10 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     header = lines[0].split(",")
     cols: list[list[str]] = [[] for _ in header]
     for line in lines[1:]:
-        for c, v in zip(cols, line.split(",")):
+        for c, v in zip(cols, line.split(","), strict=True):
             c.append(v)
     out: dict[str, np.ndarray] = {}
-    for name, c in zip(header, cols):
+    for name, c in zip(header, cols, strict=True):
         try:
             out[name] = np.array([float(v) for v in c])
         except ValueError:
@@ -269,7 +269,8 @@ def config_differences(a: config_mod.Config, b: config_mod.Config) -> list[str]:
 def _differing(stored_toml: str, config_toml: str) -> str:
     """`` in key, key`` for a message, or nothing when the stored config does not parse."""
     try:
-        keys = config_differences(config_mod.from_toml(stored_toml), config_mod.from_toml(config_toml))
+        keys = config_differences(config_mod.from_toml(stored_toml),
+                                  config_mod.from_toml(config_toml))
     except config_mod.ConfigError:
         return ""
     if not keys:
@@ -304,7 +305,8 @@ CHAMPION_KEYS = ("genome", "arch", "config", "config_hash", "scores", "score", "
 
 def save_champion(path: str | Path, champ: Champion) -> None:
     save_npz(path, {
-        "genome": champ.genome, "arch": np.array(champ.arch), "config": np.array(config_mod.to_toml(champ.config)),
+        "genome": champ.genome, "arch": np.array(champ.arch),
+        "config": np.array(config_mod.to_toml(champ.config)),
         "config_hash": np.array(champ.config_hash), "scores": champ.scores,
         "score": np.array(champ.score), "seed": np.array(champ.seed),
     })

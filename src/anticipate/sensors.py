@@ -194,7 +194,8 @@ def orientation_angle(k: int | np.ndarray, n_orientations: int) -> float | np.nd
 
 
 class SampleFileError(ValueError):
-    """A malformed ``.sample`` file; the message is one line: file, line number, what was expected."""
+    """A malformed ``.sample`` file; the message is one line: file, line number, what was
+    expected."""
 
     def __init__(self, path: str | Path, line: int, message: str) -> None:
         self.path = str(path)
@@ -230,7 +231,8 @@ class SampleTable:
         geometry the curve is fitted on.
         """
         if self.n_sensors != N_SENSORS:
-            raise ValueError(f"{self.path}: geometry needs {N_SENSORS} sensors, has {self.n_sensors}")
+            raise ValueError(f"{self.path}: geometry needs {N_SENSORS} sensors, "
+                             f"has {self.n_sensors}")
         rim = self.first_distance + self.distance_step * np.arange(self.n_distances)
         beta = orientation_angle(np.arange(self.n_orientations), self.n_orientations)
         a = SENSOR_ANGLES[None, None, :] - beta[None, :, None]
@@ -270,10 +272,12 @@ def load_sample(path: str | Path, expect_sensors: int | None = 8) -> SampleTable
         try:
             return next(it)
         except StopIteration:
-            raise SampleFileError(path, n_lines + 1, f"file ends early, expected {expected}") from None
+            raise SampleFileError(path, n_lines + 1,
+                                  f"file ends early, expected {expected}") from None
 
     n, tok = next_line("a header of 5 integers")
-    header = "expected a header of 5 integers 'n_sensors n_orientations n_distances first_mm step_mm'"
+    header = ("expected a header of 5 integers "
+              "'n_sensors n_orientations n_distances first_mm step_mm'")
     try:
         ns, no, nd, first, step = (int(x) for x in tok)
     except ValueError:  # wrong count or not integers
@@ -305,7 +309,8 @@ def load_sample(path: str | Path, expect_sensors: int | None = 8) -> SampleTable
         raise SampleFileError(path, n, f"expected 'END' after {nd} TURN blocks, got {shown(tok)}")
     extra = next(it, None)
     if extra is not None:
-        raise SampleFileError(path, extra[0], f"expected nothing after 'END', got {shown(extra[1])}")
+        raise SampleFileError(path, extra[0],
+                              f"expected nothing after 'END', got {shown(extra[1])}")
     values.setflags(write=False)
     return SampleTable(ns, no, nd, first * 1e-3, step * 1e-3, values, str(path))
 
@@ -331,7 +336,8 @@ def table_reading(
     no = values.shape[1]
     if not rim_dist < first_distance + nd * distance_step:
         return 0.0
-    t = int(math.floor((rim_dist - first_distance) / distance_step + 0.5))  # C round() for x >= -0.5
+    # C round() for x >= -0.5
+    t = int(math.floor((rim_dist - first_distance) / distance_step + 0.5))
     t = min(max(t, 0), nd - 1)
     theta = (-beta) % (2.0 * math.pi)  # clockwise angle in [0, 2pi)
     k = int(math.floor(theta / (2.0 * math.pi) * no + 0.5))

@@ -365,8 +365,10 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
     # 0. every kernel variant the protocol needs, compiled up front in parallel
     meter = _PhaseMeter()
     with meter.phase("compile"):
-        say(f"compile the kernels of {', '.join(archs)} (cached after the first time)", counts=False)
-        compiling.compile_variants(compiling.variants(archs, [base.run.precision], [base.sensors.model]))
+        say(f"compile the kernels of {', '.join(archs)} (cached after the first time)",
+            counts=False)
+        compiling.compile_variants(compiling.variants(archs, [base.run.precision],
+                                                      [base.sensors.model]))
     # 1. evolve every (arch, seed): the unfinished runs of an architecture in lockstep, one
     # kernel call a generation (byte-identical to evolving each alone); each resumes on its own
     champions: dict[str, list[runs.Champion]] = {}
@@ -386,21 +388,23 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                              progress=progress, label=f"evolve {a} x{len(todo)}")
                 for i in todo:
                     say(f"evolve {a} seed {i + 1}")
-            champions[a] = [runs.load_champion(d, arch=a, config=c) for d, c in zip(dirs, cfgs)]
+            champions[a] = [runs.load_champion(d, arch=a, config=c)
+                            for d, c in zip(dirs, cfgs, strict=True)]
     # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
     long_schedule = f"alternate:{scale.switch}"
     meter.start("long_lives")
     for a in archs:
         say(f"long lives {a}: {scale.long_epochs} epochs, {long_schedule}")
-        jobs = [LongLife(champions[a], scale.long_epochs, long_schedule, out / "longlife" / f"{a}.npz",
-                         label=f"long life {a}")]
+        jobs = [LongLife(champions[a], scale.long_epochs, long_schedule,
+                         out / "longlife" / f"{a}.npz", label=f"long life {a}")]
         if controllers.get(a).learns:  # the frozen control in the same kernel calls
             say(f"frozen control {a}: the same lives, learning off")
             jobs.append(LongLife(champions[a], scale.long_epochs, long_schedule,
                                  out / "frozen" / f"{a}.npz", learning=False,
                                  label=f"frozen control {a}"))
         table = long_lives_batch(jobs, progress=progress)[0]
-        free = [i for i in range(len(champions[a])) if not (table["outcome"][i] == lifetime.CRASH).any()]
+        free = [i for i in range(len(champions[a]))
+                if not (table["outcome"][i] == lifetime.CRASH).any()]
         ext = out / "extended" / f"{a}.npz"
         say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
         if free:
@@ -520,20 +524,24 @@ def plot_study(out: str | Path) -> list[Path]:
                 mean.append(g["mean"])
         if best:
             n = min(len(b) for b in best)
-            curves[a] = {"best": np.array([b[:n] for b in best]), "mean": np.array([m[:n] for m in mean])}
+            curves[a] = {"best": np.array([b[:n] for b in best]),
+                         "mean": np.array([m[:n] for m in mean])}
             plateau[a] = float(curves[a]["best"][:, -max(1, n // 10):].mean())
     if curves:
-        p = plots.plot_online_fitness(curves, fig / "online_fitness", title="On-line fitness (mean over runs)")
+        p = plots.plot_online_fitness(curves, fig / "online_fitness",
+                                      title="On-line fitness (mean over runs)")
         written += p
-        captions.append((str(p[0].relative_to(out)), "On-line fitness: best (solid) and mean (dotted) "
-                         "fitness per generation, mean over runs with min-max band (paper Fig. 1-left, 4-left)."))
+        captions.append((str(p[0].relative_to(out)),
+                         "On-line fitness: best (solid) and mean (dotted) fitness per generation, "
+                         "mean over runs with min-max band (paper Fig. 1-left, 4-left)."))
 
     long = _load_dir(out / "longlife", "*.npz")
     frozen = _load_dir(out / "frozen", "*.npz")
     extended = _load_dir(out / "extended", "*.npz")
     crashes = {a: stats.crashes_per_1000(t["outcome"]) * t["outcome"].shape[1] / 1000.0
                for a, t in long.items()}
-    # lifetime bars: least disastrous and typical auto-teaching, worst AAA (Fig. 1-right, 2, 4-right)
+    # lifetime bars: least disastrous and typical auto-teaching, worst AAA
+    # (Fig. 1-right, 2, 4-right)
     for a, t in long.items():
         c = (t["outcome"] == lifetime.CRASH).sum(axis=1)
         order = np.argsort(c, kind="stable")
@@ -545,9 +553,10 @@ def plot_study(out: str | Path) -> list[Path]:
             p = plots.plot_lifetime_bars(t["outcome"][i], t["step"][i], t["colour"], stem, title,
                                          epoch_steps=epoch_steps)
             written += p
-            captions.append((str(p[0].relative_to(out)), f"Long life of the {a} champion with the "
-                             f"{what.replace('_', ' ')}: target step (+) or crash step (-) per epoch, "
-                             f"wall colour along the axis (paper Fig. 1-right, 2, 4-right)."))
+            captions.append((str(p[0].relative_to(out)),
+                             f"Long life of the {a} champion with the {what.replace('_', ' ')}: "
+                             "target step (+) or crash step (-) per epoch, "
+                             "wall colour along the axis (paper Fig. 1-right, 2, 4-right)."))
     # crash rate in the scenarios (Fig. 5)
     scen = _load_dir(out / "scenarios", "*.npz")
     by_arch: dict[str, dict[str, np.ndarray]] = {}
@@ -555,25 +564,30 @@ def plot_study(out: str | Path) -> list[Path]:
         a, name = key.split("__")
         by_arch.setdefault(a, {})[name] = stats.crash_rate(t["outcome"], scale.window)
     for a, rates in by_arch.items():
-        p = plots.plot_crash_rate(rates, scale.window, fig / f"crash_rate_{a}",
-                                  title=f"Crash rate of the {a} champions in the adaptation scenarios")
+        p = plots.plot_crash_rate(
+            rates, scale.window, fig / f"crash_rate_{a}",
+            title=f"Crash rate of the {a} champions in the adaptation scenarios")
         written += p
-        captions.append((str(p[0].relative_to(out)), f"Crash rate per {scale.window} epochs, mean over "
+        captions.append((str(p[0].relative_to(out)),
+                         f"Crash rate per {scale.window} epochs, mean over "
                          f"{a} champions, in each adaptation scenario (paper Fig. 5)."))
     # trajectories (Fig. 6)
     for pth in sorted((out / "trajectories").glob("*.npz")):
         t = runs.load_npz(pth, ("traces_initial_dark",), "trajectories")
-        p = plots.plot_trajectories(trajectory_panels(t, str(t["adapt"])), fig / f"trajectories_{pth.stem}",
+        p = plots.plot_trajectories(trajectory_panels(t, str(t["adapt"])),
+                                    fig / f"trajectories_{pth.stem}",
                                     title=f"{pth.stem}: best champion, same start points")
         written += p
-        captions.append((str(p[0].relative_to(out)), f"Trajectories of the best {pth.stem} champion from "
-                         "the same start points, dark walls thick, white thin, red cross at a crash "
+        captions.append((str(p[0].relative_to(out)),
+                         f"Trajectories of the best {pth.stem} champion from the same start "
+                         "points, dark walls thick, white thin, red cross at a crash "
                          "(paper Fig. 6)."))
 
     # the summary
     rows = stats.architecture_table(crashes)
     for a, t in frozen.items():
-        rows += stats.architecture_table({f"{a} (learning frozen)": (t["outcome"] == lifetime.CRASH).sum(axis=1)})
+        frozen_crashes = (t["outcome"] == lifetime.CRASH).sum(axis=1)
+        rows += stats.architecture_table({f"{a} (learning frozen)": frozen_crashes})
     u = p_value = None
     if "autoteaching" in crashes and "aaa" in crashes:
         u, p_value = stats.mann_whitney(crashes["autoteaching"], crashes["aaa"])
@@ -593,14 +607,16 @@ def plot_study(out: str | Path) -> list[Path]:
                       if a == "aaa" else "—"))
     for a, t in extended.items():
         c = (t["outcome"] == lifetime.CRASH).sum(axis=1)
-        extra.append((f"{a}: crash-free champions run {t['outcome'].shape[1]} epochs, crash-free at the end",
+        extra.append((f"{a}: crash-free champions run {t['outcome'].shape[1]} epochs, "
+                      "crash-free at the end",
                       f"{int((c == 0).sum())} of {len(c)}", "8 of 8 (AAA)" if a == "aaa" else "—"))
     for key, t in scen.items():
         c = (t["outcome"] == lifetime.CRASH)
         n_ep = c.shape[1]
         first, last = c[:, : n_ep // 5].mean(), c[:, -n_ep // 5:].mean()
         extra.append((f"{key.replace('__', ': ')}: crash rate first vs last fifth",
-                      f"{first:.3f} -> {last:.3f}", "decreasing (AAA, §4.3)" if key.startswith("aaa") else "—"))
+                      f"{first:.3f} -> {last:.3f}",
+                      "decreasing (AAA, §4.3)" if key.startswith("aaa") else "—"))
     cfg_note = (f"{plan['config_hash']} (preset {scale.preset!r}"
                 + (f" with {', '.join(plan['overrides'])}" if plan["overrides"] else "")
                 + "; each run sets controller.arch and run.seed)")

@@ -107,7 +107,8 @@ def move(
 @helper
 def touches_wall(x: float, y: float, radius: float, width: float, height: float) -> bool:
     """True when the robot disc touches or crosses a wall (a crash)."""
-    return (x - radius <= 0.0) | (x + radius >= width) | (y - radius <= 0.0) | (y + radius >= height)
+    return ((x - radius <= 0.0) | (x + radius >= width)
+            | (y - radius <= 0.0) | (y + radius >= height))
 
 
 @helper

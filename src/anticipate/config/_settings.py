@@ -117,7 +117,10 @@ def _allowed(tp: Any, meta: Mapping[str, Any]) -> str:
     text = _type_name(tp)
     lo = ("[", meta["ge"]) if meta.get("ge") is not None else ("(", meta.get("gt"))
     hi = ("]", meta["le"]) if meta.get("le") is not None else (")", meta.get("lt"))
-    fmt = lambda v: repr(v) if not isinstance(v, float) or not v.is_integer() else str(int(v))
+
+    def fmt(v: Any) -> str:
+        return repr(v) if not isinstance(v, float) or not v.is_integer() else str(int(v))
+
     if lo[1] is not None and hi[1] is not None:
         text += f" in {lo[0]}{fmt(lo[1])}, {fmt(hi[1])}{hi[0]}"
     elif lo[1] is not None:

@@ -2,8 +2,9 @@
 
 Two modules with the same inputs and no hidden layer: the *agent* drives the motors, the
 *teacher* (fixed during life) gives it targets.  Each step the agent acts with its output
-``o = sigmoid_reference(W_a x)`` and then moves toward the teacher's ``t = sigmoid_reference(W_t x)`` on the same input by
-the delta rule ``dW_a = lr (t - o) o (1 - o) x^T``, with ``x = [s0..s3, 1]``.  The teacher is
+``o = sigmoid_reference(W_a x)`` and then moves toward the teacher's
+``t = sigmoid_reference(W_t x)`` on the same input by the delta rule
+``dW_a = lr (t - o) o (1 - o) x^T``, with ``x = [s0..s3, 1]``.  The teacher is
 never confronted with the world: after the 10 epochs evolution sees, nothing keeps the
 agent's drift in check (paper §2.3).
 

@@ -158,7 +158,8 @@ class Controller:
         """The genome cut into its named weight matrices (views)."""
         genome = np.asarray(genome)
         if genome.shape[-1] != self.n_genes:
-            raise ValueError(f"{self.name} genomes have {self.n_genes} genes, got {genome.shape[-1]}")
+            raise ValueError(f"{self.name} genomes have {self.n_genes} genes, "
+                             f"got {genome.shape[-1]}")
         return {b.name: genome[..., b.start:b.stop].reshape(genome.shape[:-1] + (b.rows, b.cols))
                 for b in self.blocks}
 
@@ -167,5 +168,6 @@ class Controller:
         lines = [f"{self.name}: {self.n_genes} genes"]
         for b in self.blocks:
             lines.append(f"  genes {b.start:3d}-{b.stop - 1:3d}  {b.name:3s} {b.rows}x{b.cols}: "
-                         f"rows = {b.rows_are}; columns = {b.cols_are}; gene = start + row*{b.cols} + col")
+                         f"rows = {b.rows_are}; columns = {b.cols_are}; "
+                         f"gene = start + row*{b.cols} + col")
         return "\n".join(lines)

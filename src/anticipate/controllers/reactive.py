@@ -58,7 +58,8 @@ def step(S, n):
 def act_reference(genome: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Plain-numpy forward pass, for tests."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    return sigmoid_reference(m["W2"] @ np.append(sigmoid_reference(m["W1"] @ np.append(s, 1.0)), 1.0))
+    hidden = sigmoid_reference(m["W1"] @ np.append(s, 1.0))
+    return sigmoid_reference(m["W2"] @ np.append(hidden, 1.0))
 
 
 CONTROLLER = Controller(

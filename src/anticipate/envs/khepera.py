@@ -448,7 +448,7 @@ class KheperaArenaEnv(gym.Env):
         dark = self._colour == "dark"
         a["walls"].set_facecolor("#222222" if dark else "#ffffff")
         a["target"].center = (self._tx, self._ty)
-        xs, ys = zip(*self._trail)
+        xs, ys = zip(*self._trail, strict=True)
         a["trail"].set_data(xs, ys)
         a["body"].center = (self._x, self._y)
         a["heading"].set_data([self._x, self._x + self.robot_radius * self._c],
