@@ -19,7 +19,8 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 
 def test_import_loads_no_numba():
-    code = "import sys, anticipate; print(sorted(m for m in ('numba', 'numpy') if m in sys.modules))"
+    code = ("import sys, anticipate; "
+            "print(sorted(m for m in ('numba', 'numpy') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]"
@@ -72,7 +73,8 @@ def readme_python_example() -> str:
 def test_readme_from_python_example_runs(tmp_path, monkeypatch, capsys):
     """Exactly the README's code, its tiny budget included; its temp dir goes under tmp_path."""
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    exec(compile(readme_python_example(), "README.md (From Python)", "exec"), {"__name__": "readme"})
+    code = compile(readme_python_example(), "README.md (From Python)", "exec")
+    exec(code, {"__name__": "readme"})
     out = capsys.readouterr().out.splitlines()
     assert re.fullmatch(r"aaa champion, re-evaluation score -?\d+\.\d", out[0]), out
     assert re.fullmatch(r"\d+ crashes in 20 epochs", out[1]), out

@@ -2,7 +2,8 @@
 
 A life's result depends on its genome, keys and learning rate only, so evolution runs
 stepped in lockstep (``experiments.evolve_batch``) and long-life tables lived in shared calls
-(``study.long_lives_batch``) must write the same bytes as each alone.
+(``study.long_lives_batch``) must write the same bytes as each alone.  The long lives are the
+shared AAA ``champion``'s (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import experiments, runs, study
+from anticipate import controllers, experiments, runs, study
 
 
 def _files(d):
@@ -25,19 +26,19 @@ def _cfg(arch: str, seed: int, *extra: str) -> config_mod.Config:
                                                       "evolution.generations=4", *extra])
 
 
-@pytest.mark.parametrize("arch", ["aaa", "autoteaching"])
+@pytest.mark.parametrize("arch", controllers.ARCHITECTURES)
 def test_runs_evolved_in_lockstep_are_byte_identical_to_each_alone(tmp_path, arch):
     """Three seeds evolved by evolve_batch (one kernel call a generation), one of them resumed
     from generation 2 while the others start at 0, write exactly the files of the same runs
     evolved one by one."""
     cfgs = [_cfg(arch, s) for s in (1, 2, 3)]
     alone = [tmp_path / f"alone{s}" for s in (1, 2, 3)]
-    for c, d in zip(cfgs, alone):
+    for c, d in zip(cfgs, alone, strict=True):
         experiments.evolve(c, d, progress=False)
     batch = [tmp_path / f"batch{s}" for s in (1, 2, 3)]
     assert experiments.evolve(cfgs[1], batch[1], progress=False, stop_after=2) is None
     res = experiments.evolve_batch(cfgs, batch, resume=[False, True, False], progress=False)
-    for r, a, b in zip(res, alone, batch):
+    for r, a, b in zip(res, alone, batch, strict=True):
         assert _files(a) == _files(b)
         assert r.champion.seed == runs.load_champion(a).seed
     steps = runs.read_csv(batch[0] / "timing.csv")["robot_steps"]
@@ -51,17 +52,17 @@ def test_lockstep_refuses_runs_that_cannot_share_a_kernel_call(tmp_path):
                                  [tmp_path / "a", tmp_path / "b"], progress=False)
 
 
-def test_long_lives_in_shared_calls_equal_each_alone(tmp_path):
+def test_long_lives_in_shared_calls_equal_each_alone(champion, tmp_path):
     """A learning long life, its frozen control and a scenario of another length, lived in
     shared kernel calls (segments of 30 epochs), store the tables each would alone."""
-    cfg = _cfg("aaa", 5)
-    champ = experiments.evolve(cfg, tmp_path / "run", progress=False).champion
+    champ = runs.load_champion(champion)
     champs = [champ, champ]
     jobs = [study.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "learn.npz"),
-            study.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "frozen.npz", learning=False),
+            study.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "frozen.npz",
+                           learning=False),
             study.LongLife(champs, 40, "white:20,dark:20", tmp_path / "b" / "scen.npz", seed=3)]
     tables = study.long_lives_batch(jobs, segment=30, progress=False)
-    for j, t in zip(jobs, tables):
+    for j, t in zip(jobs, tables, strict=True):
         alone = study.long_lives(j.champions, j.epochs, j.schedule, tmp_path / "a" / j.out_npz.name,
                                  seed=j.seed, learning=j.learning, progress=False)
         for k in ("outcome", "step", "fitness", "error", "weight_norm", "final_weights", "colour"):

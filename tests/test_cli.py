@@ -20,7 +20,8 @@ from anticipate.cli import build_parser, main
 SRC = Path(__file__).resolve().parents[1] / "src" / "anticipate"
 
 
-def _commands(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+def _commands(parser: argparse.ArgumentParser,
+              prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
     """Every (sub)command path the parser defines, read from its subparsers actions."""
     found = []
     for action in parser._actions:
@@ -37,7 +38,8 @@ COMMANDS = _commands(build_parser())
 def test_the_parser_defines_the_documented_commands():
     """The study commands come from cli_study: all eight commands must be there."""
     top = {c[0] for c in COMMANDS}
-    assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce", "plot"}
+    assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce",
+                   "plot"}
     assert ("config", "show") in COMMANDS
 
 
@@ -120,7 +122,8 @@ def test_compile_reports_every_variant_as_json(capsys):
     last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert last["compile_s"] >= 0
     kinds = {(k["arch"], k["lanes"], k["precision"], k["model"]) for k in last["kernels"]}
-    assert kinds == {("reactive", "all", "float32", "curve"), ("reactive", "active", "float32", "curve")}
+    assert kinds == {("reactive", "all", "float32", "curve"),
+                     ("reactive", "active", "float32", "curve")}
     assert main(["compile", "--archs", "reactive", "--json"]) == 0  # now all cached
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert all(k["cached"] for k in again["kernels"])

@@ -161,7 +161,8 @@ def test_load_config_layers_preset_file_overrides(tmp_path):
         ("sensors.table_file=data/khepera-wall.sample", "sensors.table_file",
          "data/khepera-wall.sample"),
         ("sensors.table_file=2024", "sensors.table_file", "2024"),
-        ("sensors.curve_params=[0.01, 0.04, 0.01, 0]", "sensors.curve_params", (0.01, 0.04, 0.01, 0.0)),
+        ("sensors.curve_params=[0.01, 0.04, 0.01, 0]", "sensors.curve_params",
+         (0.01, 0.04, 0.01, 0.0)),
     ],
 )
 def test_set_overrides(item, key, expected):
@@ -257,7 +258,8 @@ def test_wrong_type_is_rejected(toml, key, value, allowed):
         (["world.robot_radius=0.1"], "world.robot_radius", "0.1",
          "2 * (robot_radius + start_margin) < min(arena_width, arena_height)"),
         (["world.arena_height=0.07"], "world.arena_height", "0.07",
-         "half the shorter arena side >= the IR range d_max = 0.0400472 m (sensors.curve_params[1])"),
+         "half the shorter arena side >= the IR range d_max = 0.0400472 m "
+         "(sensors.curve_params[1])"),
         (["sensors.dark_factor=0"], "sensors.dark_factor", "0.0", "a finite number in (0, 1]"),
         (["sensors.noise_sigma=-0.01"], "sensors.noise_sigma", "-0.01", "a finite number >= 0"),
         (["run.seed=-1"], "run.seed", "-1", "an integer >= 0"),
@@ -335,7 +337,8 @@ def test_config_error_is_value_error():
         ControllerConfig(arch="none")
 
 
-@pytest.mark.parametrize("params", ["[1.0, 2.0]", "[0.04, 0.01, 0.01, 0.0]", "[0.0, 0.1, 0.001, 0.0]"])
+@pytest.mark.parametrize("params",
+                         ["[1.0, 2.0]", "[0.04, 0.01, 0.01, 0.0]", "[0.0, 0.1, 0.001, 0.0]"])
 def test_bad_curve_params_are_refused(params):
     """curve_params must be 4 numbers with 0 <= d_sat < d_max and d_max - d_sat <= 8 decay."""
     with pytest.raises(ConfigError, match="sensors.curve_params.*d_sat, d_max, decay, k_angle"):

@@ -119,7 +119,8 @@ def test_autoteaching_update_is_the_delta_rule(seed):
     m = ctrl.matrices(g)
     o = 1 / (1 + np.exp(-(m["Wa"] @ np.append(s, 1.0))))
     assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(o, abs=1e-12)
-    assert _genes(ctrl, S, 0) == pytest.approx(autoteaching.delta_rule_reference(g, s, 0.2), abs=1e-12)
+    expected = autoteaching.delta_rule_reference(g, s, 0.2)
+    assert _genes(ctrl, S, 0) == pytest.approx(expected, abs=1e-12)
     assert np.array_equal(_genes(ctrl, S, 0)[10:], g[10:])
 
 
@@ -153,7 +154,8 @@ def test_reactive_is_the_plain_forward_pass_and_never_learns():
     _set_inputs(S, 0, s)
     S[R_LR * LANES] = 1.0
     reactive.step(S, LANES)
-    assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(reactive.act_reference(g, s), abs=1e-12)
+    expected = reactive.act_reference(g, s)
+    assert [S[R_OUT0 * LANES], S[R_OUT1 * LANES]] == pytest.approx(expected, abs=1e-12)
     assert np.array_equal(_genes(ctrl, S, 0), g)
 
 

@@ -177,8 +177,8 @@ def test_seeded_rollouts_are_identical():
     b = _rollout(gym.make(ENV_ID), 7, 1200)
     c = _rollout(gym.make(ENV_ID), 8, 1200)
     assert sum(r[2] or r[3] for r in a) >= 2  # the rollout spans several episodes
-    for ra, rb in zip(a, b):
-        for va, vb in zip(ra, rb):
+    for ra, rb in zip(a, b, strict=True):
+        for va, vb in zip(ra, rb, strict=True):
             np.testing.assert_array_equal(va, vb)
     assert not np.array_equal(a[0][4], c[0][4])
 
@@ -331,8 +331,8 @@ def test_controller_agent_matches_the_reference_forward_pass():
     g = np.random.default_rng(0).uniform(-1, 1, reactive.CONTROLLER.n_genes)
     s = np.array([0.1, 0.7, 0.3, 0.0])
     ref = 2 * reactive.act_reference(g, s) - 1
-    np.testing.assert_allclose(ControllerAgent("reactive", g, precision="float64").act(s, first=True),
-                               ref, atol=1e-12)
+    double = ControllerAgent("reactive", g, precision="float64").act(s, first=True)
+    np.testing.assert_allclose(double, ref, atol=1e-12)
     single = ControllerAgent("reactive", g).act(s, first=True)
     assert single.dtype == np.float32
     np.testing.assert_allclose(single, ref, atol=2e-6)

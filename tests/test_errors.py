@@ -16,10 +16,13 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import experiments, runs
+from anticipate import controllers, experiments, runs
 from anticipate.cli import main
 
 QUICK = ["--preset", "quick", "--quiet"]
+#: the registered architectures as the messages list them
+ARCHS = ", ".join(controllers.ARCHITECTURES)
+ARCHS_QUOTED = ", ".join(repr(a) for a in controllers.ARCHITECTURES)
 
 
 def error_line(capsys, argv: list[str]) -> str:
@@ -45,7 +48,9 @@ def expect(capsys, argv: list[str], *parts: str) -> str:
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory) -> Path:
-    """A finished quick AAA evolve run (champion.npz, checkpoint.npz)."""
+    """A finished quick AAA evolve run (champion.npz, checkpoint.npz).  Not the shared
+    champion of tests/conftest.py: the tests here name its settings (3 generations, seed 4,
+    the quick preset's epochs) in the commands they expect to be refused or accepted."""
     d = tmp_path_factory.mktemp("run") / "aaa"
     cfg = config_mod.load_config("quick", overrides=["evolution.generations=3", "run.seed=4"])
     experiments.evolve(cfg, d, progress=False)
@@ -53,7 +58,7 @@ def run_dir(tmp_path_factory) -> Path:
 
 
 @pytest.fixture()
-def champion(run_dir, tmp_path) -> Path:
+def private_champion(run_dir, tmp_path) -> Path:
     """A private copy of the champion (tests may damage it)."""
     p = tmp_path / "champion.npz"
     shutil.copy(run_dir / "champion.npz", p)
@@ -89,12 +94,15 @@ def test_missing_config_file(tmp_path, capsys):
 @pytest.mark.parametrize("setting, parts", [
     ("evolution.mu='three'", ("invalid type for 'evolution.mu'", "allowed: an integer >= 1")),
     ("controller.learning=1", ("invalid type for 'controller.learning'", "allowed: a boolean")),
-    ("evolution.epochs=-5", ("invalid value for 'evolution.epochs': -5", "allowed: an integer >= 1")),
-    ("evolution.mutation_rate=1.5", ("'evolution.mutation_rate': 1.5", "allowed: a finite number in [0, 1]")),
-    ("controller.aaa_learning_rate=nan", ("'controller.aaa_learning_rate': nan", "a finite number >= 0")),
+    ("evolution.epochs=-5", ("invalid value for 'evolution.epochs': -5",
+                             "allowed: an integer >= 1")),
+    ("evolution.mutation_rate=1.5", ("'evolution.mutation_rate': 1.5",
+                                     "allowed: a finite number in [0, 1]")),
+    ("controller.aaa_learning_rate=nan", ("'controller.aaa_learning_rate': nan",
+                                          "a finite number >= 0")),
     ("controller.autoteaching_learning_rate=inf", ("'controller.autoteaching_learning_rate': inf",
                                                    "a finite number >= 0")),
-    ("controller.arch=lstm", ("'controller.arch': 'lstm'", "one of 'reactive', 'autoteaching', 'aaa'")),
+    ("controller.arch=lstm", ("'controller.arch': 'lstm'", f"one of {ARCHS_QUOTED}")),
     ("sensors.model=table", ("sensors.table_file", "a non-empty path")),
 ])
 def test_wrong_type_and_out_of_range_values(setting, parts, capsys, tmp_path):
@@ -107,9 +115,10 @@ def test_wrong_type_and_out_of_range_values(setting, parts, capsys, tmp_path):
 
 def test_mu_above_lambda_with_comma_selection(capsys):
     expect(capsys, ["config", "show", "--preset", "nolfi1997", "--set", "evolution.mu=150"],
-           "'evolution.lam': 100", "--set evolution.mu=150", "lam >= mu (150) with selection = 'comma'")
-    expect(capsys, ["config", "show", "--set", "evolution.selection=comma", "--set", "evolution.mu=101"],
-           "lam >= mu (101)")
+           "'evolution.lam': 100", "--set evolution.mu=150",
+           "lam >= mu (150) with selection = 'comma'")
+    expect(capsys, ["config", "show", "--set", "evolution.selection=comma",
+                    "--set", "evolution.mu=101"], "lam >= mu (101)")
 
 
 def test_wrong_type_in_a_file(tmp_path, capsys):
@@ -127,19 +136,21 @@ def test_malformed_override(capsys):
 # ------------------------------------------------------------------- architecture, preset, ...
 
 def test_unknown_architecture_in_every_command(run_dir, tmp_path, capsys):
-    allowed = "reactive, autoteaching, aaa"
+    allowed = ARCHS
     expect(capsys, ["evolve", "--arch", "aaaa", "--out", str(tmp_path / "o")],
            "unknown architecture 'aaaa' in --arch", "did you mean 'aaa'", allowed)
     expect(capsys, ["bench", "--arch", "lstm"], "unknown architecture 'lstm'", allowed)
     expect(capsys, ["reproduce", "--archs", "aaa,lstm", "--out", str(tmp_path / "r")],
            "unknown architecture 'lstm' in --archs", allowed)
-    expect(capsys, ["reproduce", "--archs", ",", "--out", str(tmp_path / "r")], "names no architecture")
+    expect(capsys, ["reproduce", "--archs", ",", "--out", str(tmp_path / "r")],
+           "names no architecture")
     expect(capsys, ["longrun", str(run_dir), "--arch", "lstm", "--out", str(tmp_path / "l")],
            "unknown architecture 'lstm'", allowed)
 
 
 def test_unknown_preset_and_scale(tmp_path, capsys):
-    expect(capsys, ["config", "show", "--preset", "quik"], "unknown preset 'quik'", "did you mean 'quick'")
+    expect(capsys, ["config", "show", "--preset", "quik"], "unknown preset 'quik'",
+           "did you mean 'quick'")
     expect(capsys, ["evolve", "--preset", "nope", "--out", str(tmp_path / "o")],
            "unknown preset 'nope'", "'paper', 'nolfi1997', 'quick'")
     expect(capsys, ["reproduce", "--scale", "huge", "--out", str(tmp_path / "r")],
@@ -154,15 +165,16 @@ def test_unknown_preset_and_scale(tmp_path, capsys):
     ("--schedule", "white:5", ("--schedule", "covers 5 epochs, asked for 20")),
 ])
 def test_bad_schedule_in_longrun(flag, value, parts, run_dir, tmp_path, capsys):
-    expect(capsys, ["longrun", str(run_dir), "--epochs", "20", flag, value, "--out", str(tmp_path / "l")],
-           *parts)
+    expect(capsys, ["longrun", str(run_dir), "--epochs", "20", flag, value,
+                    "--out", str(tmp_path / "l")], *parts)
     assert not (tmp_path / "l").exists()
 
 
 def test_bad_adaptation_schedule_in_trajectories(run_dir, tmp_path, capsys):
-    expect(capsys, ["trajectories", str(run_dir), "--adapt", "grey:100", "--out", str(tmp_path / "t")],
-           "--adapt", "grey")
-    expect(capsys, ["trajectories", str(run_dir), "--adapt", "alternate:10", "--out", str(tmp_path / "t")],
+    expect(capsys, ["trajectories", str(run_dir), "--adapt", "grey:100",
+                    "--out", str(tmp_path / "t")], "--adapt", "grey")
+    expect(capsys, ["trajectories", str(run_dir), "--adapt", "alternate:10",
+                    "--out", str(tmp_path / "t")],
            "--adapt 'alternate:10' must be a fixed number of epochs")
 
 
@@ -188,7 +200,8 @@ def test_out_of_range_command_line_numbers(argv, parts, run_dir, tmp_path, capsy
 
 def test_usage_mistakes_are_one_line(capsys, tmp_path):
     """argparse's own errors (a word for a number, an unknown flag or command) are one line."""
-    expect(capsys, ["longrun", "x", "--epochs", "many", "--out", str(tmp_path)], "--epochs", "invalid int value: 'many'")
+    expect(capsys, ["longrun", "x", "--epochs", "many", "--out", str(tmp_path)], "--epochs",
+           "invalid int value: 'many'")
     expect(capsys, ["evolv"], "invalid choice: 'evolv'")
     expect(capsys, ["evolve", "--generations", "3"], "unrecognized arguments: --generations")
     expect(capsys, ["longrun", "x"], "--out")
@@ -197,7 +210,8 @@ def test_usage_mistakes_are_one_line(capsys, tmp_path):
 def test_resume_cannot_change_the_run(run_dir, capsys):
     expect(capsys, ["evolve", "--resume", str(run_dir), "--seed", "3"], "--resume DIR continues",
            "--seed cannot change it")
-    expect(capsys, ["evolve", "--resume", str(run_dir), "--set", "evolution.generations=9"], "--set")
+    expect(capsys, ["evolve", "--resume", str(run_dir), "--set", "evolution.generations=9"],
+           "--set")
     expect(capsys, ["evolve"], "evolve needs --out DIR")
 
 
@@ -210,7 +224,8 @@ def _copy_run(run_dir: Path, tmp_path: Path) -> Path:
 
 
 def test_missing_checkpoint_or_run(run_dir, tmp_path, capsys):
-    expect(capsys, ["evolve", "--resume", str(tmp_path / "none")], "holds no run to resume (no config.toml)")
+    expect(capsys, ["evolve", "--resume", str(tmp_path / "none")],
+           "holds no run to resume (no config.toml)")
 
 
 def test_truncated_checkpoint(run_dir, tmp_path, capsys):
@@ -242,9 +257,11 @@ def test_checkpoint_of_another_run(run_dir, tmp_path, capsys):
     assert (d / "champion.npz").read_bytes() == (run_dir / "champion.npz").read_bytes()
 
 
-def test_missing_truncated_corrupted_champion(champion, tmp_path, capsys):
+def test_missing_truncated_corrupted_champion(private_champion, tmp_path, capsys):
+    champion = private_champion
     out = ["--out", str(tmp_path / "l")]
-    expect(capsys, ["longrun", str(tmp_path / "none.npz"), *out], "champion", "none.npz", "does not exist")
+    expect(capsys, ["longrun", str(tmp_path / "none.npz"), *out], "champion", "none.npz",
+           "does not exist")
     (tmp_path / "empty").mkdir()
     expect(capsys, ["trajectories", str(tmp_path / "empty"), "--out", str(tmp_path / "t")],
            "empty/champion.npz", "does not exist")
@@ -263,13 +280,14 @@ def test_missing_truncated_corrupted_champion(champion, tmp_path, capsys):
 
 
 def test_champion_of_another_architecture(run_dir, tmp_path, capsys):
-    expect(capsys, ["longrun", str(run_dir), "--arch", "autoteaching", "--out", str(tmp_path / "l")],
-           "is an 'aaa' controller, not 'autoteaching'")
-    expect(capsys, ["trajectories", str(run_dir), "--arch", "reactive", "--out", str(tmp_path / "t")],
-           "not 'reactive'")
+    expect(capsys, ["longrun", str(run_dir), "--arch", "autoteaching",
+                    "--out", str(tmp_path / "l")], "is an 'aaa' controller, not 'autoteaching'")
+    expect(capsys, ["trajectories", str(run_dir), "--arch", "reactive",
+                    "--out", str(tmp_path / "t")], "not 'reactive'")
 
 
-def test_altered_champion(champion, tmp_path, capsys):
+def test_altered_champion(private_champion, tmp_path, capsys):
+    champion = private_champion
     d = runs.load_npz(champion, runs.CHAMPION_KEYS, "champion")
     d["config"] = np.array(str(d["config"]).replace("generations = 3", "generations = 4"))
     runs.save_npz(champion, d)
@@ -277,7 +295,8 @@ def test_altered_champion(champion, tmp_path, capsys):
            "its config does not match its config hash")
     d["genome"] = np.zeros(20)
     runs.save_npz(champion, d)
-    expect(capsys, ["longrun", str(champion), "--out", str(tmp_path / "l")], "genome has shape (20,)")
+    expect(capsys, ["longrun", str(champion), "--out", str(tmp_path / "l")],
+           "genome has shape (20,)")
 
 
 def test_reproduce_refuses_a_champion_of_another_config(run_dir, tmp_path, capsys):
@@ -288,7 +307,8 @@ def test_reproduce_refuses_a_champion_of_another_config(run_dir, tmp_path, capsy
             "--set", "evolution.generations=3", "--quiet"]
     (out / "evolve" / "aaa").mkdir(parents=True)
     shutil.copytree(run_dir, out / "evolve" / "aaa" / "seed01")  # evolved with run.seed=4, not 1
-    expect(capsys, argv, "seed01/champion.npz was evolved with another config", "differ in run.seed")
+    expect(capsys, argv, "seed01/champion.npz was evolved with another config",
+           "differ in run.seed")
     assert not (out / "reproduce.json").exists()
     shutil.rmtree(out / "evolve" / "aaa" / "seed01")
     shutil.copytree(run_dir, out / "evolve" / "autoteaching" / "seed01")
@@ -316,15 +336,18 @@ def _table_argv(tmp_path: Path, f: Path) -> list[str]:
     ("garbage\n", 1, ("expected a header of 5 integers", "'garbage'")),
     ("8 2 2 5\n", 1, ("expected a header of 5 integers",)),
     ("5 2 2 5 10\n", 1, ("expected 8 sensors in the header, got 5",)),
-    (GOOD_HEADER + "TURN 0\n" + "0.5 " * 8 + "\n" + "0.5 " * 7 + "\n", 4, ("expected 8 values, got 7",)),
-    (GOOD_HEADER + "TURN 0\n" + "0.5 " * 8 + "\n" + "0.5 " * 7 + "1.5\n", 4, ("expected a value in [0, 1]",)),
+    (GOOD_HEADER + "TURN 0\n" + "0.5 " * 8 + "\n" + "0.5 " * 7 + "\n", 4,
+     ("expected 8 values, got 7",)),
+    (GOOD_HEADER + "TURN 0\n" + "0.5 " * 8 + "\n" + "0.5 " * 7 + "1.5\n", 4,
+     ("expected a value in [0, 1]",)),
     (GOOD_HEADER + "TURN 0\n" + "0.5 " * 8 + "\n" + "0.5 " * 7 + "x\n", 4, ("expected a number",)),
     (GOOD_HEADER + "TURN 0\n" + ("0.5 " * 8 + "\n") * 2 + "TURN 7\n", 5, ("expected 'TURN 1'",)),
     (GOOD_HEADER + "TURN 0\n" + ("0.5 " * 8 + "\n") * 2, 5, ("file ends early",)),
 ])
 def test_malformed_sample_file_names_its_line(text, line, parts, tmp_path, capsys):
     f = _sample(tmp_path, text)
-    expect(capsys, _table_argv(tmp_path, f), "malformed sensors.table_file", f"{f}: line {line}:", *parts)
+    expect(capsys, _table_argv(tmp_path, f), "malformed sensors.table_file",
+           f"{f}: line {line}:", *parts)
     assert not (tmp_path / "o").exists(), "the run directory is made only after the table loads"
 
 
@@ -332,7 +355,8 @@ def test_unreadable_sample_file(tmp_path, capsys):
     expect(capsys, _table_argv(tmp_path, tmp_path / "none.sample"), "sensors.table_file",
            "none.sample", "cannot read the file", "No such file", "allowed:")
     expect(capsys, ["reproduce", "--scale", "quick", "--out", str(tmp_path / "r"),
-                    "--set", "sensors.model=table", "--set", f"sensors.table_file={tmp_path}/none.sample"],
+                    "--set", "sensors.model=table",
+                    "--set", f"sensors.table_file={tmp_path}/none.sample"],
            "cannot read the file")
     assert not (tmp_path / "o").exists() and not (tmp_path / "r").exists()
 
@@ -341,7 +365,8 @@ def test_unreadable_sample_file(tmp_path, capsys):
 
 def test_output_directory_holding_a_different_run(run_dir, tmp_path, capsys):
     d = _copy_run(run_dir, tmp_path)
-    evolve = ["evolve", "--arch", "aaa", "--out", str(d), *QUICK, "--set", "evolution.generations=3"]
+    evolve = ["evolve", "--arch", "aaa", "--out", str(d), *QUICK,
+              "--set", "evolution.generations=3"]
     expect(capsys, [*evolve, "--seed", "5"], "holds a different run", "differs in run.seed",
            "--force")
     expect(capsys, [*evolve, "--seed", "4"], "already holds this run", "pass --resume")
@@ -349,25 +374,29 @@ def test_output_directory_holding_a_different_run(run_dir, tmp_path, capsys):
     expect(capsys, ["longrun", str(run_dir), "--epochs", "10", "--out", str(d)],
            "is not empty and holds no long life", "--force")
     expect(capsys, ["trajectories", str(run_dir), "--out", str(d)], "holds no trajectories")
-    expect(capsys, ["reproduce", "--scale", "quick", "--out", str(d)], "holds no reproduction", "--force")
+    expect(capsys, ["reproduce", "--scale", "quick", "--out", str(d)], "holds no reproduction",
+           "--force")
     other = tmp_path / "files"
     other.mkdir()
     (other / "notes.txt").write_text("mine\n")
-    expect(capsys, ["evolve", "--out", str(other), *QUICK], "is not empty and holds no anticipate run")
+    expect(capsys, ["evolve", "--out", str(other), *QUICK],
+           "is not empty and holds no anticipate run")
     assert (other / "notes.txt").read_text() == "mine\n"
 
 
 def test_output_directory_holding_another_long_life_or_trajectories(run_dir, tmp_path, capsys):
     out = tmp_path / "l"
     assert main(["longrun", str(run_dir), "--epochs", "10", "--out", str(out), "--quiet"]) == 0
-    expect(capsys, ["longrun", str(run_dir), "--epochs", "20", "--out", str(out)], "holds another long life")
-    assert main(["longrun", str(run_dir), "--epochs", "10", "--out", str(out), "--quiet"]) == 0  # same: reused
+    expect(capsys, ["longrun", str(run_dir), "--epochs", "20", "--out", str(out)],
+           "holds another long life")
+    # the same long life again: reused
+    assert main(["longrun", str(run_dir), "--epochs", "10", "--out", str(out), "--quiet"]) == 0
     t = tmp_path / "t"
-    assert main(["trajectories", str(run_dir), "--starts", "2", "--adapt", "white:3", "--out", str(t)]) == 0
-    expect(capsys, ["trajectories", str(run_dir), "--starts", "3", "--adapt", "white:3", "--out", str(t)],
+    traj = ["trajectories", str(run_dir), "--adapt", "white:3", "--out", str(t)]
+    assert main([*traj, "--starts", "2"]) == 0
+    expect(capsys, [*traj, "--starts", "3"],
            "holds trajectories of another champion or other settings", "--force")
-    assert main(["trajectories", str(run_dir), "--starts", "3", "--adapt", "white:3", "--out", str(t),
-                 "--force"]) == 0
+    assert main([*traj, "--starts", "3", "--force"]) == 0
 
 
 def test_damaged_long_life_needs_force(run_dir, tmp_path, capsys):
@@ -389,10 +418,11 @@ def test_output_directory_that_cannot_be_made_or_written(run_dir, tmp_path, caps
     f = tmp_path / "file"
     f.write_text("x")
     bad = str(f / "sub")
-    expect(capsys, ["evolve", "--out", bad, *QUICK], "cannot create output directory", "Not a directory",
-           "choose a writable --out")
+    expect(capsys, ["evolve", "--out", bad, *QUICK], "cannot create output directory",
+           "Not a directory", "choose a writable --out")
     expect(capsys, ["evolve", "--out", str(f), *QUICK], "exists and is not a directory")
-    expect(capsys, ["longrun", str(run_dir), "--out", bad], "cannot create --out", "writable directory")
+    expect(capsys, ["longrun", str(run_dir), "--out", bad], "cannot create --out",
+           "writable directory")
     expect(capsys, ["trajectories", str(run_dir), "--out", bad], "cannot create --out")
     expect(capsys, ["reproduce", "--scale", "quick", "--out", bad], "cannot create --out")
 
@@ -401,12 +431,13 @@ def test_output_directory_that_cannot_be_made_or_written(run_dir, tmp_path, caps
     monkeypatch.setattr(tempfile, "mkstemp", refuse)
     expect(capsys, ["evolve", "--out", str(tmp_path / "ro"), *QUICK], "cannot write in",
            "Read-only file system", "choose a writable --out")
-    expect(capsys, ["longrun", str(run_dir), "--out", str(tmp_path / "ro2")], "cannot write in --out",
-           "Read-only file system")
+    expect(capsys, ["longrun", str(run_dir), "--out", str(tmp_path / "ro2")],
+           "cannot write in --out", "Read-only file system")
 
 
 def test_plot_of_nothing(tmp_path, capsys):
-    expect(capsys, ["plot", str(tmp_path / "none")], "does not exist", "allowed: a reproduce, longrun")
+    expect(capsys, ["plot", str(tmp_path / "none")], "does not exist",
+           "allowed: a reproduce, longrun")
     expect(capsys, ["plot", str(tmp_path)], "holds nothing to plot")
 
 
@@ -415,7 +446,8 @@ def test_other_disk_errors_are_one_line(run_dir, tmp_path, capsys, monkeypatch):
     from anticipate import plots
 
     def full(*a, **k):
-        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "t" / "trajectories.png"))
+        raise OSError(errno.ENOSPC, "No space left on device",
+                      str(tmp_path / "t" / "trajectories.png"))
     monkeypatch.setattr(plots, "plot_trajectories", full)
     expect(capsys, ["trajectories", str(run_dir), "--starts", "2", "--adapt", "white:3",
                     "--out", str(tmp_path / "t")], "trajectories.png", "No space left on device",
@@ -452,7 +484,8 @@ def test_evolve_on_a_full_disk_keeps_the_last_checkpoint_and_resumes(tmp_path, c
     """evolve whose checkpoint write fails at generation 3: exit 2, one line saying the
     previous checkpoint is intact; that checkpoint holds generation 2; a resume (disk freed)
     ends byte-identical to an uninterrupted run."""
-    argv = ["evolve", "--arch", "autoteaching", "--seed", "2", *QUICK, "--set", "evolution.generations=6"]
+    argv = ["evolve", "--arch", "autoteaching", "--seed", "2", *QUICK,
+            "--set", "evolution.generations=6"]
     ref, out = tmp_path / "ref", tmp_path / "out"
     assert main([*argv, "--out", str(ref)]) == 0
     cfg = runs.stored_config(ref)

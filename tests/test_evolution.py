@@ -302,14 +302,14 @@ def test_resume_from_saved_state_is_bit_identical(tmp_path, name):
     rest = steps(straight, 3)
 
     es = EvolutionStrategy(cfg, 9, 10.0, 1.0, seed=11)
-    assert all(np.array_equal(x, y) for x, y in zip(steps(es, 3), first))
+    assert all(np.array_equal(x, y) for x, y in zip(steps(es, 3), first, strict=True))
     np.savez(tmp_path / "checkpoint.npz", **es.state.as_arrays())
     with np.load(tmp_path / "checkpoint.npz", allow_pickle=False) as data:
         state = ESState.from_arrays(data)
     assert state == es.state and state.generation == 3
     resumed = EvolutionStrategy.from_state(cfg, state, 10.0)
     again = steps(resumed, 3)
-    assert all(np.array_equal(x, y) for x, y in zip(again, rest))
+    assert all(np.array_equal(x, y) for x, y in zip(again, rest, strict=True))
     assert resumed.state == straight.state
 
 

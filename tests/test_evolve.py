@@ -41,8 +41,10 @@ def test_same_seed_gives_byte_identical_files(tmp_path):
 def test_other_seed_differs(tmp_path):
     """A different seed gives a different run."""
     assert _evolve(tmp_path / "a") == 0
-    assert main(["evolve", "--arch", "aaa", "--seed", "4", "--out", str(tmp_path / "b"), *QUICK]) == 0
-    assert (tmp_path / "a/generations.csv").read_bytes() != (tmp_path / "b/generations.csv").read_bytes()
+    assert main(["evolve", "--arch", "aaa", "--seed", "4", "--out", str(tmp_path / "b"),
+                 *QUICK]) == 0
+    a, b = tmp_path / "a/generations.csv", tmp_path / "b/generations.csv"
+    assert a.read_bytes() != b.read_bytes()
 
 
 def test_stopped_and_resumed_run_is_byte_identical(tmp_path):
@@ -67,13 +69,14 @@ def test_sigkill_at_any_moment_then_resume_is_byte_identical(tmp_path, fraction)
     args = ["--preset", "quick", "--set", "evolution.generations=120", "--set", "evolution.lam=60",
             "--set", "evolution.epochs=3", "--set", "world.epoch_steps=500", "--quiet"]
     ref = tmp_path / "ref"
-    subprocess.run(_cli("evolve", "--arch", "autoteaching", "--seed", "9", "--out", str(ref), *args),
-                   check=True)
+    evolve = ["evolve", "--arch", "autoteaching", "--seed", "9"]
+    subprocess.run(_cli(*evolve, "--out", str(ref), *args), check=True)
     # generation 0 also loads the compiled kernel: time the loop by its typical generation
-    per_gen = [float(line.split(",")[1]) for line in (ref / "timing.csv").read_text().splitlines()[1:]]
+    per_gen = [float(line.split(",")[1])
+               for line in (ref / "timing.csv").read_text().splitlines()[1:]]
     loop_s = float(np.median(per_gen)) * len(per_gen)
     out = tmp_path / "killed"
-    proc = subprocess.Popen(_cli("evolve", "--arch", "autoteaching", "--seed", "9", "--out", str(out), *args))
+    proc = subprocess.Popen(_cli(*evolve, "--out", str(out), *args))
     deadline = time.time() + 120
     while not (out / "checkpoint.npz").exists() and time.time() < deadline:
         time.sleep(0.002)
@@ -81,7 +84,8 @@ def test_sigkill_at_any_moment_then_resume_is_byte_identical(tmp_path, fraction)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (out / "champion.npz").exists(), "the run finished before the kill: make it longer"
-    r = subprocess.run(_cli("evolve", "--resume", str(out), "--quiet"), capture_output=True, text=True)
+    r = subprocess.run(_cli("evolve", "--resume", str(out), "--quiet"), capture_output=True,
+                       text=True)
     assert r.returncode == 0, r.stderr
     assert _bytes(ref) == _bytes(out)
     assert not list(out.glob(".*.tmp"))
@@ -116,7 +120,8 @@ def test_refuses_to_mix_runs(tmp_path, capsys):
     --resume."""
     assert _evolve(tmp_path / "a") == 0
     capsys.readouterr()
-    assert main(["evolve", "--arch", "aaa", "--seed", "5", "--out", str(tmp_path / "a"), *QUICK]) == 2
+    assert main(["evolve", "--arch", "aaa", "--seed", "5", "--out", str(tmp_path / "a"),
+                 *QUICK]) == 2
     assert "holds a different run" in capsys.readouterr().err
     assert _evolve(tmp_path / "a") == 2
     assert "pass --resume" in capsys.readouterr().err

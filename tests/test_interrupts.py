@@ -4,7 +4,8 @@ at random moments, then resuming, gives byte-identical files to an uninterrupted
 
 The commands run as subprocesses; each test first runs the same command uninterrupted
 (in-process, to save the start-up) as the reference and to time it, then interrupts a second
-copy at a random moment of its main loop (seeded, so a failure can be replayed)."""
+copy at a random moment of its main loop (seeded, so a failure can be replayed).  The long
+lives are the shared AAA ``champion``'s (tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -18,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import config as config_mod
-from anticipate import experiments, runs
+from anticipate import runs
 from anticipate.cli import main
 
 # the random moments of the signals, as fractions of the reference run's time; drawn once
@@ -133,17 +133,9 @@ def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_ref, tmp_path, si
 LONG_EPOCHS = 20_000
 
 
-@pytest.fixture(scope="module")
-def champion(tmp_path_factory) -> Path:
-    d = tmp_path_factory.mktemp("champ")
-    cfg = config_mod.load_config("quick", overrides=["run.seed=4", "world.epoch_steps=200"])
-    experiments.evolve(cfg, d / "run", progress=False)
-    return d / "run" / "champion.npz"
-
-
 def _longrun(champion: Path, out: Path) -> list[str]:
-    return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS), "--schedule", "white:100,alternate:10",
-            "--seed", "2", "--out", str(out), "--quiet"]
+    return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS),
+            "--schedule", "white:100,alternate:10", "--seed", "2", "--out", str(out), "--quiet"]
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +168,8 @@ def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref
 
 
 @pytest.mark.parametrize("moment", LONGRUN_KILL_AT, ids=["early", "middle", "late"])
-def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_ref, tmp_path, moment):
+def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_ref, tmp_path,
+                                                             moment):
     """SIGKILL at a random moment of a long life (inside a segment or inside a write), then
     the same command again: the files equal the uninterrupted run's."""
     ref, total_s = longrun_ref

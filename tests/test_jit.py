@@ -34,7 +34,8 @@ def test_no_module_spells_its_own_jit_flags(path):
             assert lit == ["jit_options"], f"{where}: @overload must pass jit_options=OVERLOAD"
             assert isinstance(node.keywords[0].value, ast.Name), where
         else:
-            assert not lit, f"{where}: {name}({', '.join(lit)}=...) spells its own flags; use anticipate._jit"
+            assert not lit, (f"{where}: {name}({', '.join(lit)}=...) spells its own flags; "
+                             "use anticipate._jit")
     assert 'inline="always"' not in path.read_text(), f"{path}: numba IR inlining"
 
 

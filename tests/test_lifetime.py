@@ -21,7 +21,8 @@ def _lives(ctrl, n, seed=0, epochs=3, params=None, **kw):
     g = np.random.default_rng(seed).uniform(-3, 3, (n, ctrl.n_genes))
     colours = np.resize(np.array([DARK, WHITE], np.int8), epochs)
     p = params or KernelParams(learning_rate=0.1)
-    return g, colours, run_lives(ctrl, g, colours, life_keys((seed, 1), n), life_keys((seed, 2), n), p, **kw)
+    return g, colours, run_lives(ctrl, g, colours, life_keys((seed, 1), n),
+                                 life_keys((seed, 2), n), p, **kw)
 
 
 def test_straight_runner_crashes_at_the_step_computed_by_hand():
@@ -97,10 +98,13 @@ def test_learning_carries_over_epochs_and_stops_when_off():
     norm at the end of the last epoch is the norm of the final weights."""
     g, colours, on = _lives(AAA, 20, seed=3, epochs=5)
     assert not np.array_equal(on.final_weights, g)
-    assert on.weight_norm[:, -1] == pytest.approx(np.linalg.norm(on.final_weights, axis=1), rel=1e-12)
+    assert on.weight_norm[:, -1] == pytest.approx(np.linalg.norm(on.final_weights, axis=1),
+                                                  rel=1e-12)
     _, _, off = _lives(AAA, 20, seed=3, epochs=5, params=KernelParams(learning_rate=0.0))
-    assert np.array_equal(off.final_weights, g.astype(np.float32))  # the genome as the float32 kernel holds it
-    assert off.weight_norm == pytest.approx(np.repeat(np.linalg.norm(g, axis=1)[:, None], 5, axis=1))
+    # the genome as the float32 kernel holds it
+    assert np.array_equal(off.final_weights, g.astype(np.float32))
+    assert off.weight_norm == pytest.approx(np.repeat(np.linalg.norm(g, axis=1)[:, None], 5,
+                                                      axis=1))
 
 
 def test_wall_colour_changes_what_the_robot_does():
@@ -144,10 +148,11 @@ def test_same_start_keys_give_the_same_starts():
 def test_bad_inputs_are_refused():
     """Genomes of the wrong width and traces outside the batch are errors that say so."""
     with pytest.raises(ValueError, match=r"aaa needs genomes of shape \(n, 101\)"):
-        run_lives(AAA, np.zeros((2, 37)), np.zeros(1, np.int8), life_keys(1, 2), life_keys(1, 2), KernelParams())
+        run_lives(AAA, np.zeros((2, 37)), np.zeros(1, np.int8), life_keys(1, 2),
+                  life_keys(1, 2), KernelParams())
     with pytest.raises(ValueError, match="trace"):
-        run_lives(REACTIVE, np.zeros((2, 37)), np.zeros(1, np.int8), life_keys(1, 2), life_keys(1, 2),
-                  KernelParams(), trace=[(5, 0)])
+        run_lives(REACTIVE, np.zeros((2, 37)), np.zeros(1, np.int8), life_keys(1, 2),
+                  life_keys(1, 2), KernelParams(), trace=[(5, 0)])
 
 
 def test_a_life_run_in_segments_equals_the_life_run_at_once():
@@ -174,8 +179,8 @@ def test_float64_precision_follows_the_float32_kernel():
     g = np.random.default_rng(4).uniform(-3, 3, (n, REACTIVE.n_genes))
     sk = life_keys(5, n)
     trace = [(i, 0) for i in range(n)]
-    single = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk, KernelParams(noise_sigma=0.0),
-                       trace=trace)
+    single = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk,
+                       KernelParams(noise_sigma=0.0), trace=trace)
     double = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk,
                        KernelParams(noise_sigma=0.0, precision="float64"), trace=trace)
     xy = slice(lifetime.TR_X, lifetime.TR_X + 2)

@@ -15,7 +15,10 @@ import numpy as np
 import pytest
 
 from anticipate import _math, controllers, lifetime
+from anticipate.config import ControllerConfig
 from anticipate.rng import life_keys
+
+LEARNERS = [a for a, c in controllers.REGISTRY.items() if c.learns]
 
 _spec = importlib.util.spec_from_file_location(
     "numerics_check", Path(__file__).resolve().parents[1] / "scripts" / "numerics_check.py")
@@ -63,7 +66,8 @@ def test_runaway_weights_stop_growing():
 
 def test_sigmoid_is_bounded_and_finite_for_every_input():
     """The kernel's sigmoid: in [0, 1], finite and monotone for any float, infinities too."""
-    xs = np.concatenate([[-np.inf, -1e308, -710.0, -60.0, -37.0, 0.0, 37.0, 60.0, 710.0, 1e308, np.inf],
+    xs = np.concatenate([[-np.inf, -1e308, -710.0, -60.0, -37.0, 0.0, 37.0, 60.0, 710.0, 1e308,
+                          np.inf],
                          np.linspace(-100, 100, 2001)])
     with np.errstate(all="raise"), warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -74,14 +78,16 @@ def test_sigmoid_is_bounded_and_finite_for_every_input():
     assert 0.0 < _math.sigmoid(-np.inf) < 1e-26
 
 
-def test_default_learning_rate_from_the_bounds_is_clean():
-    """The paper's rates (AAA 0.1, auto-teaching 0.2) from the bounds: all finite, no warning."""
-    for arch, lr in (("aaa", 0.1), ("autoteaching", 0.2)):
-        ctrl = controllers.get(arch)
-        g = 10.0 * np.random.default_rng(4).choice([-1.0, 1.0], (16, ctrl.n_genes))
-        with np.errstate(all="raise"), warnings.catch_warnings():
-            warnings.simplefilter("error")
-            res = lifetime.run_lives(ctrl, g, np.zeros((1, 200), np.int8), life_keys(5, 16),
-                                     life_keys(6, 16), lifetime.KernelParams(learning_rate=lr))
-        assert np.all(np.isfinite(res.final_weights)) and np.all(np.isfinite(res.error))
-        assert np.all(np.isfinite(res.weight_norm))
+@pytest.mark.parametrize("arch", LEARNERS)
+def test_default_learning_rate_from_the_bounds_is_clean(arch):
+    """Each learner's default rate (the paper's: AAA 0.1, auto-teaching 0.2) from the bounds:
+    all finite, no warning."""
+    lr = ControllerConfig(arch=arch).learning_rate
+    ctrl = controllers.get(arch)
+    g = 10.0 * np.random.default_rng(4).choice([-1.0, 1.0], (16, ctrl.n_genes))
+    with np.errstate(all="raise"), warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = lifetime.run_lives(ctrl, g, np.zeros((1, 200), np.int8), life_keys(5, 16),
+                                 life_keys(6, 16), lifetime.KernelParams(learning_rate=lr))
+    assert np.all(np.isfinite(res.final_weights)) and np.all(np.isfinite(res.error))
+    assert np.all(np.isfinite(res.weight_norm))

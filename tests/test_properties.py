@@ -78,7 +78,7 @@ def _genomes(arch: str, max_lives: int = 6):
 
 
 def _lives_strategy():
-    return st.sampled_from(["reactive", "autoteaching", "aaa"]).flatmap(lambda arch: st.tuples(
+    return st.sampled_from(controllers.ARCHITECTURES).flatmap(lambda arch: st.tuples(
         st.just(arch), _genomes(arch), st.integers(1, 3), st.sampled_from([0.0, 0.1, 1e3]),
         st.integers(0, 2**32), st.booleans()))
 
@@ -92,7 +92,7 @@ def test_kernel_traces_keep_the_world_invariants(case):
     [0, 1]; each pair mean is the mean of its two sensors and lies between them."""
     arch, genomes, epochs, lr, seed, white = case
     n = genomes.shape[0]
-    params = KernelParams(learning_rate=lr if arch != "reactive" else 0.0)
+    params = KernelParams(learning_rate=lr if controllers.get(arch).learns else 0.0)
     colours = np.full((1, epochs), int(white), np.int8)
     trace = [(i, e) for i in range(n) for e in range(epochs)]
     res = run_lives(controllers.get(arch), genomes, colours, life_keys((seed, 1), n),
@@ -114,7 +114,8 @@ def test_kernel_traces_keep_the_world_invariants(case):
         lo, hi = np.minimum(r[:, 0::2], r[:, 1::2]), np.maximum(r[:, 0::2], r[:, 1::2])
         assert np.all((lo <= s) & (s <= hi))
         r32 = r.astype(np.float32)  # the kernel computes in float32 (run.precision)
-        assert np.array_equal(s, (np.float32(0.5) * (r32[:, 0::2] + r32[:, 1::2])).astype(np.float64))
+        means32 = np.float32(0.5) * (r32[:, 0::2] + r32[:, 1::2])
+        assert np.array_equal(s, means32.astype(np.float64))
 
 
 @given(_lives_strategy(), st.sampled_from([50, 500]))
@@ -125,7 +126,8 @@ def test_epoch_and_life_fitness_bounds(case, epoch_steps):
     arch, genomes, epochs, lr, seed, white = case
     n = genomes.shape[0]
     epochs *= 3
-    params = KernelParams(epoch_steps=epoch_steps, learning_rate=lr if arch != "reactive" else 0.0)
+    params = KernelParams(epoch_steps=epoch_steps,
+                          learning_rate=lr if controllers.get(arch).learns else 0.0)
     colours = (np.arange(epochs) % 2 == int(white)).astype(np.int8)[None]
     res = run_lives(controllers.get(arch), genomes, colours, life_keys((seed, 3), n),
                     life_keys((seed, 4), n), params)

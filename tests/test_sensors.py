@@ -83,7 +83,8 @@ def test_layout_constants():
 
 
 def test_golden_literal_params():
-    """With d_max - d = decay and d_max - d_sat = 2 decay, the reading is (e-1)/(e^2-1) = 1/(e+1)."""
+    """With d_max - d = decay and d_max - d_sat = 2 decay, the reading is
+    (e-1)/(e^2-1) = 1/(e+1)."""
     p = np.array([0.015, 0.035, 0.010, 0.020])
     assert curve(0.025, 0.0, p) == pytest.approx(0.2689414213699951, rel=1e-12)
     # 60 degrees off axis adds k (1 - 1/2) = 10 mm: d_eff = 25 mm again
@@ -93,12 +94,14 @@ def test_golden_literal_params():
 @pytest.mark.parametrize("d_mm", [18.0, 20.0, 25.0, 30.0, 35.0, 39.0])
 def test_golden_straight_on(d_mm):
     """A sensor facing the wall straight on reads the formula's value."""
-    assert curve(d_mm * 1e-3, 0.0) == pytest.approx(hand_curve(d_mm * 1e-3, 0.0), rel=1e-10, abs=1e-12)
+    assert curve(d_mm * 1e-3, 0.0) == pytest.approx(hand_curve(d_mm * 1e-3, 0.0), rel=1e-10,
+                                                    abs=1e-12)
 
 
 @pytest.mark.parametrize("d_mm,a_deg", [(5.0, 45.0), (10.0, 30.0), (12.0, -60.0), (20.0, 20.0)])
 def test_golden_oblique(d_mm, a_deg):
-    assert curve(d_mm * 1e-3, a_deg) == pytest.approx(hand_curve(d_mm * 1e-3, a_deg), rel=1e-10, abs=1e-12)
+    assert curve(d_mm * 1e-3, a_deg) == pytest.approx(hand_curve(d_mm * 1e-3, a_deg), rel=1e-10,
+                                                      abs=1e-12)
 
 
 @pytest.mark.parametrize("d_mm", [0.0, 1.0, 5.0, 10.0, 15.0, 17.0])
@@ -153,7 +156,7 @@ def test_curve_many_matches_scalar():
     rng = np.random.default_rng(0)
     d, a = rng.uniform(0, 0.06, 200), rng.uniform(-np.pi, np.pi, 200)
     many = ir_curve_many(d, np.cos(a), np.sin(a), CURVE_PARAMS)
-    one = [ir_curve(x, math.cos(y), math.sin(y), CURVE_PARAMS) for x, y in zip(d, a)]
+    one = [ir_curve(x, math.cos(y), math.sin(y), CURVE_PARAMS) for x, y in zip(d, a, strict=True)]
     np.testing.assert_array_equal(many, one)
 
 
@@ -161,7 +164,8 @@ def test_curve_many_matches_scalar():
 
 
 def test_robot_facing_wall_golden():
-    """Wall straight ahead at rim distance 20 mm: front sensors at +-10 deg, side/back see nothing."""
+    """Wall straight ahead at rim distance 20 mm: front sensors at +-10 deg, side/back see
+    nothing."""
     out = np.empty(8)
     D = ROBOT_RADIUS + 0.020
     robot_wall_curve(D, 0.0, CURVE_PARAMS, 1.0, out)
@@ -231,7 +235,8 @@ def _simd_loop(d, c, s, p, out):
         out[j] = ir_curve(d[j], c[j], s[j], pt)
 
 
-@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="checks x86 assembly")
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"),
+                    reason="checks x86 assembly")
 def test_ir_curve_loop_is_simd():
     """A loop over robots calling ir_curve compiles to packed (SIMD) arithmetic and calls no libm.
 
@@ -375,7 +380,8 @@ def test_table_reading_at_bin_centres(tmp_path):
     for d in range(5):
         for k in range(12):
             beta = float(orientation_angle(k, 12))
-            got = [table_reading(t.values, t.first_distance, t.distance_step, 0.005 + 0.002 * d, beta, i)
+            got = [table_reading(t.values, t.first_distance, t.distance_step, 0.005 + 0.002 * d,
+                                 beta, i)
                    for i in range(8)]
             np.testing.assert_array_equal(got, vals[d, k])
 
@@ -383,7 +389,8 @@ def test_table_reading_at_bin_centres(tmp_path):
 def test_table_reading_real_bin_centres(real_table):
     t = real_table
     rng = np.random.default_rng(1)
-    for d, k, i in zip(rng.integers(0, 20, 500), rng.integers(0, 180, 500), rng.integers(0, 8, 500)):
+    for d, k, i in zip(rng.integers(0, 20, 500), rng.integers(0, 180, 500),
+                       rng.integers(0, 8, 500), strict=True):
         rim = t.first_distance + d * t.distance_step
         assert t.reading(rim, float(orientation_angle(k, 180)), int(i)) == t.values[d, k, i]
 

@@ -23,12 +23,12 @@ from anticipate.stats import (
     summary_markdown,
 )
 
-T, C, O = TARGET, CRASH, TIMEOUT
+T, C, N = TARGET, CRASH, TIMEOUT  # N: neither target nor crash (a timeout)
 OUTCOME = np.array(
     [
-        [T, C, O, C, T, C],  # crashes at epochs 1, 3, 5
-        [T, T, O, O, T, T],  # no crash
-        [O, O, O, O, C, O],  # one crash, at epoch 4
+        [T, C, N, C, T, C],  # crashes at epochs 1, 3, 5
+        [T, T, N, N, T, T],  # no crash
+        [N, N, N, N, C, N],  # one crash, at epoch 4
     ],
     dtype=np.int8,
 )

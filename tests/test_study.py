@@ -1,4 +1,6 @@
-"""Long lives, trajectories, `reproduce --scale quick` end to end, `plot` from stored tables."""
+"""Long lives, trajectories, `reproduce --scale quick` end to end, `plot` from stored tables.
+
+``champion`` and ``champion_of`` are the shared, read-only champions of tests/conftest.py."""
 
 from __future__ import annotations
 
@@ -8,19 +10,11 @@ import shutil
 import numpy as np
 import pytest
 
-from anticipate import config as config_mod
-from anticipate import experiments, lifetime, runs, study
+from anticipate import controllers, lifetime, runs, study
 from anticipate.cli import main
 from anticipate.schedule import DARK, WHITE
 
-
-@pytest.fixture(scope="module")
-def champion(tmp_path_factory):
-    """A small evolved AAA champion (quick preset)."""
-    d = tmp_path_factory.mktemp("champ")
-    cfg = config_mod.load_config("quick", overrides=["run.seed=4", "world.epoch_steps=200"])
-    experiments.evolve(cfg, d / "run", progress=False)
-    return d / "run" / "champion.npz"
+LEARNERS = [a for a, c in controllers.REGISTRY.items() if c.learns]
 
 
 def test_long_life_follows_its_schedule_epoch_by_epoch(champion, tmp_path):
@@ -40,20 +34,25 @@ def test_long_life_follows_its_schedule_epoch_by_epoch(champion, tmp_path):
     assert np.all(t["fitness"][hit] == 200 - t["step"][hit]) and np.all(t["fitness"][~hit] == 0)
 
 
-def test_interrupted_long_life_resumes_to_the_same_bits(champion, tmp_path):
+@pytest.mark.parametrize("arch", controllers.ARCHITECTURES)
+def test_interrupted_long_life_resumes_to_the_same_bits(champion_of, arch, tmp_path):
     """A long life stopped after its first segments and resumed equals one run straight."""
-    c = runs.load_champion(champion)
-    whole = study.long_lives([c], 60, "alternate:10", tmp_path / "a.npz", segment=60, progress=False)
-    part = study.long_lives([c], 60, "alternate:10", tmp_path / "b.npz", segment=25, progress=False)
+    c = runs.load_champion(champion_of(arch))
+    whole = study.long_lives([c], 60, "alternate:10", tmp_path / "a.npz", segment=60,
+                             progress=False)
+    part = study.long_lives([c], 60, "alternate:10", tmp_path / "b.npz", segment=25,
+                            progress=False)
     for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
         assert np.array_equal(whole[k], part[k]), k
 
 
-def test_frozen_control_keeps_the_genome(champion, tmp_path):
+@pytest.mark.parametrize("arch", LEARNERS)
+def test_frozen_control_keeps_the_genome(champion_of, arch, tmp_path):
     """With learning frozen the weights stay the genome's for the whole life (the genome as
     the float32 kernel holds it)."""
-    c = runs.load_champion(champion)
-    t = study.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False, progress=False)
+    c = runs.load_champion(champion_of(arch))
+    t = study.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False,
+                         progress=False)
     assert np.array_equal(t["final_weights"][0], c.genome.astype(np.float32).astype(np.float64))
 
 
@@ -63,7 +62,8 @@ def test_trajectories_share_their_start_points(champion, tmp_path):
                  "--out", str(tmp_path / "t")]) == 0
     t = runs.load_npz(tmp_path / "t" / "trajectories.npz", ("traces_initial_dark",), "trajectories")
     ix = lifetime.TRACE_FIELDS.index("x")
-    first = [t[f"traces_{w}_{c}"][:, 0, ix] for w in ("initial", "adapted") for c in ("dark", "white")]
+    first = [t[f"traces_{w}_{c}"][:, 0, ix]
+             for w in ("initial", "adapted") for c in ("dark", "white")]
     # the first recorded pose is one step from the common start: within one step's travel
     for f in first[1:]:
         assert np.all(np.abs(f - first[0]) <= 2 * 0.008 + 1e-12)
@@ -72,7 +72,8 @@ def test_trajectories_share_their_start_points(champion, tmp_path):
 
 def test_bad_schedule_and_champion_are_one_line_errors(champion, tmp_path, capsys):
     """A bad schedule string or a corrupted champion file: exit 2 and a message naming it."""
-    assert main(["longrun", str(champion), "--schedule", "purple:10", "--out", str(tmp_path / "x")]) == 2
+    assert main(["longrun", str(champion), "--schedule", "purple:10",
+                 "--out", str(tmp_path / "x")]) == 2
     assert "purple" in capsys.readouterr().err
     bad = tmp_path / "champion.npz"
     bad.write_bytes(champion.read_bytes()[:200])
@@ -88,7 +89,8 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
                  "--archs", "autoteaching,aaa", "--quiet"]) == 0
     for f in ("summary.md", "summary.csv", "reproduce.json", "longlife/aaa.npz",
               "longlife/autoteaching.npz", "frozen/aaa.npz", "trajectories/aaa.npz",
-              "scenarios/aaa__white_then_dark.npz", "scenarios/autoteaching__dark_then_alternate.npz",
+              "scenarios/aaa__white_then_dark.npz",
+              "scenarios/autoteaching__dark_then_alternate.npz",
               "figures/online_fitness.png", "figures/crash_rate_aaa.png",
               "figures/trajectories_aaa.png", "figures/lifetime_aaa_most_crashes.svg"):
         assert (out / f).exists(), f
@@ -106,7 +108,8 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
     per_gen = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
     assert list(per_gen) == ["generation", "seconds", "robot_steps"]
     gens = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")
-    assert len(per_gen["robot_steps"]) == len(gens["generation"]) and (per_gen["robot_steps"] > 0).all()
+    assert len(per_gen["robot_steps"]) == len(gens["generation"])
+    assert (per_gen["robot_steps"] > 0).all()
     t = runs.load_npz(out / "longlife" / "aaa.npz", ("outcome", "colour"), "table")
     assert list(t["colour"][:20]) == [DARK] * 10 + [WHITE] * 10
     # rerunning skips what is finished

@@ -148,7 +148,7 @@ def test_readings_and_pair_means_stay_in_unit_interval(x, y, th, inv_rho, _u, z)
          for i in range(8)]
     assert all(0.0 <= v <= 1.0 for v in r)
     means = sensing.pair_means(*r)
-    for m, (a, b) in zip(means, ((0, 1), (2, 3), (4, 5), (6, 7))):
+    for m, (a, b) in zip(means, ((0, 1), (2, 3), (4, 5), (6, 7)), strict=True):
         assert min(r[a], r[b]) <= m <= max(r[a], r[b])
 
 
@@ -160,8 +160,10 @@ def _four_walls(i, x, y, c, s, inv_rho, p):
     dx = c * ci - s * si
     dy = s * ci + c * si
     px, py = x + R * dx, y + R * dy
-    far_x = ir_curve((W - px) * inv_rho, dx, dy, p) if px <= W - px else ir_curve(px * inv_rho, -dx, -dy, p)
-    far_y = ir_curve((H - py) * inv_rho, dy, -dx, p) if py <= H - py else ir_curve(py * inv_rho, -dy, dx, p)
+    far_x = (ir_curve((W - px) * inv_rho, dx, dy, p) if px <= W - px
+             else ir_curve(px * inv_rho, -dx, -dy, p))
+    far_y = (ir_curve((H - py) * inv_rho, dy, -dx, p) if py <= H - py
+             else ir_curve(py * inv_rho, -dy, dx, p))
     four = (ir_curve(px * inv_rho, -dx, -dy, p) + ir_curve((W - px) * inv_rho, dx, dy, p)
             + ir_curve(py * inv_rho, -dy, dx, p) + ir_curve((H - py) * inv_rho, dy, -dx, p))
     return min(four, 1.0), far_x, far_y
@@ -180,7 +182,8 @@ def test_nearer_walls_only_equals_the_sum_over_all_four(x, y, th, inv_rho):
     for i in range(8):
         four, far_x, far_y = _four_walls(i, x, y, c, s, inv_rho, P)
         assert (far_x, far_y) == (0.0, 0.0)
-        assert sensing.curve_sensor(i, x, y, c, s, inv_rho, W, H, R, P) == pytest.approx(four, rel=1e-13, abs=1e-15)
+        one = sensing.curve_sensor(i, x, y, c, s, inv_rho, W, H, R, P)
+        assert one == pytest.approx(four, rel=1e-13, abs=1e-15)
 
 
 def test_arena_too_small_for_nearer_wall_sensing_is_refused():

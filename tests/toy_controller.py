@@ -31,7 +31,7 @@ from anticipate.controllers.base import (
 
 NI, NM = 4, 2
 BLOCKS = layout(Block("W", NM, NI + 1, "motors (left, right)", "[s0..s3, bias]"))
-O, C = BLOCKS[0].start, BLOCKS[0].cols
+O1, C1 = BLOCKS[0].start, BLOCKS[0].cols
 N_STATE = 0
 ROWS_IN = tuple(R_IN0 + i for i in range(NI))
 
@@ -39,7 +39,7 @@ ROWS_IN = tuple(R_IN0 + i for i in range(NI))
 @helper
 def step(S, n):
     """Sensors straight to the motor rows; no learning error."""
-    sigmoid_layer(S, n, NM, W0 + O, C, ROWS_IN, R_OUT0)
+    sigmoid_layer(S, n, NM, W0 + O1, C1, ROWS_IN, R_OUT0)
     err = row(S, R_ERR)
     zero = like(S, 0.0)
     for k in range(n):

@@ -1,0 +1,51 @@
+"""Fixtures shared by the test files: evolved champions, one per architecture, evolved once
+per session on a tiny budget.
+
+A shared run is read-only for tests: a test that changes a run directory or a champion file
+copies it first (``shutil.copytree(champion.parent, tmp_path / "run")``).  The fixture checks
+this: at the end of the session every shared run must hold the bytes it was evolved with.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from anticipate import config as config_mod
+from anticipate import experiments
+
+#: the shared champions' budget: the quick preset with 200-step epochs (short long lives)
+CHAMPION_OVERRIDES = ("run.seed=4", "world.epoch_steps=200")
+
+
+def _snapshot(d: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="session")
+def champion_of(tmp_path_factory) -> Iterator[Callable[[str], Path]]:
+    """``champion_of(arch)``: the ``champion.npz`` of a finished quick-preset evolve run of
+    ``arch`` (:data:`CHAMPION_OVERRIDES`), evolved the first time a test asks for it; its
+    run directory is ``.parent``.  Read-only (see the module docstring)."""
+    made: dict[str, tuple[Path, dict[str, bytes]]] = {}
+
+    def get(arch: str) -> Path:
+        if arch not in made:
+            d = tmp_path_factory.mktemp(f"champion-{arch}") / "run"
+            cfg = config_mod.load_config(
+                "quick", overrides=[f"controller.arch={arch}", *CHAMPION_OVERRIDES])
+            experiments.evolve(cfg, d, progress=False)
+            made[arch] = (d, _snapshot(d))
+        return made[arch][0] / "champion.npz"
+
+    yield get
+    changed = [arch for arch, (d, before) in made.items() if _snapshot(d) != before]
+    assert not changed, f"a test changed the shared run of {changed}: copy it first"
+
+
+@pytest.fixture(scope="session")
+def champion(champion_of) -> Path:
+    """The shared AAA champion (``champion_of("aaa")``): read-only."""
+    return champion_of("aaa")
