@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import math
 
-
 from anticipate._jit import helper
 from anticipate._math import cos_small, like, sin_small, sinc_small
+
 
 @helper
 def wheel_speeds(o_left: float, o_right: float, max_speed: float) -> tuple[float, float]:
@@ -107,7 +107,8 @@ def move(
 @helper
 def touches_wall(x: float, y: float, radius: float, width: float, height: float) -> bool:
     """True when the robot disc touches or crosses a wall (a crash)."""
-    return (x - radius <= 0.0) | (x + radius >= width) | (y - radius <= 0.0) | (y + radius >= height)
+    return ((x - radius <= 0.0) | (x + radius >= width)
+            | (y - radius <= 0.0) | (y + radius >= height))
 
 
 @helper

@@ -38,8 +38,20 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import sigmoid
 from anticipate.lanes import (
-    LANES, R_ERR, R_FIRST, R_IN0, R_LANES, R_LR, R_OUT0, R_OUT1, W0, active_lanes, at,
-    buffer_rows, new_buffer, row,
+    LANES,
+    R_ERR,
+    R_FIRST,
+    R_IN0,
+    R_LANES,
+    R_LR,
+    R_OUT0,
+    R_OUT1,
+    W0,
+    active_lanes,
+    at,
+    buffer_rows,
+    new_buffer,
+    row,
 )
 
 #: what a controller module needs, in one import (the lane-buffer names come from lanes.py)
@@ -146,7 +158,8 @@ class Controller:
         """The genome cut into its named weight matrices (views)."""
         genome = np.asarray(genome)
         if genome.shape[-1] != self.n_genes:
-            raise ValueError(f"{self.name} genomes have {self.n_genes} genes, got {genome.shape[-1]}")
+            raise ValueError(f"{self.name} genomes have {self.n_genes} genes, "
+                             f"got {genome.shape[-1]}")
         return {b.name: genome[..., b.start:b.stop].reshape(genome.shape[:-1] + (b.rows, b.cols))
                 for b in self.blocks}
 
@@ -155,5 +168,6 @@ class Controller:
         lines = [f"{self.name}: {self.n_genes} genes"]
         for b in self.blocks:
             lines.append(f"  genes {b.start:3d}-{b.stop - 1:3d}  {b.name:3s} {b.rows}x{b.cols}: "
-                         f"rows = {b.rows_are}; columns = {b.cols_are}; gene = start + row*{b.cols} + col")
+                         f"rows = {b.rows_are}; columns = {b.cols_are}; "
+                         f"gene = start + row*{b.cols} + col")
         return "\n".join(lines)

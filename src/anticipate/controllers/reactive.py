@@ -19,7 +19,15 @@ import numpy as np
 from anticipate._jit import helper
 from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
-    R_ERR, R_IN0, R_OUT0, W0, Block, Controller, layout, row, sigmoid_layer,
+    R_ERR,
+    R_IN0,
+    R_OUT0,
+    W0,
+    Block,
+    Controller,
+    layout,
+    row,
+    sigmoid_layer,
 )
 
 NI, NH, NM = 4, 5, 2
@@ -50,7 +58,8 @@ def step(S, n):
 def act_reference(genome: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Plain-numpy forward pass, for tests."""
     m = CONTROLLER.matrices(np.asarray(genome, dtype=np.float64))
-    return sigmoid_reference(m["W2"] @ np.append(sigmoid_reference(m["W1"] @ np.append(s, 1.0)), 1.0))
+    hidden = sigmoid_reference(m["W1"] @ np.append(s, 1.0))
+    return sigmoid_reference(m["W2"] @ np.append(hidden, 1.0))
 
 
 CONTROLLER = Controller(
