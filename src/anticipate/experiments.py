@@ -312,7 +312,7 @@ class Evolution:
         self.times.append(f"{g},{seconds:.6f},{lives.robot_steps}")
         with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
             runs.save_npz(self.ckpt, _checkpoint_arrays(self.es.state, self.rows, self.cfg_hash))
-            # rebuilt from the checkpoint on resume / informative: no fsync (runs.atomic_write_bytes)
+            # rebuilt from the checkpoint on resume / informative: no fsync (atomic_write_bytes)
             _write_generations(self.out, np.array(self.rows), durable=False)
             runs.atomic_write_text(self.timing, _timing_text(self.times), durable=False)
         m["colour"] = colour

@@ -132,9 +132,10 @@ TR_IN0, TR_OUT0, TR_ERR, TR_WN, TR_EV = (
     _TR[n] for n in ("in0", "out0", "error", "weight_norm", "event"))
 
 MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
-#: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``):
-#: at half the lanes busy it is still about as fast as the active-lanes one
-FULL_MIN_LIVES = LANES // 2
+#: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``).
+#: Measured on 1000-epoch AAA lives (2 units): as fast as the active-lanes one at 17 lives a
+#: unit, 1.5x faster at 28, 0.7x at 11
+FULL_MIN_LIVES = 24
 
 
 class KernelScalars(NamedTuple):

@@ -53,6 +53,7 @@ class LongLife:
     seed: int = 0
     learning: bool = True
     label: str = "long life"
+    robot_steps: int = 0  # filled in by long_lives_batch: the steps it simulated for this table
 
 
 def long_lives(
@@ -175,6 +176,7 @@ class _LongLifeState:
             self.merged = {k: np.concatenate([self.merged[k], rows[k]], axis=1) for k in _FIELDS}
         self.weights = weights
         self.done += span
+        self.job.robot_steps += int(rows["step"].sum(dtype=np.int64))
         runs.save_npz(self.partial, {**self.merged, "weights": weights, "done": np.array(self.done),
                                      "schedule": np.array(self.job.schedule),
                                      "ident": np.array(self.ident)})
@@ -390,41 +392,38 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                     say(f"evolve {a} seed {i + 1}")
             champions[a] = [runs.load_champion(d, arch=a, config=c)
                             for d, c in zip(dirs, cfgs, strict=True)]
-    # 2. long lives of every champion, learning on and frozen; 3. the crash-free go on
+    # 2. long lives of every champion, learning on and frozen, and 4. the adaptation scenarios
+    # (adaptive architectures only), all in shared kernel calls: up to 5 x n_runs lives an
+    # architecture keep more lanes busy; 3. then the crash-free champions go on
     long_schedule = f"alternate:{scale.switch}"
-    meter.start("long_lives")
     for a in archs:
         say(f"long lives {a}: {scale.long_epochs} epochs, {long_schedule}")
         jobs = [LongLife(champions[a], scale.long_epochs, long_schedule,
                          out / "longlife" / f"{a}.npz", label=f"long life {a}")]
-        if controllers.get(a).learns:  # the frozen control in the same kernel calls
+        if controllers.get(a).learns:
             say(f"frozen control {a}: the same lives, learning off")
             jobs.append(LongLife(champions[a], scale.long_epochs, long_schedule,
                                  out / "frozen" / f"{a}.npz", learning=False,
                                  label=f"frozen control {a}"))
+            for name, sched in scenarios(scale).items():
+                say(f"scenario {a} {name}: {sched}")
+                jobs.append(LongLife(champions[a], scale.scenario_epochs, sched,
+                                     out / "scenarios" / f"{a}__{name}.npz", label=f"{name} {a}"))
+        t0, n0 = time.perf_counter(), lifetime.robot_steps_total()
         table = long_lives_batch(jobs, progress=progress)[0]
+        # the batch's time goes to the two phases by their share of its robot-steps
+        meter.share(time.perf_counter() - t0, lifetime.robot_steps_total() - n0,
+                    {"long_lives": sum(j.robot_steps for j in jobs[:2]),
+                     "scenarios": sum(j.robot_steps for j in jobs[2:])})
         free = [i for i in range(len(champions[a]))
                 if not (table["outcome"][i] == lifetime.CRASH).any()]
         ext = out / "extended" / f"{a}.npz"
         say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
         if free:
-            meter.start("extended")
-            long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule, ext,
-                       progress=progress, label=f"extended {a}")
+            with meter.phase("extended"):
+                long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule,
+                           ext, progress=progress, label=f"extended {a}")
             runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
-        meter.start("long_lives")
-    meter.stop()
-    # 4. adaptation scenarios (adaptive architectures only)
-    meter.start("scenarios")
-    for a in archs:
-        if not controllers.get(a).learns:
-            continue
-        jobs = []
-        for name, sched in scenarios(scale).items():
-            say(f"scenario {a} {name}: {sched}")
-            jobs.append(LongLife(champions[a], scale.scenario_epochs, sched,
-                                 out / "scenarios" / f"{a}__{name}.npz", label=f"{name} {a}"))
-        long_lives_batch(jobs, progress=progress)  # every scenario in the same kernel calls
     # 5. trajectories of each architecture's best champion (by re-evaluation score)
     meter.start("trajectories")
     for a in archs:
@@ -461,6 +460,14 @@ class _PhaseMeter:
     def start(self, name: str) -> None:
         self.stop()
         self.current = (name, time.perf_counter(), lifetime.robot_steps_total())
+
+    def share(self, seconds: float, steps: int, parts: dict[str, int]) -> None:
+        """Work done for several phases at once (one batch of kernel calls): ``steps`` go to
+        the phases as ``parts`` say, and ``seconds`` in the same proportions."""
+        total = sum(parts.values())
+        for name, n in parts.items():
+            self.acc[name][0] += seconds * n / total if total else 0.0
+            self.acc[name][1] += n
 
     def stop(self) -> None:
         if self.current is not None:
