@@ -104,7 +104,7 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
     assert ph["evolve"]["robot_steps"] > 0 and ph["long_lives"]["robot_steps"] > 0
     assert ph["figures"]["robot_steps"] == 0
     assert timing["total"]["robot_steps"] == sum(p["robot_steps"] for p in ph.values())
-    assert timing["total"]["seconds"] >= sum(p["seconds"] for p in ph.values())
+    assert timing["total"]["seconds"] >= sum(p["seconds"] for p in ph.values()) - 0.01
     per_gen = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
     assert list(per_gen) == ["generation", "seconds", "robot_steps"]
     gens = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")

@@ -190,7 +190,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     import time
 
     from anticipate import compiling, controllers
-    from anticipate._math import PRECISIONS
+    from anticipate.lifetime import PRECISIONS
     from anticipate.sensing import MODELS
 
     archs = _list_arg(args.archs, "--archs", list(controllers.ARCHITECTURES), check_arch)

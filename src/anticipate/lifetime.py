@@ -114,8 +114,8 @@ from anticipate.world import (
 )
 
 __all__ = [
-    "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "OUTCOMES", "TARGET", "TIMEOUT",
-    "TRACE_FIELDS", "Kernel", "KernelParams", "KernelScalars", "Lives", "Variant",
+    "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "OUTCOMES", "PRECISIONS", "TARGET",
+    "TIMEOUT", "TRACE_FIELDS", "Kernel", "KernelParams", "KernelScalars", "Lives", "Variant",
     "compiled_kernel", "default_threads", "is_compiled", "run_lives", "start_state",
     "robot_steps_total", "throughput", "warm",
 ]
