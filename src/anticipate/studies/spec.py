@@ -1,0 +1,380 @@
+"""A study file: the paper's protocol over many seeds and a grid of settings (issue 11).
+
+A study file is TOML::
+
+    name = "paper-100"          # what the study is called (default: the file's stem)
+    base = "paper"              # a preset name, or the path of a config TOML file
+    archs = ["aaa", "autoteaching"]
+    runs = 100                  # seeds 1..runs for every (cell, arch)
+    long_epochs = 1000          # the champion's long life, walls alternating every `switch`
+    switch = 10
+    frozen_control = true       # the same life with learning off
+    extended_epochs = 50000     # a crash-free champion lives on this long (0: no extended life)
+    [set]                       # settings of every cell
+    "evolution.generations" = 200
+    [grid]                      # the cells: the cartesian product of these lists
+    "controller.aaa_learning_rate" = [0.03, 0.1, 0.3]
+
+or, instead of ``[grid]``, one cell per ``[[variant]]`` table (one assumption at a time; an
+empty ``[[variant]]`` is the cell of the defaults)::
+
+    [[variant]]
+    [[variant]]
+    "sensors.dark_factor" = 0.3
+
+Neither: one cell.  Both: refused (which cells would be meant is not clear).  A settings key is
+written dotted (``"sensors.noise_sigma"``) or as a sub-table (``[grid.sensors]``,
+``noise_sigma = [0, 0.1]``).  ``controller.arch`` and ``run.seed`` are the study's own
+(``archs``, ``runs``) and cannot be set.
+
+Every key is checked as a config is: an unknown one gets the closest valid name, a bad value
+its allowed range, and each cell's whole config is built and validated (with its sensor table
+read) before any work starts.  Each error is one :class:`~anticipate.config.ConfigError` line
+naming the file, the table and the key.
+
+Layers of a cell's config, lowest first: ``base``, ``[set]``, the command line's ``--set``,
+the cell's own values, then each job's ``controller.arch`` and ``run.seed``.  Paths (``base``,
+``sensors.table_file``) are read relative to the directory the study is run from, as
+``--config`` and ``--set`` paths are: run the shipped studies from the repository root.
+
+Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varies fastest).
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from anticipate import config as config_mod
+from anticipate.config import Config, ConfigError
+
+__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "load_study", "format_value"]
+
+#: the most seeds of a study (a run directory is named seedNN)
+MAX_RUNS = 10_000
+#: the most epochs of one long life (as ``anticipate longrun``)
+MAX_EPOCHS = 10_000_000
+#: the top-level keys of a study file, and what each holds
+STUDY_KEYS: dict[str, str] = {
+    "name": "a string",
+    "base": "a preset name or the path of a config TOML file",
+    "archs": "a list of architectures",
+    "runs": f"an integer in [1, {MAX_RUNS}]",
+    "long_epochs": f"an integer in [1, {MAX_EPOCHS}]",
+    "switch": "an integer >= 1",
+    "frozen_control": "a boolean (true/false)",
+    "extended_epochs": f"an integer in [0, {MAX_EPOCHS}]",
+    "set": "a table of settings",
+    "grid": "a table of settings, each a list of values",
+    "variant": "an array of tables of settings ([[variant]])",
+}
+#: the keys a study sets itself, per job
+OWN_KEYS = {"controller.arch": "archs", "run.seed": "runs"}
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One cell of a study: its id, the settings it changes (canonical values, in the order
+    given) and its config (``base`` + ``[set]`` + ``--set`` + these)."""
+
+    id: str
+    overrides: dict[str, Any]
+    config: Config = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A parsed and validated study file."""
+
+    name: str
+    base: str
+    archs: tuple[str, ...]
+    runs: int
+    long_epochs: int
+    switch: int
+    frozen_control: bool
+    extended_epochs: int
+    settings: dict[str, Any]       # [set] and --set, canonical values
+    grid_keys: tuple[str, ...]     # the keys the cells vary, in file order
+    cells: tuple[Cell, ...]
+    path: Path
+    text: str = field(repr=False)  # the file as read
+
+    @property
+    def schedule(self) -> str:
+        """The wall colours of the long (and extended) life."""
+        return f"alternate:{self.switch}"
+
+    def job_config(self, cell: Cell, arch: str, seed: int) -> Config:
+        """The config of the job (cell, arch, seed)."""
+        return config_mod.with_overrides(cell.config, {"controller.arch": arch,
+                                                       "run.seed": seed})
+
+    def identity(self) -> dict[str, Any]:
+        """What ``DIR/cells.json`` holds: the study's settings and resolved cells (each with
+        the hash of its config before arch and seed)."""
+        return {
+            "name": self.name, "base": self.base, "grid_keys": list(self.grid_keys),
+            "archs": list(self.archs), "runs": self.runs, "long_epochs": self.long_epochs,
+            "switch": self.switch, "frozen_control": self.frozen_control,
+            "extended_epochs": self.extended_epochs, "set": _jsonable(self.settings),
+            "cells": [{"id": c.id, "overrides": _jsonable(c.overrides),
+                       "config_hash": config_mod.config_hash(c.config)} for c in self.cells],
+        }
+
+
+# ---------------------------------------------------------------------------------- loading
+
+def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[str] = ()) -> Study:
+    """Read and validate the study file ``path``; ``runs`` replaces its ``runs``,
+    ``overrides`` (``section.key=value`` items, as ``--set``) add to its ``[set]``."""
+    path = Path(path)
+    src = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise ConfigError(f"cannot read study file ({e.strerror or e})",
+                          "allowed: the path of a readable study TOML file", source=src) from None
+    from anticipate.config import _toml
+
+    d = _toml.parse(text, src)
+    for key in d:
+        if key not in STUDY_KEYS:
+            close = difflib.get_close_matches(key, list(STUDY_KEYS), n=1)
+            hint = (f"did you mean {close[0]!r}?" if close
+                    else "allowed: " + ", ".join(STUDY_KEYS))
+            raise ConfigError(f"unknown key {key!r}", hint, key=key, source=src)
+    for key in ("archs", "runs"):
+        if key not in d:
+            raise ConfigError(f"missing key {key!r}", f"allowed: {STUDY_KEYS[key]}", key=key,
+                              source=src)
+    name = _get(d, "name", str, path.stem, src)
+    if not name.strip():
+        raise _bad("name", name, "a non-empty string", src)
+    base_name = _get(d, "base", str, "paper", src)
+    archs = _archs(d["archs"], src)
+    n_runs = _int(d, "runs", 1, MAX_RUNS, None, src) if runs is None else runs
+    long_epochs = _int(d, "long_epochs", 1, MAX_EPOCHS, 1000, src)
+    switch = _int(d, "switch", 1, None, 10, src)
+    frozen = _get(d, "frozen_control", bool, True, src)
+    extended = _int(d, "extended_epochs", 0, MAX_EPOCHS, 0, src)
+
+    base = _base_config(base_name, src)
+    # [set], then --set
+    file_set = _settings_table(d.get("set", {}), "set", src)
+    cfg = _apply(base, file_set, f"{src} [set]")
+    cli_set: dict[str, Any] = {}
+    for item in overrides:
+        key, value = _toml.parse_override(item, config_mod.SECTIONS)
+        _check_key(key, f"--set {item}")
+        cfg = _apply(cfg, {key: value}, f"--set {item}")
+        cli_set[key] = value
+    settings = {k: _canonical(cfg, k) for k in {**file_set, **cli_set}}
+
+    if "grid" in d and "variant" in d:
+        raise ConfigError("a study has [grid] or [[variant]], not both", "allowed: one of them "
+                          "(a grid's cartesian product, or one cell per variant)", source=src)
+    if "grid" in d:
+        grid_keys, cell_overrides, where = _grid(d["grid"], cfg, src)
+    elif "variant" in d:
+        grid_keys, cell_overrides, where = _variants(d["variant"], cfg, src)
+    else:
+        grid_keys, cell_overrides, where = (), [{}], [f"{src}"]
+    width = max(2, len(str(len(cell_overrides) - 1)))
+    cells, seen = [], {}
+    for i, (values, at) in enumerate(zip(cell_overrides, where, strict=True)):
+        cid = f"c{i:0{width}d}"
+        cell_cfg = _apply(cfg, values, at)
+        canon = {k: _canonical(cell_cfg, k) for k in values}
+        frozen_canon = repr(sorted(canon.items()))
+        if frozen_canon in seen:
+            raise ConfigError(f"cells {seen[frozen_canon]} and {cid} are the same", f"in {at}: "
+                              "allowed: cells that differ in at least one setting", source=src)
+        seen[frozen_canon] = cid
+        _check_readable(cell_cfg, cid, at)
+        cells.append(Cell(cid, canon, cell_cfg))
+    return Study(name=name, base=base_name, archs=archs, runs=n_runs, long_epochs=long_epochs,
+                 switch=switch, frozen_control=frozen, extended_epochs=extended,
+                 settings=settings, grid_keys=tuple(grid_keys), cells=tuple(cells), path=path,
+                 text=text)
+
+
+def _bad(key: str, value: Any, allowed: str, src: str) -> ConfigError:
+    return ConfigError(f"invalid value for {key!r}: {value!r}", f"allowed: {allowed}", key=key,
+                       source=src)
+
+
+def _get(d: Mapping, key: str, tp: type, default: Any, src: str) -> Any:
+    if key not in d:
+        return default
+    v = d[key]
+    ok = isinstance(v, bool) if tp is bool else isinstance(v, tp) and not isinstance(v, bool)
+    if not ok:
+        raise _bad(key, v, STUDY_KEYS[key], src)
+    return v
+
+
+def _int(d: Mapping, key: str, lo: int, hi: int | None, default: int | None, src: str) -> int:
+    v = _get(d, key, int, default, src)
+    if v < lo or (hi is not None and v > hi):
+        raise _bad(key, v, STUDY_KEYS[key], src)
+    return v
+
+
+def _archs(v: Any, src: str) -> tuple[str, ...]:
+    from anticipate import controllers
+
+    allowed = ", ".join(controllers.ARCHITECTURES)
+    if not isinstance(v, list) or not v or not all(isinstance(a, str) for a in v):
+        raise _bad("archs", v, f"a non-empty list of architectures: {allowed}", src)
+    for a in v:
+        if a not in controllers.REGISTRY:
+            close = difflib.get_close_matches(a, list(controllers.ARCHITECTURES), n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            raise ConfigError(f"unknown architecture {a!r} in 'archs'",
+                              f"{hint}allowed: {allowed}", key="archs", source=src)
+    if len(set(v)) != len(v):
+        raise _bad("archs", v, "a list of different architectures", src)
+    return tuple(v)
+
+
+def _base_config(base: str, src: str) -> Config:
+    if base in config_mod.PRESETS:
+        return config_mod.load_config(base)
+    if Path(base).is_file():
+        return config_mod.load_config("paper", base)
+    close = difflib.get_close_matches(base, list(config_mod.PRESETS), n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ConfigError(f"invalid value for 'base': {base!r} is neither a preset nor a file",
+                      f"{hint}allowed: a preset ({', '.join(config_mod.PRESETS)}) or the path "
+                      "of a config TOML file, relative to the directory the study runs in",
+                      key="base", source=src)
+
+
+def _flatten(table: Any, where: str, src: str) -> dict[str, Any]:
+    """A settings table as ``{"section.key": value}``: dotted keys as given, sub-tables
+    (``[grid.sensors]``) flattened."""
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"invalid value for {where!r}: {table!r}",
+                          "allowed: a table of settings", key=where, source=src)
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        if isinstance(v, Mapping) and k in config_mod.SECTIONS:
+            for kk, vv in v.items():
+                out[f"{k}.{kk}"] = vv
+        else:
+            out[k] = v
+    return out
+
+
+def _check_key(key: str, where: str) -> None:
+    """``key`` must be a setting, and not one the study sets per job."""
+    if key in OWN_KEYS:
+        raise ConfigError(f"{key!r} cannot be set in a study", f"the study's "
+                          f"'{OWN_KEYS[key]}' sets it for each job", key=key, source=where)
+    section, sep, name = key.partition(".")
+    cls = config_mod.SECTIONS.get(section)
+    if not sep or cls is None or name not in {f.name for f in cls.__dataclass_fields__.values()}:
+        from anticipate.config._settings import _unknown_key
+
+        raise _unknown_key(key, where, config_mod.SECTIONS)
+
+
+def _settings_table(table: Any, name: str, src: str) -> dict[str, Any]:
+    flat = _flatten(table, name, src)
+    for key in flat:
+        _check_key(key, f"{src} [{name}]")
+    return flat
+
+
+def _apply(cfg: Config, values: Mapping[str, Any], where: str) -> Config:
+    """``cfg`` with ``values``; an error names ``where``."""
+    if not values:
+        return cfg
+    try:
+        return config_mod.with_overrides(cfg, values, source=where)
+    except ConfigError as e:
+        raise e.located(where) from None
+
+
+def _canonical(cfg: Config, key: str) -> Any:
+    """The value of the dotted ``key`` in ``cfg`` as a plain Python value (a tuple a list)."""
+    section, _, name = key.partition(".")
+    return config_mod.as_dict(cfg)[section][name]
+
+
+def _grid(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict], list[str]]:
+    grid = _settings_table(table, "grid", src)
+    if not grid:
+        raise ConfigError("empty [grid]", "allowed: at least one setting with a list of values",
+                          key="grid", source=src)
+    lists = []
+    for key, values in grid.items():
+        where = f"{src} [grid] {key}"
+        if not isinstance(values, list):
+            raise ConfigError(f"invalid value for '{key}': {values!r}", "allowed: a list of "
+                              "values (one cell each)", key=key, source=f"{src} [grid]")
+        if not values:
+            raise ConfigError(f"empty list for '{key}'", "allowed: a list of at least one value",
+                              key=key, source=f"{src} [grid]")
+        canon = [_canonical(_apply(cfg, {key: v}, where), key) for v in values]
+        for i, c in enumerate(canon):
+            if c in canon[:i]:
+                raise ConfigError(f"'{key}' lists {values[i]!r} twice",
+                                  "allowed: different values", key=key, source=f"{src} [grid]")
+        lists.append(canon)
+    keys = list(grid)
+    cells = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*lists)]
+    where = [f"{src} [grid] cell " + ", ".join(f"{k}={v!r}" for k, v in c.items()) for c in cells]
+    return keys, cells, where
+
+
+def _variants(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict], list[str]]:
+    if not isinstance(table, list) or not table:
+        raise ConfigError(f"invalid value for 'variant': {table!r}", "allowed: one or more "
+                          "[[variant]] tables", key="variant", source=src)
+    keys: dict[str, None] = {}
+    cells, where = [], []
+    for i, t in enumerate(table):
+        at = f"{src} [[variant]] {i + 1}"
+        flat = _flatten(t, "variant", src)
+        for key in flat:
+            _check_key(key, at)
+            keys[key] = None
+        cells.append(flat)
+        where.append(at)
+    return list(keys), cells, where
+
+
+def _check_readable(cfg: Config, cid: str, where: str) -> None:
+    """A cell's sensor table must be readable before any work starts."""
+    from anticipate import experiments, runs
+
+    try:
+        experiments.kernel_params(cfg)
+    except runs.RunError as e:
+        raise ConfigError(f"cell {cid}: {e}", source=where) from None
+
+
+# ---------------------------------------------------------------------------------- values
+
+def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+
+def format_value(v: Any) -> str:
+    """A setting's value in a CSV cell, as TOML writes it (``true``, ``0.1``, ``[1.0, 2.0]``);
+    a string as it is; ``None`` empty."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(format_value(x) for x in v) + "]"
+    return str(v)
