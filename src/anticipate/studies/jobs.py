@@ -1,0 +1,225 @@
+"""One job of a study: one (config, seed) evolved, re-evaluated and lived long (issue 11).
+
+A job is a pure function of its identity, the resolved config (which holds the architecture
+and the seed): :func:`run_job` gives the same result wherever and however often it runs.
+Its run directory ``DIR/jobs/<cell>/<arch>/seedNN/`` holds::
+
+    config.toml, generations.csv, timing.csv, checkpoint.npz, reevaluation.csv, champion.npz
+                        the evolution run (as ``anticipate evolve`` writes it)
+    long.npz            the champion's long life: ``long_epochs`` epochs, ``alternate:switch``
+    frozen.npz          the same life with learning frozen (``frozen_control``)
+    extended.npz        a crash-free champion's extended life (``extended_epochs`` > 0)
+    result.json         the job's row of results.csv (:data:`RESULT_KEYS`), written last
+
+Every file is written atomically; a job that is stopped (a killed worker, Ctrl-C) and run
+again resumes from its evolution checkpoint and its lives' ``.partial.npz`` files, and a job
+whose ``result.json`` exists returns it without work.  The long life of the job with seed S
+meets the start draws of ``anticipate longrun champion.npz --seed S`` (the same life).
+
+The first step of a job makes sure the kernels it needs are compiled on its machine, once per
+machine: :func:`ensure_compiled` holds an exclusive lock in numba's cache directory while
+compiling, so the other workers of the machine wait for that one compile.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+import tempfile
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["RESULT_KEYS", "Job", "compile_once", "ensure_compiled", "lock_path", "run_job",
+           "run_job_safely", "read_result"]
+
+#: a job's result (``result.json``), in the order of its columns in results.csv
+RESULT_KEYS = ("arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
+               "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
+               "extended_epochs", "extended_crashes")
+
+#: test hook (tests/test_executors.py): while this names a file that does not exist, the
+#: first job to start creates it, evolves one generation, and kills its own worker process
+KILL_ONCE_ENV = "ANTICIPATE_TEST_KILL_WORKER_ONCE"
+
+
+@dataclass(frozen=True)
+class Job:
+    """What a worker needs to run one job: plain data (it is pickled to the worker)."""
+
+    config_toml: str        # the resolved config (controller.arch and run.seed included)
+    config_hash: str
+    arch: str
+    seed: int
+    run_dir: str            # absolute
+    long_epochs: int
+    schedule: str           # of the long and extended lives
+    frozen_control: bool
+    extended_epochs: int
+    model: str              # sensors.model: which kernel variants to compile
+    precision: str          # run.precision
+    workdir: str            # where relative paths (sensors.table_file) are read from
+    label: str = ""         # "c00/aaa/seed01", for messages
+
+    @property
+    def key(self) -> tuple[str, int]:
+        """The job's identity: equal keys, equal results."""
+        return (self.config_hash, self.seed)
+
+
+def read_result(run_dir: str | Path) -> dict[str, Any] | None:
+    """The ``result.json`` in ``run_dir``, or None when there is none (yet)."""
+    p = Path(run_dir) / "result.json"
+    try:
+        return json.loads(p.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError):
+        return None  # unreadable: the job runs again and rewrites it
+
+
+def result_text(result: dict[str, Any]) -> str:
+    return json.dumps({k: result[k] for k in RESULT_KEYS}, indent=1) + "\n"
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Run ``job`` (or resume it) and return its result (:data:`RESULT_KEYS`)."""
+    done = read_result(job.run_dir)
+    if done is not None and (done.get("config_hash"), done.get("seed")) == job.key:
+        return done
+    if job.workdir and os.path.isdir(job.workdir) and os.getcwd() != job.workdir:
+        os.chdir(job.workdir)  # a Ray worker starts elsewhere; relative paths are the driver's
+    ensure_compiled(job.arch, job.model, job.precision)
+
+    from anticipate import config as config_mod
+    from anticipate import experiments, runs, stats
+    from anticipate import study as study_mod
+
+    cfg = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
+    if config_mod.config_hash(cfg) != job.config_hash:
+        raise runs.RunError(f"job {job.label}: its config does not match its hash")
+    d = Path(job.run_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    if (d / "champion.npz").exists():
+        champ = runs.load_champion(d, arch=job.arch, config=cfg)
+    else:
+        resume = (d / "config.toml").exists()
+        if _kill_once():  # test hook: die in the middle of the job
+            experiments.evolve(cfg, d, resume=resume, progress=False, stop_after=1)
+            os._exit(3)
+        champ = experiments.evolve(cfg, d, resume=resume, progress=False).champion
+    gens = runs.read_csv(d / "generations.csv")
+    online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
+
+    lives = [study_mod.LongLife([champ], job.long_epochs, job.schedule, d / "long.npz",
+                                seed=job.seed, label=f"long life {job.label}")]
+    if job.frozen_control:
+        lives.append(study_mod.LongLife([champ], job.long_epochs, job.schedule,
+                                        d / "frozen.npz", seed=job.seed, learning=False,
+                                        label=f"frozen control {job.label}"))
+    tables = study_mod.long_lives_batch(lives, progress=False)
+    long = tables[0]
+    s = stats.crash_summary(long["outcome"], long["colour"], cfg.world.start_crash_steps,
+                            long["step"])
+    crashes = int(s["crashes"][0])
+    first = s["first_crash_epoch"][0]
+    frozen = None
+    if job.frozen_control:
+        frozen = int(stats.crash_summary(tables[1]["outcome"])["crashes"][0])
+    ext_epochs, ext_crashes = 0, None
+    if crashes == 0 and job.extended_epochs > 0:
+        ext = study_mod.long_lives([champ], job.extended_epochs, job.schedule,
+                                   d / "extended.npz", seed=job.seed, progress=False,
+                                   label=f"extended life {job.label}")
+        ext_epochs = int(ext["outcome"].shape[1])
+        ext_crashes = int(stats.crash_summary(ext["outcome"])["crashes"][0])
+    result = {
+        "arch": job.arch, "seed": job.seed, "config_hash": job.config_hash,
+        "online_best": online_best, "reeval_score": float(champ.score),
+        "crashes": crashes, "start_crashes": int(s["start_crashes"][0]),
+        "targets": int(s["targets"][0]), "crash_free": "yes" if crashes == 0 else "no",
+        "first_crash_epoch": None if first is None else int(first),
+        "frozen_crashes": frozen, "extended_epochs": ext_epochs,
+        "extended_crashes": ext_crashes,
+    }
+    runs.atomic_write_text(d / "result.json", result_text(result))
+    return result
+
+
+def run_job_safely(job: Job) -> dict[str, Any]:
+    """:func:`run_job`, with an error returned as ``{"error": ..., "job": label}`` (so that
+    one failing job does not stop the others; the study reports it at the end)."""
+    try:
+        return run_job(job)
+    except Exception as e:  # noqa: BLE001 - reported with the job's name
+        last = traceback.format_exception_only(type(e), e)[-1].strip()
+        return {"error": last, "job": job.label, "config_hash": job.config_hash,
+                "seed": job.seed}
+
+
+def _kill_once() -> bool:
+    marker = os.environ.get(KILL_ONCE_ENV)
+    if not marker:
+        return False
+    try:
+        os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
+
+
+# ---------------------------------------------------------------------------- compile once
+
+def lock_path() -> Path:
+    """The compile lock of this machine: in numba's cache directory (``NUMBA_CACHE_DIR``, or
+    the package's ``__pycache__`` where numba caches by default), else the temp directory."""
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if cache:
+        d = Path(cache)
+    else:
+        d = Path(__file__).resolve().parents[1] / "__pycache__"
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        if os.access(d, os.W_OK):
+            return d / "anticipate-compile.lock"
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir()) / "anticipate-compile.lock"
+
+
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    with open(path, "a") as f:
+        fcntl.lockf(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.lockf(f, fcntl.LOCK_UN)
+
+
+def compile_once(missing: Callable[[], Sequence], compile_: Callable[[Sequence], None],
+                 lock: Path) -> bool:
+    """Compile what ``missing()`` lists, once on this machine: when something is missing, take
+    the exclusive lock ``lock``, ask again (another process may have compiled it meanwhile)
+    and compile the rest.  Returns whether this call compiled anything."""
+    if not missing():
+        return False
+    with _locked(lock):
+        todo = missing()
+        if not todo:
+            return False
+        compile_(todo)
+        return True
+
+
+def ensure_compiled(arch: str, model: str, precision: str) -> bool:
+    """The kernel variants of (arch, model, precision), compiled once on this machine."""
+    from anticipate import compiling, lifetime
+
+    variants = compiling.variants([arch], [precision], [model])
+    return compile_once(lambda: [v for v in variants if not lifetime.is_compiled(v)],
+                        lambda todo: compiling.compile_variants(todo), lock_path())
