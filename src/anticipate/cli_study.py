@@ -1,4 +1,5 @@
-"""The study commands of ``anticipate``: longrun, trajectories, reproduce, plot (SPEC §2).
+"""The study commands of ``anticipate``: longrun, trajectories, reproduce, plot (SPEC §2),
+and study (many runs over a grid of settings, issue 11).
 
 Every value and file is checked before any work starts (a bad one is a one-line ``error:``,
 exit 2). An output directory is accepted when it is new, empty, or holds this command's own
@@ -212,8 +213,58 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+# -------------------------------------------------------------------------------------- study
+
+def cmd_study(args: argparse.Namespace) -> int:
+    if args.replot:
+        return _replot(args)
+    if not args.file or not args.out:
+        raise UserError("study needs FILE and --out DIR (or --replot DIR)")
+    from anticipate.studies import executors, runner, spec
+
+    check_count("--runs", args.runs, 1, spec.MAX_RUNS)
+    check_count("--workers", args.workers, 1)
+    study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
+    try:
+        ex = executors.get_executor(args.executor, args.workers, args.address)
+        run = runner.StudyRun(study, args.out, ex, progress=not args.quiet)
+        try:
+            path = run.run()
+        except KeyboardInterrupt:
+            return _interrupted(f"{run.done} of {run.total} jobs finished, kept in "
+                                f"{run.out / 'jobs'} (an unfinished job resumes from its "
+                                "checkpoint)", resume_command(args.argv))
+    except executors.ExecutorError as e:
+        raise UserError(str(e)) from None
+    print(f"results -> {path}")
+    written = runner.summarize(run.out)
+    for p in written or ():
+        print(p)
+    return 0
+
+
+def _replot(args: argparse.Namespace) -> int:
+    """``study --replot DIR``: part B's statistics and figures from DIR/results.csv alone."""
+    from anticipate import runs
+    from anticipate.studies import runner
+
+    if args.file or args.out:
+        raise UserError("--replot DIR redraws a finished study; FILE and --out cannot go "
+                        "with it")
+    d = Path(args.replot)
+    if not (d / "results.csv").is_file():
+        raise runs.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
+                            "of an `anticipate study` that ran to the end")
+    written = runner.summarize(d)
+    if written is None:
+        raise UserError("--replot needs anticipate.studies.summary, which this build lacks")
+    for p in written or ():
+        print(p)
+    return 0
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Add longrun, trajectories, reproduce and plot to the subcommands ``sub`` of the
+    """Add longrun, trajectories, reproduce, plot and study to the subcommands ``sub`` of the
     ``anticipate`` parser."""
     p = sub.add_parser("longrun", help="a champion's long life (paper §2.3, §4.2)")
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
@@ -257,3 +308,22 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="redraw the figures from stored tables")
     p.add_argument("dir", help="a reproduce, longrun or trajectories output directory")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("study", help="many runs over a grid of settings, on this machine or a "
+                                     "Ray cluster (issue 11)")
+    p.add_argument("file", nargs="?", help="a study file (TOML), e.g. studies/paper-100.toml")
+    p.add_argument("--out", help="study directory (rerunning the command resumes it)")
+    p.add_argument("--executor", default="local",
+                   help="local (worker processes) or ray (Ray tasks); default local")
+    p.add_argument("--address", help="with --executor ray: a running cluster (auto, "
+                                     "ray://HOST:10001); default: a local Ray instance")
+    p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
+                                               "--address: the cluster's CPUs)")
+    p.add_argument("--runs", type=int, help="seeds 1..N per (cell, arch), instead of the file's")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a setting of every cell, added to the file's [set] (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    # part B (statistics, figures): redraw them from DIR/results.csv alone
+    p.add_argument("--replot", metavar="DIR",
+                   help="redraw summary and figures of a finished study from its results.csv")
+    p.set_defaults(func=cmd_study)

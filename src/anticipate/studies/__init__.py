@@ -1,0 +1,42 @@
+"""Studies: hundreds of runs and assumption sweeps, on one machine or a Ray cluster (issue 11).
+
+    spec        the study file: keys, cells ([grid] or [[variant]]), validation
+    jobs        one job = (cell, arch, seed): evolve, long life, frozen control, extended life
+    executors   the Executor seam: ``local`` worker processes, ``ray`` tasks
+    runner      planning (dedupe), the study directory, results.csv
+
+From Python::
+
+    from anticipate.studies import run_study
+    run_study("studies/smoke.toml", "runs/smoke", executor="local", workers=2)
+
+The names are imported on first use: a local worker imports this package (for its
+initializer) before it may import numba.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY = {
+    "run_study": "anticipate.studies.runner",
+    "StudyRun": "anticipate.studies.runner",
+    "summarize": "anticipate.studies.runner",
+    "load_study": "anticipate.studies.spec",
+    "Study": "anticipate.studies.spec",
+    "EXECUTORS": "anticipate.studies.executors",
+    "get_executor": "anticipate.studies.executors",
+    "run_job": "anticipate.studies.jobs",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

@@ -1,0 +1,239 @@
+"""Running a study: its jobs planned, deduplicated, run by an executor, and collected.
+
+``DIR`` (``anticipate study FILE --out DIR``) holds::
+
+    study.toml      the study file as given
+    cells.json      the study's settings and resolved cells (:meth:`Study.identity`); a rerun
+                    must find the same (only ``runs`` may change: the seeds done are kept)
+    jobs/<cell>/<arch>/seedNN/
+                    one job's run directory (:mod:`anticipate.studies.jobs`)
+    results.csv     one row per (cell, arch, seed), sorted so (:func:`results_header`),
+                    written when every job is done
+
+Two jobs of equal identity, (config hash, seed), run once: auto-teaching under a grid of an
+AAA-only setting, say.  The job runs in the directory of its first (cell, arch, seed) and its
+result fills the row of each.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib
+import importlib.util
+import io
+import json
+import os
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from anticipate import config as config_mod
+from anticipate import runs
+from anticipate.studies.executors import Executor
+from anticipate.studies.jobs import RESULT_KEYS, Job, read_result, result_text, run_job_safely
+from anticipate.studies.spec import Cell, Study, format_value
+
+__all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study", "summarize"]
+
+#: what a study writes in its --out (part B adds summary.md, summary.csv, figures/)
+OWN_FILES = ("cells.json", "study.toml", "jobs", "results.csv", "summary.md", "summary.csv",
+             "figures")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of results.csv: (cell, arch, seed) and the identity of the job that fills it."""
+
+    cell: Cell
+    arch: str
+    seed: int
+    key: tuple[str, int]
+
+
+def results_header(study: Study) -> list[str]:
+    """The columns of results.csv: ``cell``, one per grid (or variant) key, then the job's."""
+    return ["cell", *study.grid_keys, *RESULT_KEYS]
+
+
+def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]]:
+    """Every row of the study in results.csv order, sorted by (cell, arch, seed), and the
+    distinct jobs behind them, each in the run directory of its first row."""
+    rows: list[Row] = []
+    jobs: dict[tuple[str, int], Job] = {}
+    workdir = os.getcwd()
+    for cell in study.cells:
+        for arch in sorted(study.archs):
+            for seed in range(1, study.runs + 1):
+                cfg = study.job_config(cell, arch, seed)
+                key = (config_mod.config_hash(cfg), seed)
+                rows.append(Row(cell, arch, seed, key))
+                if key not in jobs:
+                    label = f"{cell.id}/{arch}/seed{seed:02d}"
+                    jobs[key] = Job(
+                        config_toml=config_mod.to_toml(cfg), config_hash=key[0], arch=arch,
+                        seed=seed, run_dir=str(out / "jobs" / label),
+                        long_epochs=study.long_epochs, schedule=study.schedule,
+                        frozen_control=study.frozen_control,
+                        extended_epochs=study.extended_epochs, model=cfg.sensors.model,
+                        precision=cfg.run.precision, workdir=workdir, label=label)
+    return rows, jobs
+
+
+def _prepare_out(study: Study, out: Path) -> Path:
+    """Check ``out`` (new, or this study's), then write study.toml and cells.json."""
+    from anticipate.cli_common import prepare_out
+
+    out = prepare_out(out, OWN_FILES, False, "study", recursive=True).resolve()
+    ident = study.identity()
+    stored_path = out / "cells.json"
+    if stored_path.exists():
+        try:
+            stored = json.loads(stored_path.read_text())
+        except ValueError:
+            stored = {}
+        differ = [k for k in ident if k != "runs" and stored.get(k) != ident[k]]
+        if differ:
+            raise runs.RunError(f"--out {out} holds another study ({stored_path} differs in "
+                                f"{', '.join(differ)}); choose another --out")
+    elif (out / "jobs").exists():
+        raise runs.RunError(f"--out {out} holds jobs but no cells.json; choose another --out")
+    runs.atomic_write_text(out / "study.toml", study.text)
+    runs.atomic_write_text(stored_path, json.dumps(ident, indent=1) + "\n")
+    return out
+
+
+def _variants(jobs: Iterable[Job]) -> list:
+    from anticipate import compiling
+
+    combos = dict.fromkeys((j.arch, j.model, j.precision) for j in jobs)
+    return [v for a, m, p in combos for v in compiling.variants([a], [p], [m])]
+
+
+class _Progress:
+    """One line on stderr: jobs done/total, running, ETA (redrawn on a terminal; else a line
+    at most every 10 s and at the end)."""
+
+    def __init__(self, total: int, done: int, enabled: bool) -> None:
+        self.total, self.done0, self.enabled = total, done, enabled
+        self.tty = sys.stderr.isatty()
+        self.t0 = self.last = time.perf_counter()
+
+    def update(self, done: int, running: int, failed: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        new = done - self.done0
+        eta = "?" if new <= 0 else f"{(now - self.t0) / new * (self.total - done):.0f} s"
+        line = (f"study: {done}/{self.total} jobs done | {running} running | "
+                f"{failed} failed | ETA {eta}" if failed else
+                f"study: {done}/{self.total} jobs done | {running} running | ETA {eta}")
+        if self.tty:
+            print("\r" + line.ljust(78), end="", file=sys.stderr, flush=True)
+        elif done == self.total or now - self.last >= 10.0:
+            print(line, file=sys.stderr, flush=True)
+            self.last = now
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            print(file=sys.stderr, flush=True)
+
+
+class StudyRun:
+    """One invocation of a study: ``run()`` does the jobs not done yet and writes
+    results.csv; ``done``/``total`` say how far it got (for an interrupt's message)."""
+
+    def __init__(self, study: Study, out: str | Path, executor: Executor,
+                 progress: bool = True) -> None:
+        self.study, self.executor, self.progress = study, executor, progress
+        self.out = _prepare_out(study, Path(out))
+        self.rows, self.jobs = plan(study, self.out)
+        self.results: dict[tuple[str, int], dict[str, Any]] = {}
+        for key, job in self.jobs.items():
+            r = read_result(job.run_dir)
+            if r is not None and (r.get("config_hash"), r.get("seed")) == key:
+                self.results[key] = r
+        self.total = len(self.jobs)
+        self.errors: list[dict[str, Any]] = []
+
+    @property
+    def done(self) -> int:
+        return len(self.results)
+
+    def run(self) -> Path:
+        todo = [j for k, j in self.jobs.items() if k not in self.results]
+        say = print if self.progress else (lambda *a, **k: None)
+        say(f"study {self.study.name}: {len(self.study.cells)} cells x {len(self.study.archs)} "
+            f"archs x {self.study.runs} runs = {len(self.rows)} rows, {self.total} distinct "
+            f"jobs, {self.total - len(todo)} done already -> {self.out}", file=sys.stderr,
+            flush=True)
+        if todo:
+            if self.executor.compiles_up_front:
+                say("study: compiling the kernels (cached after the first time)",
+                    file=sys.stderr, flush=True)
+            self.executor.prepare(_variants(todo))
+            bar = _Progress(self.total, self.done, self.progress)
+            bar.update(self.done, 0, 0)
+            results = self.executor.map(run_job_safely, todo)
+            try:
+                for r in results:
+                    key = (r["config_hash"], r["seed"])
+                    if "error" in r:
+                        self.errors.append(r)
+                    else:
+                        self.results[key] = r
+                        p = Path(self.jobs[key].run_dir) / "result.json"
+                        if not p.exists():  # a worker on a machine that does not share DIR
+                            p.parent.mkdir(parents=True, exist_ok=True)
+                            runs.atomic_write_text(p, result_text(r))
+                    bar.update(self.done, self.executor.running, len(self.errors))
+            finally:
+                results.close()
+                bar.close()
+        if self.errors:
+            e = self.errors[0]
+            raise runs.RunError(f"{len(self.errors)} of {self.total} jobs failed (first: "
+                                f"{e['job']}: {e['error']}); the others are kept in "
+                                f"{self.out / 'jobs'}; fix it and rerun the command")
+        path = self.out / "results.csv"
+        write_results(self.study, self.rows, self.results, path)
+        return path
+
+
+def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], dict],
+                  path: Path) -> None:
+    """results.csv, atomically: one row per (cell, arch, seed) in ``rows``' order."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(results_header(study))
+    for row in rows:
+        r = results[row.key]
+        w.writerow([row.cell.id, *(format_value(row.cell.overrides.get(k))
+                                   for k in study.grid_keys),
+                    row.arch, row.seed,
+                    *(format_value(r[k]) for k in RESULT_KEYS[2:])])
+    runs.atomic_write_text(path, buf.getvalue())
+
+
+def summarize(out: str | Path) -> Any:
+    """Part B's statistics and figures of ``out`` (``anticipate.studies.summary.summarize``),
+    when that module is there; else None."""
+    if importlib.util.find_spec("anticipate.studies.summary") is None:
+        return None
+    return importlib.import_module("anticipate.studies.summary").summarize(Path(out))
+
+
+def run_study(path: str | Path, out: str | Path, executor: str = "local",
+              workers: int | None = None, address: str | None = None, runs_: int | None = None,
+              overrides: list[str] = (), progress: bool = True) -> Path:
+    """``anticipate study``: run the study file ``path`` into ``out``; returns results.csv."""
+    from anticipate.studies.executors import get_executor
+    from anticipate.studies.spec import load_study
+
+    study = load_study(path, runs=runs_, overrides=overrides)
+    run = StudyRun(study, out, get_executor(executor, workers, address), progress)
+    csv_path = run.run()
+    summarize(run.out)
+    return csv_path
