@@ -51,7 +51,7 @@ KILL_ONCE_ENV = "ANTICIPATE_TEST_KILL_WORKER_ONCE"
 class Job:
     """What a worker needs to run one job: plain data (it is pickled to the worker)."""
 
-    config_toml: str        # the resolved config (controller.arch and run.seed included)
+    config_toml: str        # the resolved config, no comments (arch and seed included)
     config_hash: str
     arch: str
     seed: int

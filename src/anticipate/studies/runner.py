@@ -73,8 +73,8 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
                 if key not in jobs:
                     label = f"{cell.id}/{arch}/seed{seed:02d}"
                     jobs[key] = Job(
-                        config_toml=config_mod.to_toml(cfg), config_hash=key[0], arch=arch,
-                        seed=seed, run_dir=str(out / "jobs" / label),
+                        config_toml=config_mod.to_toml(cfg, comments=False),
+                        config_hash=key[0], arch=arch, seed=seed, run_dir=str(out / "jobs" / label),
                         long_epochs=study.long_epochs, schedule=study.schedule,
                         frozen_control=study.frozen_control,
                         extended_epochs=study.extended_epochs, model=cfg.sensors.model,

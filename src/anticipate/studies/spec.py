@@ -42,6 +42,7 @@ Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varie
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import itertools
 from collections.abc import Mapping, Sequence
@@ -99,10 +100,11 @@ class Study:
     frozen_control: bool
     extended_epochs: int
     settings: dict[str, Any]       # [set] and --set, canonical values
+    config: Config = field(repr=False, compare=False)  # base + [set] + --set
     grid_keys: tuple[str, ...]     # the keys the cells vary, in file order
-    cells: tuple[Cell, ...]
-    path: Path
-    text: str = field(repr=False)  # the file as read
+    cells: tuple[Cell, ...] = ()
+    path: Path = Path()
+    text: str = field(default="", repr=False)  # the file as read
 
     @property
     def schedule(self) -> str:
@@ -110,8 +112,17 @@ class Study:
         return f"alternate:{self.switch}"
 
     def job_config(self, cell: Cell, arch: str, seed: int) -> Config:
-        """The config of the job (cell, arch, seed)."""
-        return config_mod.with_overrides(cell.config, {"controller.arch": arch,
+        """The config of the job (cell, arch, seed): the cell's, with ``controller.arch`` and
+        ``run.seed``, and the learning rates ``arch`` does not read (another architecture's)
+        as ``base`` + ``[set]`` have them.  So a grid of one architecture's learning rate
+        gives the other architectures equal configs in every cell: one job each, whose row
+        is shared (:func:`anticipate.studies.runner.plan`)."""
+        from anticipate import controllers
+
+        reads = controllers.get(arch).learning_rate_setting
+        unread = {k: _canonical(self.config, k) for k in _learning_rate_keys()
+                  if k != f"controller.{reads}"}
+        return config_mod.with_overrides(cell.config, {**unread, "controller.arch": arch,
                                                        "run.seed": seed})
 
     def identity(self) -> dict[str, Any]:
@@ -199,8 +210,14 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
         cells.append(Cell(cid, canon, cell_cfg))
     return Study(name=name, base=base_name, archs=archs, runs=n_runs, long_epochs=long_epochs,
                  switch=switch, frozen_control=frozen, extended_epochs=extended,
-                 settings=settings, grid_keys=tuple(grid_keys), cells=tuple(cells), path=path,
-                 text=text)
+                 settings=settings, config=cfg, grid_keys=tuple(grid_keys), cells=tuple(cells),
+                 path=path, text=text)
+
+
+def _learning_rate_keys() -> list[str]:
+    """The ``[controller]`` keys of the architectures' learning rates (one per rule)."""
+    return [f"controller.{f.name}" for f in dataclasses.fields(config_mod.ControllerConfig)
+            if f.name.endswith("_learning_rate")]
 
 
 def _bad(key: str, value: Any, allowed: str, src: str) -> ConfigError:
@@ -278,7 +295,7 @@ def _check_key(key: str, where: str) -> None:
                           f"'{OWN_KEYS[key]}' sets it for each job", key=key, source=where)
     section, sep, name = key.partition(".")
     cls = config_mod.SECTIONS.get(section)
-    if not sep or cls is None or name not in {f.name for f in cls.__dataclass_fields__.values()}:
+    if not sep or cls is None or name not in {f.name for f in dataclasses.fields(cls)}:
         from anticipate.config._settings import _unknown_key
 
         raise _unknown_key(key, where, config_mod.SECTIONS)
