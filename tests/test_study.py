@@ -46,6 +46,28 @@ def test_interrupted_long_life_resumes_to_the_same_bits(champion_of, arch, tmp_p
         assert np.array_equal(whole[k], part[k]), k
 
 
+def test_a_long_life_killed_after_its_last_segment_finishes_on_rerun(champion, tmp_path):
+    """A kill between the last segment's partial file and the final table leaves a partial
+    file that holds the whole life: the rerun writes the table from it (no zero-epoch kernel
+    call), equal to a life run straight."""
+    c = runs.load_champion(champion)
+    whole = study.long_lives([c], 30, "alternate:10", tmp_path / "a.npz", progress=False)
+    study.long_lives([c], 30, "alternate:10", tmp_path / "b.npz", progress=False)
+    b, partial = tmp_path / "b.npz", tmp_path / "b.npz.partial.npz"
+    d = runs.load_npz(b, ("outcome",), "t")
+    runs.save_npz(partial, {**{k: d[k] for k in ("outcome", "step", "fitness", "error",
+                                                 "weight_norm")},
+                            "weights": d["final_weights"], "done": np.array(30),
+                            "schedule": np.array("alternate:10"),
+                            "ident": np.array(study._LongLifeState(study.LongLife(
+                                [c], 30, "alternate:10", tmp_path / "c.npz")).ident)})
+    b.unlink()
+    again = study.long_lives([c], 30, "alternate:10", b, progress=False)
+    assert not partial.exists()
+    for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
+        assert np.array_equal(whole[k], again[k]), k
+
+
 @pytest.mark.parametrize("arch", LEARNERS)
 def test_frozen_control_keeps_the_genome(champion_of, arch, tmp_path):
     """With learning frozen the weights stay the genome's for the whole life (the genome as

@@ -85,6 +85,9 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
     are byte-identical to :func:`long_lives` of that table alone (a life's result depends on
     its genome, keys and learning rate only); each resumes from its own partial file."""
     state = [_LongLifeState(j) for j in jobs]
+    for st in state:  # killed after its last segment, before the final write: finish it
+        if st.table is None and st.done >= st.job.epochs:
+            st.finish()
     open_ = [st for st in state if st.table is None]
     keys = {(st.job.champions[0].arch, replace(kernel_params(st.cfg), learning_rate=0.0))
             for st in open_}
