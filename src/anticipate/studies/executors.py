@@ -199,8 +199,15 @@ def start_local_ray(workers: int) -> None:
     consts = getattr(getattr(ray, "_private", None), "ray_constants", None)
     if consts is not None and getattr(consts, "ENABLE_RAY_CLUSTER", False):
         consts.ENABLE_RAY_CLUSTER = False  # ray was imported before _import_ray set it
-    ray.init(num_cpus=workers, include_dashboard=False, _node_ip_address="127.0.0.1",
-             log_to_driver=False, logging_level=logging.WARNING, configure_logging=True)
+    # "local": a new instance, not one found on this machine (ray start) or in RAY_ADDRESS
+    env_address = os.environ.pop("RAY_ADDRESS", None)
+    try:
+        ray.init(address="local", num_cpus=workers, include_dashboard=False,
+                 _node_ip_address="127.0.0.1", log_to_driver=False,
+                 logging_level=logging.WARNING)
+    finally:
+        if env_address is not None:
+            os.environ["RAY_ADDRESS"] = env_address
     address = ray.util.get_node_ip_address()
     if address != "127.0.0.1":
         ray.shutdown()

@@ -187,8 +187,8 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     settings = {k: _canonical(cfg, k) for k in {**file_set, **cli_set}}
 
     if "grid" in d and "variant" in d:
-        raise ConfigError("a study has [grid] or [[variant]], not both", "allowed: one of them "
-                          "(a grid's cartesian product, or one cell per variant)", source=src)
+        raise ConfigError("[grid] and [[variant]] together", "allowed: one of them (a grid's "
+                          "cartesian product, or one cell per variant)", source=src)
     if "grid" in d:
         grid_keys, cell_overrides, where = _grid(d["grid"], cfg, src)
     elif "variant" in d:

@@ -1,0 +1,244 @@
+"""Executors (issue 11): `anticipate study studies/smoke.toml` gives byte-identical results.csv
+on the local executor and on Ray; a worker killed in the middle of a job (Ray: the task is
+retried; local: a new pool takes the unfinished jobs) changes nothing; SIGKILL of the study
+process at a random moment, then the same command again, gives the uninterrupted study's
+files; Ctrl-C exits 130 with the command that resumes.  Workers run one kernel thread; the
+kernels are compiled once per machine; the local Ray instance listens on 127.0.0.1 only.
+
+One local Ray instance (2 CPUs) is shared by the tests of this module; the studies that use
+it run in this process and find it there."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from anticipate.cli import main
+from anticipate.studies import executors, jobs
+
+ray = pytest.importorskip("ray")
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = str(ROOT / "studies" / "smoke.toml")
+
+# the random moments of the kills, as fractions of the reference study's time; drawn once from
+# a fixed seed, so that a failure can be replayed
+_R = random.Random(20041115)
+KILL_AT = [_R.uniform(0.15, 0.45), _R.uniform(0.45, 0.8)]
+INT_AT = _R.uniform(0.2, 0.6)
+
+
+@pytest.fixture(scope="module")
+def ray_instance():
+    """The module's local Ray instance (what `--executor ray` without --address starts)."""
+    executors.start_local_ray(2)
+    yield
+    ray.shutdown()
+
+
+def _study(argv: list[str]) -> int:
+    return main(["study", *argv, "--quiet"])
+
+
+def _tree(d: Path) -> dict[str, bytes]:
+    """Every file under ``d`` by relative path, timing.csv (wall-clock seconds) left out."""
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
+            if p.is_file() and p.name != "timing.csv"}
+
+
+@pytest.fixture(scope="module")
+def smoke_local(tmp_path_factory) -> Path:
+    """studies/smoke.toml on the local executor, 2 workers: the reference."""
+    out = tmp_path_factory.mktemp("smoke") / "local"
+    assert _study([SMOKE, "--out", str(out), "--executor", "local", "--workers", "2"]) == 0
+    return out
+
+
+def test_local_and_ray_give_byte_identical_results(smoke_local, ray_instance, tmp_path):
+    """The smoke study on 2 local worker processes and on Ray: the same results.csv, and every
+    job's files the same bytes (timing aside)."""
+    out = tmp_path / "ray"
+    assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
+    assert (out / "results.csv").read_bytes() == (smoke_local / "results.csv").read_bytes()
+    assert _tree(out) == _tree(smoke_local)
+    assert len((out / "results.csv").read_text().splitlines()) == 1 + 2 * 2 * 3
+
+
+def test_one_worker_gives_the_same_results(smoke_local, tmp_path):
+    """Worker count and completion order do not matter: 1 worker, the same bytes."""
+    out = tmp_path / "one"
+    assert _study([SMOKE, "--out", str(out), "--workers", "1"]) == 0
+    assert (out / "results.csv").read_bytes() == (smoke_local / "results.csv").read_bytes()
+
+
+def test_a_ray_worker_killed_mid_job_is_retried(smoke_local, ray_instance, tmp_path,
+                                                monkeypatch):
+    """The first job to start evolves one generation and kills its worker process (a test
+    hook, jobs.KILL_ONCE_ENV): Ray retries the task, which resumes from the checkpoint; the
+    study's files equal the uninterrupted one's."""
+    marker = tmp_path / "killed"
+    monkeypatch.setenv(jobs.KILL_ONCE_ENV, str(marker))
+    out = tmp_path / "ray"
+    assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
+    assert marker.exists(), "no worker was killed"
+    assert _tree(out) == _tree(smoke_local)
+
+
+def test_a_local_worker_killed_mid_job_gets_a_new_pool(smoke_local, tmp_path, monkeypatch):
+    """The same kill on the local executor: the pool breaks, a new one takes the unfinished
+    jobs (each resumes from its checkpoint); the same files."""
+    marker = tmp_path / "killed"
+    monkeypatch.setenv(jobs.KILL_ONCE_ENV, str(marker))
+    out = tmp_path / "local"
+    assert _study([SMOKE, "--out", str(out), "--workers", "2"]) == 0
+    assert marker.exists(), "no worker was killed"
+    assert _tree(out) == _tree(smoke_local)
+
+
+@pytest.mark.parametrize("name", ["local", "ray"])
+def test_workers_run_one_kernel_thread(name, ray_instance):
+    """Every worker has NUMBA_NUM_THREADS=1 (set before numba is imported there)."""
+    ex = executors.get_executor(name, workers=2)
+    assert list(ex.map(os.getenv, ["NUMBA_NUM_THREADS"] * 3)) == ["1"] * 3
+
+
+def test_the_local_ray_instance_listens_on_localhost_only(ray_instance):
+    """A Ray cluster has no authentication of its own: the local instance is bound to
+    127.0.0.1 (its node address, which its servers listen on)."""
+    assert ray.util.get_node_ip_address() == "127.0.0.1"
+    assert {n["NodeManagerAddress"] for n in ray.nodes() if n["Alive"]} == {"127.0.0.1"}
+
+
+def test_the_executor_module_loads_no_numba():
+    """A local worker imports the executors module for its initializer, which must run before
+    numba is imported (NUMBA_NUM_THREADS is read at import)."""
+    code = ("import sys, anticipate.studies.executors, anticipate.studies.jobs\n"
+            "print('numba' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"
+
+
+def test_kernels_compile_once_per_machine(tmp_path):
+    """Three processes that each need the same missing kernel: one compiles it (holding the
+    lock in the cache directory), the others wait and find it compiled."""
+    log, done, lock = tmp_path / "log", tmp_path / "compiled", tmp_path / "compile.lock"
+    code = textwrap.dedent(f"""
+        import pathlib, time
+        from anticipate.studies.jobs import compile_once
+        done, log = pathlib.Path({str(done)!r}), pathlib.Path({str(log)!r})
+        def compile_(todo):
+            with open(log, "a") as f:
+                f.write("compile\\n")
+            time.sleep(0.5)
+            done.touch()
+        compile_once(lambda: [] if done.exists() else ["variant"], compile_,
+                     pathlib.Path({str(lock)!r}))
+        """)
+    procs = [subprocess.Popen([sys.executable, "-c", code]) for _ in range(3)]
+    assert [p.wait(timeout=60) for p in procs] == [0, 0, 0]
+    assert log.read_text() == "compile\n"
+
+
+def test_the_compile_lock_lives_in_the_numba_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    assert jobs.lock_path() == tmp_path / "cache" / "anticipate-compile.lock"
+
+
+# ------------------------------------------------------------------------------ interrupts
+
+GENS = ["--set", "evolution.generations=40"]  # the smoke study, long enough to stop inside
+
+
+def _start(argv: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "anticipate.cli", "study", *argv, "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The pids of the pool's worker processes (children running multiprocessing's spawn)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmd = (stat.parent / "cmdline").read_bytes()
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == pid and b"spawn_main" in cmd:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _stop(argv: list[str], out: Path, delay: float, sig: int) -> tuple[int, str, list[int]]:
+    """Start the study, wait until its cells.json exists and ``delay`` s more, send ``sig``."""
+    proc = _start(argv)
+    deadline = time.time() + 120
+    while not (out / "cells.json").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() < deadline
+        time.sleep(0.005)
+    time.sleep(delay)
+    workers = _workers_of(proc.pid)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err, workers
+
+
+@pytest.fixture(scope="module")
+def long_smoke(tmp_path_factory) -> tuple[Path, float]:
+    """The longer smoke study, uninterrupted, and its wall time (warm: kernels cached)."""
+    out = tmp_path_factory.mktemp("long") / "ref"
+    t0 = time.perf_counter()
+    assert _study([SMOKE, "--out", str(out), "--workers", "2", *GENS]) == 0
+    return out, time.perf_counter() - t0
+
+
+@pytest.mark.parametrize("moment", KILL_AT, ids=["early", "late"])
+def test_sigkill_of_the_study_then_rerun_is_byte_identical(long_smoke, tmp_path, moment):
+    """SIGKILL of `anticipate study` at a random moment (its workers die with it), then the
+    same command again: results.csv, and every job's files, equal the uninterrupted study's."""
+    ref, seconds = long_smoke
+    out = tmp_path / "out"
+    argv = [SMOKE, "--out", str(out), "--workers", "2", *GENS]
+    rc, _, workers = _stop(argv, out, moment * seconds, signal.SIGKILL)
+    assert rc == -signal.SIGKILL
+    assert not (out / "results.csv").exists(), "the study finished before the kill"
+    deadline = time.time() + 10
+    while any(_alive(w) for w in workers) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "worker processes outlived the study"
+    assert _study(argv) == 0
+    assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
+    assert _tree(out) == _tree(ref)
+    assert not list(out.rglob(".*.tmp"))
+
+
+def test_ctrl_c_keeps_the_finished_jobs_and_says_how_to_resume(long_smoke, tmp_path):
+    """Ctrl-C: exit 130, stderr says how many jobs are finished and the command that resumes;
+    that command finishes the study, byte-identical."""
+    ref, seconds = long_smoke
+    out = tmp_path / "out"
+    argv = [SMOKE, "--out", str(out), "--workers", "2", *GENS]
+    rc, err, _ = _stop(argv, out, INT_AT * seconds, signal.SIGINT)
+    assert rc == 130, err
+    assert "Traceback" not in err
+    assert "of 12 jobs finished" in err and "resume with: anticipate study" in err
+    assert not (out / "results.csv").exists()
+    assert _study(argv) == 0
+    assert _tree(out) == _tree(ref)

@@ -1,0 +1,319 @@
+"""Study files (issue 11): the shipped studies load; cells come from [grid] (cartesian) or
+[[variant]] (one each); every key is checked like a config's, with a one-line error and exit 2
+before any work; DIR holds study.toml, cells.json and one run directory per distinct job;
+equal jobs run once; a rerun does nothing new; an extended life follows a crash-free long
+life.
+
+The studies run here are tiny (the quick preset, a few generations) on the local executor."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anticipate import runs
+from anticipate.cli import main
+from anticipate.studies import runner, spec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: a tiny study: a few seconds on one worker
+TINY = """\
+name = "tiny"
+base = "quick"
+archs = ["aaa", "autoteaching"]
+runs = 2
+long_epochs = 20
+switch = 10
+frozen_control = true
+extended_epochs = 0
+[set]
+"evolution.generations" = 2
+"world.epoch_steps" = 50
+"""
+
+
+def _file(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _study(argv: list[str]) -> int:
+    return main(["study", *argv, "--quiet"])
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# ------------------------------------------------------------------------ the shipped studies
+
+def test_the_shipped_studies_load_with_their_cells():
+    """paper-100: one cell, 100 seeds per architecture, 50,000 extended epochs;
+    assumptions: the defaults and 15 one-at-a-time changes at 30 runs, AAA-only and
+    auto-teaching-only learning rates shared by the other architecture; smoke: 2 x 2 x 3."""
+    paper = spec.load_study(ROOT / "studies" / "paper-100.toml")
+    assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
+    assert (paper.long_epochs, paper.switch, paper.frozen_control, paper.extended_epochs) == \
+        (1000, 10, True, 50_000)
+    assert paper.cells[0].config.evolution.generations == 200
+
+    a = spec.load_study(ROOT / "studies" / "assumptions.toml")
+    assert a.runs == 30 and len(a.cells) == 16 and a.cells[0].overrides == {}
+    assert all(len(c.overrides) == 1 for c in a.cells[1:15])
+    assert a.cells[15].overrides == {"sensors.model": "table",
+                                     "sensors.table_file": "../shared/data/khepera-wall.sample"}
+    rows, jobs = runner.plan(a, Path("/nowhere"))
+    # 3 AAA learning rates run auto-teaching once, 2 auto-teaching ones run AAA once
+    assert len(rows) == 16 * 2 * 30 and len(jobs) == (16 * 2 - 5) * 30
+
+    smoke = spec.load_study(ROOT / "studies" / "smoke.toml")
+    assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
+
+
+def test_grid_cells_are_the_cartesian_product_last_key_fastest(tmp_path):
+    """[grid] with two keys of 2 values: 4 cells c00..c03 in file order, the last key varying
+    fastest; a sub-table ([grid.sensors]) is the same as dotted keys."""
+    dotted = spec.load_study(_file(tmp_path, TINY + '[grid]\n"world.start_margin" = [0.001, '
+                                   '0.002]\n"sensors.noise_sigma" = [0, 0.1]\n', "a.toml"))
+    nested = spec.load_study(_file(tmp_path, TINY + '[grid.world]\nstart_margin = [0.001, 0.002]'
+                                   '\n[grid.sensors]\nnoise_sigma = [0, 0.1]\n', "b.toml"))
+    assert [c.id for c in dotted.cells] == ["c00", "c01", "c02", "c03"]
+    assert [c.overrides for c in dotted.cells] == [
+        {"world.start_margin": 0.001, "sensors.noise_sigma": 0.0},
+        {"world.start_margin": 0.001, "sensors.noise_sigma": 0.1},
+        {"world.start_margin": 0.002, "sensors.noise_sigma": 0.0},
+        {"world.start_margin": 0.002, "sensors.noise_sigma": 0.1}]
+    assert [c.overrides for c in nested.cells] == [c.overrides for c in dotted.cells]
+    assert dotted.grid_keys == ("world.start_margin", "sensors.noise_sigma")
+    assert dotted.cells[3].config.sensors.noise_sigma == 0.1
+
+
+def test_set_layers_and_command_line_set(tmp_path):
+    """base, then [set], then --set, then the cell: each layer wins over the one before."""
+    text = TINY + '[[variant]]\n[[variant]]\n"evolution.generations" = 4\n'
+    s = spec.load_study(_file(tmp_path, text), overrides=["evolution.generations=3",
+                                                          "sensors.noise_sigma=0"])
+    assert s.settings == {"evolution.generations": 3, "world.epoch_steps": 50,
+                          "sensors.noise_sigma": 0.0}
+    assert [c.config.evolution.generations for c in s.cells] == [3, 4]
+    assert all(c.config.world.epoch_steps == 50 for c in s.cells)
+    assert s.job_config(s.cells[1], "aaa", 7).run.seed == 7
+
+
+# ------------------------------------------------------------------------------ bad files
+
+BAD = [
+    ("unknown-key", TINY.replace("long_epochs", "long_epoch"), [],
+     ["unknown key 'long_epoch'", "did you mean 'long_epochs'?"]),
+    ("grid-key-not-a-setting", TINY + '[grid]\n"sensors.noise_sigmaa" = [0.1]\n', [],
+     ["unknown key 'sensors.noise_sigmaa'", "[grid]", "did you mean 'sensors.noise_sigma'?"]),
+    ("grid-value-out-of-range", TINY + '[grid]\n"sensors.noise_sigma" = [0.1, -1]\n', [],
+     ["invalid value for 'sensors.noise_sigma': -1", "allowed: a finite number >= 0"]),
+    ("empty-grid-list", TINY + '[grid]\n"sensors.noise_sigma" = []\n', [],
+     ["empty list for 'sensors.noise_sigma'"]),
+    ("empty-grid", TINY + "[grid]\n", [], ["empty [grid]"]),
+    ("grid-value-not-a-list", TINY + '[grid]\n"sensors.noise_sigma" = 0.1\n', [],
+     ["invalid value for 'sensors.noise_sigma': 0.1", "allowed: a list of values"]),
+    ("runs-below-1", TINY.replace("runs = 2", "runs = 0"), [],
+     ["invalid value for 'runs': 0", "allowed: an integer in [1, 10000]"]),
+    ("runs-not-an-integer", TINY.replace("runs = 2", "runs = true"), [],
+     ["invalid value for 'runs': True"]),
+    ("--runs-below-1", TINY, ["--runs", "0"], ["invalid value for --runs: 0"]),
+    ("missing-archs", TINY.replace('archs = ["aaa", "autoteaching"]\n', ""), [],
+     ["missing key 'archs'"]),
+    ("unknown-arch", TINY.replace('"aaa", ', '"aa", '), [],
+     ["unknown architecture 'aa'", "did you mean 'aaa'?"]),
+    ("grid-and-variant", TINY + '[grid]\n"sensors.noise_sigma" = [0.1]\n'
+     '[[variant]]\n"sensors.noise_sigma" = 0.1\n', [],
+     ["[grid] and [[variant]] together", "allowed: one of them"]),
+    ("arch-is-the-study's", TINY + '"controller.arch" = "aaa"\n', [],
+     ["'controller.arch' cannot be set", "archs"]),
+    ("seed-in-a-variant", TINY + '[[variant]]\n"run.seed" = 3\n', [],
+     ["'run.seed' cannot be set", "runs"]),
+    ("bad---set", TINY, ["--set", "evolution.generatons=3"],
+     ["unknown key 'evolution.generatons'", "did you mean 'evolution.generations'?"]),
+    ("variant-constraint", TINY + '[[variant]]\n"sensors.model" = "table"\n', [],
+     ["sensors.table_file", "[[variant]] 1", "non-empty path"]),
+    ("missing-table-file", TINY + '[[variant]]\n"sensors.model" = "table"\n'
+     '"sensors.table_file" = "no/such.sample"\n', [], ["cell c00", "no/such.sample"]),
+    ("same-cell-twice", TINY + '[[variant]]\n"sensors.noise_sigma" = 0.1\n'
+     '[[variant]]\n"sensors.noise_sigma" = 0.1\n', [], ["cells c00 and c01 are the same"]),
+    ("unknown-base", TINY.replace('"quick"', '"quik"'), [],
+     ["'quik' is neither a preset nor a file", "did you mean 'quick'?"]),
+    ("unknown-executor", TINY, ["--executor", "rya"],
+     ["unknown executor 'rya'", "did you mean 'ray'?"]),
+    ("address-without-ray", TINY, ["--address", "auto"], ["--address is for --executor ray"]),
+]
+
+
+@pytest.mark.parametrize("text, extra, expected", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_a_bad_study_is_one_line_exit_2_before_any_work(tmp_path, capsys, text, extra,
+                                                        expected):
+    """Each mistake: exit 2, one line ``error: ...`` naming the key (the closest valid one for
+    a misspelt name, the allowed values for a bad one), and nothing written."""
+    out = tmp_path / "out"
+    rc = _study([str(_file(tmp_path, text)), "--out", str(out), *extra])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    for snippet in expected:
+        assert snippet in lines[0], (snippet, lines[0])
+    assert not out.exists() or not (out / "jobs").exists()
+
+
+def test_an_out_holding_another_study_is_refused(tmp_path, capsys):
+    """--out with another study's cells.json, or with files of no study: one line, exit 2;
+    the study already there is left as it is."""
+    out = tmp_path / "out"
+    assert _study([str(_file(tmp_path, TINY.replace("runs = 2", "runs = 1"))), "--out",
+                   str(out)]) == 0
+    before = (out / "cells.json").read_bytes()
+    capsys.readouterr()
+    other = _file(tmp_path, TINY.replace("runs = 2", "runs = 1") + '[grid]\n'
+                  '"sensors.noise_sigma" = [0.0, 0.1]\n', "other.toml")
+    assert _study([str(other), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err
+    assert "holds another study" in err and "grid_keys" in err and "cells" in err
+    assert (out / "cells.json").read_bytes() == before
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "notes.txt").write_text("mine")
+    assert _study([str(other), "--out", str(junk)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "not empty and holds no study" in err and "\n" not in err
+
+
+# ---------------------------------------------------------------------------- what DIR holds
+
+@pytest.fixture(scope="module")
+def dedupe_study(tmp_path_factory) -> tuple[Path, Path]:
+    """TINY over an AAA-only grid key (3 values): (study file, DIR) after the study ran."""
+    d = tmp_path_factory.mktemp("dedupe")
+    f = _file(d, TINY + '[grid]\n"controller.aaa_learning_rate" = [0.03, 0.1, 0.3]\n')
+    out = d / "out"
+    assert _study([str(f), "--out", str(out), "--workers", "2"]) == 0
+    return f, out
+
+
+def test_an_aaa_only_grid_key_runs_autoteaching_once_per_seed(dedupe_study):
+    """Auto-teaching does not read controller.aaa_learning_rate: its jobs in the 3 cells have
+    one config hash per seed, so each runs once (in the first cell's directory), and the rows
+    of the other cells share its result; AAA runs in every cell."""
+    _, out = dedupe_study
+    dirs = sorted(str(p.parent.relative_to(out / "jobs"))
+                  for p in (out / "jobs").rglob("config.toml"))
+    assert dirs == ["c00/aaa/seed01", "c00/aaa/seed02", "c00/autoteaching/seed01",
+                    "c00/autoteaching/seed02", "c01/aaa/seed01", "c01/aaa/seed02",
+                    "c02/aaa/seed01", "c02/aaa/seed02"]
+    rows = _rows(out / "results.csv")
+    assert len(rows) == 3 * 2 * 2
+    at = [r for r in rows if r["arch"] == "autoteaching"]
+    assert [r["cell"] for r in at] == ["c00", "c00", "c01", "c01", "c02", "c02"]
+    assert [r["controller.aaa_learning_rate"] for r in at] == ["0.03", "0.03", "0.1", "0.1",
+                                                                "0.3", "0.3"]
+    strip = [{k: v for k, v in r.items() if k not in ("cell", "controller.aaa_learning_rate")}
+             for r in at]
+    assert strip[0::2] == [strip[0]] * 3 and strip[1::2] == [strip[1]] * 3
+    aaa = [r for r in rows if r["arch"] == "aaa"]
+    assert len({r["config_hash"] for r in aaa}) == 6
+
+
+def test_the_study_directory_and_results_csv(dedupe_study):
+    """DIR: study.toml (the file as given), cells.json (what part B reads), results.csv with
+    the documented columns, sorted by (cell, arch, seed), and each job's result.json equal to
+    its row; a job's champion feeds `anticipate longrun --seed S`, which lives its long life."""
+    f, out = dedupe_study
+    assert (out / "study.toml").read_bytes() == f.read_bytes()
+    cells = json.loads((out / "cells.json").read_text())
+    assert cells["name"] == "tiny" and cells["runs"] == 2 and cells["long_epochs"] == 20
+    assert cells["grid_keys"] == ["controller.aaa_learning_rate"]
+    assert cells["archs"] == ["aaa", "autoteaching"]
+    assert [(c["id"], c["overrides"]) for c in cells["cells"]] == [
+        ("c00", {"controller.aaa_learning_rate": 0.03}),
+        ("c01", {"controller.aaa_learning_rate": 0.1}),
+        ("c02", {"controller.aaa_learning_rate": 0.3})]
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert header == ["cell", "controller.aaa_learning_rate", "arch", "seed", "config_hash",
+                      "online_best", "reeval_score", "crashes", "start_crashes", "targets",
+                      "crash_free", "first_crash_epoch", "frozen_crashes", "extended_epochs",
+                      "extended_crashes"]
+    rows = _rows(out / "results.csv")
+    assert [(r["cell"], r["arch"], int(r["seed"])) for r in rows] == sorted(
+        (r["cell"], r["arch"], int(r["seed"])) for r in rows)
+    for r in rows:
+        assert r["crash_free"] == ("yes" if r["crashes"] == "0" else "no")
+        assert (r["first_crash_epoch"] == "") == (r["crashes"] == "0")
+        assert int(r["start_crashes"]) <= int(r["crashes"]) <= 20 and r["frozen_crashes"] != ""
+        assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
+    r = rows[0]
+    job = out / "jobs" / "c00" / "aaa" / "seed01"
+    res = json.loads((job / "result.json").read_text())
+    assert res["config_hash"] == r["config_hash"] and res["crashes"] == int(r["crashes"])
+    gens = runs.read_csv(job / "generations.csv")
+    assert float(r["online_best"]) == gens["best"][-1]
+    assert float(r["reeval_score"]) == runs.load_champion(job).score
+    life = job.parent / "life"
+    assert main(["longrun", str(job), "--epochs", "20", "--schedule", "alternate:10", "--seed",
+                 "1", "--out", str(life), "--quiet"]) == 0
+    assert json.loads((life / "summary.json").read_text())["crashes"] == int(r["crashes"])
+
+
+def test_a_rerun_does_nothing_new_and_more_runs_keep_the_seeds_done(dedupe_study, tmp_path,
+                                                                    capsys):
+    """The same command again: every job is found done, no job file is rewritten, results.csv
+    is the same bytes.  --runs 3 on the same DIR keeps seeds 1-2 and adds seed 3: its
+    results.csv equals a fresh study's with --runs 3 minus nothing (rows of seeds 1-2
+    included)."""
+    f, out = dedupe_study
+    before = {p: p.stat().st_mtime_ns for p in (out / "jobs").rglob("*") if p.is_file()}
+    csv_before = (out / "results.csv").read_bytes()
+    capsys.readouterr()
+    assert main(["study", str(f), "--out", str(out)]) == 0
+    assert "8 distinct jobs, 8 done already" in capsys.readouterr().err
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    assert (out / "results.csv").read_bytes() == csv_before
+    grown = tmp_path / "grown"
+    import shutil
+
+    shutil.copytree(out, grown)
+    assert _study([str(f), "--out", str(grown), "--runs", "3"]) == 0
+    rows = _rows(grown / "results.csv")
+    assert len(rows) == 3 * 2 * 3
+    old = {(r["cell"], r["arch"], r["seed"]): r for r in _rows(out / "results.csv")}
+    assert all(r == old[k] for r in rows if (k := (r["cell"], r["arch"], r["seed"])) in old)
+    assert json.loads((grown / "cells.json").read_text())["runs"] == 3
+
+
+def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
+    """With extended_epochs > 0, exactly the crash-free champions live the extended life; it
+    meets the long life's start draws, so its first long_epochs epochs are the long life's.
+    (At this budget the auto-teaching champion of seed 1 is crash-free in 50 epochs.)"""
+    text = (TINY.replace("runs = 2", "runs = 3").replace("long_epochs = 20", "long_epochs = 50")
+            .replace("extended_epochs = 0", "extended_epochs = 80")
+            .replace('"evolution.generations" = 2', '"evolution.generations" = 5')
+            .replace('"world.epoch_steps" = 50', '"world.epoch_steps" = 100')
+            .replace('archs = ["aaa", "autoteaching"]', 'archs = ["autoteaching"]'))
+    out = tmp_path / "out"
+    assert _study([str(_file(tmp_path, text)), "--out", str(out), "--workers", "2"]) == 0
+    rows = _rows(out / "results.csv")
+    assert any(r["crash_free"] == "yes" for r in rows), rows
+    for r in rows:
+        job = out / "jobs" / r["cell"] / r["arch"] / f"seed{int(r['seed']):02d}"
+        if r["crash_free"] == "yes":
+            assert r["extended_epochs"] == "80" and r["extended_crashes"] != ""
+            ext = runs.load_npz(job / "extended.npz", ("outcome",), "extended")
+            long = runs.load_npz(job / "long.npz", ("outcome",), "long")
+            assert np.array_equal(ext["outcome"][:, :50], long["outcome"])
+            assert int(r["extended_crashes"]) == int((ext["outcome"] == 2).sum())
+        else:
+            assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
+            assert not (job / "extended.npz").exists()
