@@ -42,9 +42,10 @@ import sys
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
-__all__ = ["EXECUTORS", "Executor", "ExecutorError", "LocalExecutor", "RayExecutor",
+__all__ = ["EXECUTORS", "Executor", "ExecutorError", "JobFailed", "LocalExecutor", "RayExecutor",
            "WORKER_ENV", "default_workers", "get_executor", "start_local_ray"]
 
 #: the environment of every worker: one kernel thread
@@ -55,6 +56,15 @@ FORWARDED_ENV = ("ANTICIPATE_TEST_KILL_WORKER_ONCE",)
 
 class ExecutorError(RuntimeError):
     """The executor could not run the jobs (workers kept dying, Ray missing, ...): one line."""
+
+
+@dataclass(frozen=True)
+class JobFailed:
+    """What :meth:`Executor.map` yields for a job whose worker died more often than the
+    executor retries it (the other jobs go on)."""
+
+    job: Any
+    error: str
 
 
 def default_workers() -> int:
@@ -80,7 +90,8 @@ class Executor:
         need, where this executor can do it before the jobs start."""
 
     def map(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[Any]:
-        """``fn(job)`` of every job, yielded as each finishes."""
+        """``fn(job)`` of every job, yielded as each finishes (a :class:`JobFailed` for a job
+        the executor could not finish)."""
         raise NotImplementedError
 
     @property
@@ -253,17 +264,23 @@ class RayExecutor(Executor):
         cap = self.workers if (self.workers and self.address) else None
         queue = list(jobs)
         pending: list = []
+        job_of: dict = {}
         try:
             while queue or pending:
                 while queue and (cap is None or len(pending) < cap):
-                    pending.append(task.remote(queue.pop(0)))
+                    job = queue.pop(0)
+                    ref = task.remote(job)
+                    job_of[ref] = job
+                    pending.append(ref)
                 self._in_flight = len(pending)
                 done, pending = ray.wait(pending, num_returns=1)
                 try:
                     result = ray.get(done[0])
-                except ray.exceptions.RayError as e:
-                    raise ExecutorError(f"a Ray task failed after {self.max_retries} retries: "
-                                        f"{str(e).strip().splitlines()[0]}") from None
+                except ray.exceptions.RayError as e:  # its worker died max_retries + 1 times
+                    why = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                    result = JobFailed(job_of[done[0]], f"{type(e).__name__} after "
+                                       f"{self.max_retries} retries: {why}")
+                del job_of[done[0]]
                 self._in_flight = len(pending)
                 yield result
         finally:

@@ -32,7 +32,7 @@ from typing import Any
 
 from anticipate import config as config_mod
 from anticipate import runs
-from anticipate.studies.executors import Executor
+from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import RESULT_KEYS, Job, read_result, result_text, run_job_safely
 from anticipate.studies.spec import Cell, Study, format_value
 
@@ -179,6 +179,9 @@ class StudyRun:
             results = self.executor.map(run_job_safely, todo)
             try:
                 for r in results:
+                    if isinstance(r, JobFailed):
+                        r = {"error": r.error, "job": r.job.label,
+                             "config_hash": r.job.config_hash, "seed": r.job.seed}
                     key = (r["config_hash"], r["seed"])
                     if "error" in r:
                         self.errors.append(r)
