@@ -250,8 +250,15 @@ class RayExecutor(Executor):
             if self.address:
                 import logging
 
-                ray.init(address=self.address, log_to_driver=False,
-                         logging_level=logging.WARNING)
+                try:
+                    ray.init(address=self.address, log_to_driver=False,
+                             logging_level=logging.WARNING)
+                except Exception as e:  # noqa: BLE001 - no cluster there, ray[client] missing
+                    why = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                    raise ExecutorError(f"cannot join the Ray cluster at --address "
+                                        f"{self.address} ({why}); start it with `ray start "
+                                        "--head`, or leave --address out for a local "
+                                        "instance") from None
             else:
                 start_local_ray(self.workers or default_workers())
                 started = True
