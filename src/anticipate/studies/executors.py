@@ -26,6 +26,20 @@ one thread, and the config, which ``run.threads`` is part of, stays as it is).
            directory).  Ray itself must be installed on every node with this package.
 =========  ==================================================================================
 
+On a cluster, ``DIR`` should be on a file system every node mounts at the same path: a job
+writes its run directory where it runs (the driver also writes each ``result.json`` it
+receives, so results.csv is complete either way, but champions stay on the nodes).  Relative
+paths in the config (``sensors.table_file``) are read from the driver's working directory,
+which a worker enters when it exists there.  Each node's numba cache is its own
+(``NUMBA_CACHE_DIR`` in the environment of ``ray start``, or the package's ``__pycache__``):
+share one only between machines whose CPU model and features match exactly.
+
+The local Ray instance: ``ray.init(address="local", _node_ip_address="127.0.0.1")`` with
+``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` set before Ray is imported (Ray's single-machine mode:
+without it Ray resolves 127.0.0.1 to the machine's address and its servers listen on every
+interface); no dashboard.  A SIGKILL of the driver leaves two Ray agent processes running
+(Ray's doing); Ctrl-C and SIGTERM stop the instance.
+
 A new executor is a class with ``name``, ``prepare``, ``map`` and ``running``, and one line:
 ``EXECUTORS["mine"] = MyExecutor``.
 
