@@ -11,6 +11,13 @@ The paper reports crashes per 1000 epochs of the champions' long lives (§2.3: a
 auto-teaching, 142 for the best one; §4.2: 8 of 11 AAA champions never crash), compares
 crash rates over epochs (Fig. 5), and tests nothing; we add a two-sided Mann-Whitney U test
 between the architectures (SPEC §2.6).
+
+Statistics for many-run studies (SPEC §4, issue 11), on per-run values such as crashes per
+champion: :func:`bootstrap_median_ci` (the median with a percentile bootstrap CI),
+:func:`wilson_ci` (a fraction, e.g. crash-free runs, with the Wilson score interval),
+:func:`cliffs_delta` and :func:`cliffs_delta_ci` (the effect size beside :func:`mann_whitney`),
+:func:`paired_wilcoxon` and :func:`paired_median_difference` (learning vs the same lives with
+learning frozen). Every bootstrap takes a ``seed``: the same input and seed give the same bits.
 """
 
 from __future__ import annotations
@@ -31,12 +38,18 @@ __all__ = [
     "TARGET",
     "TIMEOUT",
     "architecture_table",
+    "bootstrap_median_ci",
+    "cliffs_delta",
+    "cliffs_delta_ci",
     "crash_rate",
     "crash_summary",
     "crashes_per_1000",
     "mann_whitney",
+    "paired_median_difference",
+    "paired_wilcoxon",
     "per_run_rows",
     "summary_markdown",
+    "wilson_ci",
 ]
 
 
@@ -234,6 +247,188 @@ def crash_rate(outcome, window: int) -> np.ndarray:
     sums = np.add.reduceat(crash, starts, axis=1)  # (runs, windows)
     lengths = np.diff(np.append(starts, n_epochs))
     return (sums / lengths).mean(axis=0)
+
+
+# ------------------------------------------------------------------- many-run studies (SPEC §4)
+#
+# The bootstrap CIs below are *percentile* intervals (scipy.stats.bootstrap, method
+# "percentile"), not BCa. Crash counts are discrete and zero-inflated (a good architecture
+# leaves many runs at exactly 0): the median is a non-smooth statistic whose jackknife
+# acceleration, which BCa needs, is unstable, and BCa is undefined (NaN, with a warning) as soon
+# as the jackknife values are all equal, e.g. most runs crash-free. A percentile interval is
+# always defined, lies within the range of the data, and is invariant under monotone
+# transformations; its price is some under-coverage at small n (about 11 runs), which a study
+# of 30-100 runs per cell keeps small.
+
+#: resamples drawn per batch of a bootstrap (memory stays ~batch * n values; fixed, so the
+#: draws, hence the bits of a CI, never depend on the machine)
+BOOTSTRAP_BATCH = 1000
+
+
+def _sample(name: str, x) -> np.ndarray:
+    v = np.asarray(x, dtype=float).ravel()
+    if not np.isfinite(v).all():
+        raise ValueError(f"{name} must hold finite values")
+    return v
+
+
+def _check_level(level: float, n_resamples: int) -> None:
+    if not 0.0 < float(level) < 1.0:
+        raise ValueError(f"level must lie strictly between 0 and 1, got {level!r}")
+    if isinstance(n_resamples, bool) or not isinstance(n_resamples, (int, np.integer)) \
+            or n_resamples < 1:
+        raise ValueError(f"n_resamples must be a positive integer, got {n_resamples!r}")
+
+
+def _percentile_bootstrap(samples: tuple[np.ndarray, ...], statistic, level: float,
+                          n_resamples: int, seed) -> tuple[float, float]:
+    res = _sps.bootstrap(samples, statistic, n_resamples=int(n_resamples),
+                         batch=BOOTSTRAP_BATCH, vectorized=True, paired=False, axis=-1,
+                         confidence_level=float(level), method="percentile",
+                         rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def bootstrap_median_ci(x, level: float = 0.95, n_resamples: int = 10_000,
+                        seed=0) -> tuple[float, float, float]:
+    """The median of ``x`` and its percentile bootstrap CI: ``(median, lo, hi)``.
+
+    ``n_resamples`` resamples of ``x`` (with replacement, same size) drawn from
+    ``np.random.default_rng(seed)`` (``seed``: anything ``default_rng`` accepts); ``lo`` and
+    ``hi`` are the ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of their medians.
+    Percentile, not BCa: see the comment above :data:`BOOTSTRAP_BATCH`. Deterministic: the
+    same values in the same order with the same seed give the same bits.
+
+    No sample, no median: ``(nan, nan, nan)``; one value: ``(x, nan, nan)`` (one run says
+    nothing about the spread); all values equal: ``(v, v, v)``.
+
+    >>> bootstrap_median_ci([0, 0, 0])
+    (0.0, 0.0, 0.0)
+    """
+    _check_level(level, n_resamples)
+    v = _sample("x", x)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    median = float(np.median(v))
+    if v.size == 1:
+        return median, math.nan, math.nan
+    if (v == v[0]).all():
+        return median, median, median
+    lo, hi = _percentile_bootstrap((v,), np.median, level, n_resamples, seed)
+    return median, lo, hi
+
+
+def wilson_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]:
+    """The fraction ``k / n`` and its Wilson score interval: ``(p, lo, hi)``.
+
+    With ``z`` the ``(1 + level) / 2`` normal quantile, the interval is
+    ``(p + z²/2n ± z √(p(1-p)/n + z²/4n²)) / (1 + z²/n)`` (Wilson 1927), as
+    :meth:`scipy.stats.binomtest(k, n).proportion_ci(level, "wilson")
+    <scipy.stats._result_classes.BinomTestResult.proportion_ci>` computes it. Unlike the
+    normal (Wald) interval it stays inside [0, 1] and is not empty at ``k = 0`` or ``k = n``
+    (the paper's 8 of 11 crash-free AAA runs: 0.727, CI 0.434-0.903). ``n = 0``: all NaN.
+
+    >>> [round(v, 4) for v in wilson_ci(8, 11)]
+    [0.7273, 0.4344, 0.9025]
+    """
+    for name, v in (("k", k), ("n", n)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise ValueError(f"{name} must be a non-negative integer, got {v!r}")
+    if k > n:
+        raise ValueError(f"k must be at most n, got k={k}, n={n}")
+    _check_level(level, 1)
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    ci = _sps.binomtest(int(k), int(n)).proportion_ci(float(level), method="wilson")
+    return k / n, float(ci.low), float(ci.high)
+
+
+def cliffs_delta(a, b) -> float:
+    """Cliff's delta of ``a`` against ``b``: ``P(a > b) - P(a < b)`` over all pairs, in [-1, 1].
+
+    Positive: values of ``a`` tend to be larger than values of ``b`` (for crashes: ``a``
+    crashes more); 0: neither tends to be larger; ±1: every pair is ordered the same way. It is
+    the effect size of :func:`mann_whitney`: ``delta = 2 U / (n_a n_b) - 1``.
+
+    >>> cliffs_delta([3, 4], [1, 2, 3])
+    0.8333333333333334
+    """
+    x, y = _sample("a", a), _sample("b", b)
+    if x.size == 0 or y.size == 0:
+        raise ValueError("cliffs_delta needs at least one value in each sample")
+    ys = np.sort(y)
+    below = np.searchsorted(ys, x, side="left")  # values of b smaller than each a
+    above = y.size - np.searchsorted(ys, x, side="right")  # values of b larger
+    return float((below.sum() - above.sum()) / (x.size * y.size))
+
+
+def _cliffs_delta_axis(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Cliff's delta along ``axis`` from the mid-ranks of both samples (vectorised for the
+    bootstrap): ``2 U / (n m) - 1``, ``U = R_a - n (n + 1) / 2``."""
+    a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
+    n, m = a.shape[-1], b.shape[-1]
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    both = np.concatenate([np.broadcast_to(a, (*shape, n)), np.broadcast_to(b, (*shape, m))],
+                          axis=-1)
+    ranks_a = _sps.rankdata(both, axis=-1)[..., :n].sum(axis=-1)
+    return 2.0 * (ranks_a - n * (n + 1) / 2.0) / (n * m) - 1.0
+
+
+def cliffs_delta_ci(a, b, level: float = 0.95, n_resamples: int = 10_000,
+                    seed=0) -> tuple[float, float, float]:
+    """Cliff's delta of ``a`` against ``b`` (sign as :func:`cliffs_delta`) and its percentile
+    bootstrap CI: ``(delta, lo, hi)``.
+
+    Each resample draws ``a`` and ``b`` independently, with replacement (two independent
+    samples, as the architectures' runs are). A CI that excludes 0 says one sample tends to
+    be larger. Fewer than 2 values in a sample: the CI is NaN; both samples one constant
+    value: ``(0, 0, 0)``.
+    """
+    _check_level(level, n_resamples)
+    x, y = _sample("a", a), _sample("b", b)
+    delta = cliffs_delta(x, y)
+    if x.size < 2 or y.size < 2:
+        return delta, math.nan, math.nan
+    both = np.concatenate([x, y])
+    if (both == both[0]).all():
+        return delta, delta, delta
+    lo, hi = _percentile_bootstrap((x, y), _cliffs_delta_axis, level, n_resamples, seed)
+    return delta, lo, hi
+
+
+def _paired(x, y) -> np.ndarray:
+    u, v = _sample("x", x), _sample("y", y)
+    if u.shape != v.shape:
+        raise ValueError(f"x and y must be paired (same length), got {u.size} and {v.size}")
+    if u.size == 0:
+        raise ValueError("a paired test needs at least one pair")
+    return u - v
+
+
+def paired_wilcoxon(x, y) -> tuple[float, float]:
+    """Two-sided Wilcoxon signed-rank test of the pairs ``(x[i], y[i])``: ``(statistic, p)``.
+
+    For a study: ``x`` the crashes of each champion with learning on, ``y`` the crashes of the
+    same champion in the same lives with learning frozen. Zero differences are dropped (the
+    ``"wilcox"`` zero method, scipy's default); ``statistic`` is the smaller of the signed
+    rank sums, as :func:`scipy.stats.wilcoxon` returns it. When every difference is zero
+    (e.g. every champion crash-free either way) learning changes nothing: ``(0.0, 1.0)``,
+    where scipy would divide by zero.
+    """
+    d = _paired(x, y)
+    if (d == 0).all():
+        return 0.0, 1.0
+    res = _sps.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
+    return float(res.statistic), float(res.pvalue)
+
+
+def paired_median_difference(x, y, level: float = 0.95, n_resamples: int = 10_000,
+                             seed=0) -> tuple[float, float, float]:
+    """The median of the paired differences ``x[i] - y[i]`` with its percentile bootstrap CI
+    (:func:`bootstrap_median_ci` of the differences: resampling differences is resampling
+    pairs). For learning (``x``) vs frozen (``y``) crashes, negative: learning avoids crashes.
+    All differences zero: ``(0, 0, 0)``."""
+    return bootstrap_median_ci(_paired(x, y), level, n_resamples, seed)
 
 
 def _fmt(x: object, digits: int = 1) -> str:
