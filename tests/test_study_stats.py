@@ -179,7 +179,7 @@ def test_cliffs_delta_against_double_loop_and_mann_whitney():
             assert d == pytest.approx(2 * u / (a.size * b.size) - 1, abs=1e-12)
         vec = stats_module._cliffs_delta_axis(np.stack([a, a]).astype(float),
                                               np.stack([b, b]).astype(float))
-        assert vec == pytest.approx([d, d], abs=1e-12)
+        assert vec.tolist() == [d, d]  # the same bits
 
 
 def test_cliffs_delta_ci():

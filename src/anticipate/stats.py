@@ -364,14 +364,16 @@ def cliffs_delta(a, b) -> float:
 
 def _cliffs_delta_axis(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     """Cliff's delta along ``axis`` from the mid-ranks of both samples (vectorised for the
-    bootstrap): ``2 U / (n m) - 1``, ``U = R_a - n (n + 1) / 2``."""
+    bootstrap): ``(2 U - n m) / (n m)``, ``U = R_a - n (n + 1) / 2``. The numerator is a
+    whole number computed exactly (mid-ranks are halves), so the value has the bits of
+    :func:`cliffs_delta`'s ``(#(a > b) - #(a < b)) / (n m)``."""
     a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
     n, m = a.shape[-1], b.shape[-1]
     shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
     both = np.concatenate([np.broadcast_to(a, (*shape, n)), np.broadcast_to(b, (*shape, m))],
                           axis=-1)
     ranks_a = _sps.rankdata(both, axis=-1)[..., :n].sum(axis=-1)
-    return 2.0 * (ranks_a - n * (n + 1) / 2.0) / (n * m) - 1.0
+    return (2.0 * ranks_a - n * (n + 1) - n * m) / (n * m)
 
 
 def cliffs_delta_ci(a, b, level: float = 0.95, n_resamples: int = 10_000,
