@@ -57,6 +57,8 @@ __all__ = [
     "cell_rows",
     "compared_pair",
     "comparison_rows",
+    "few_crashes_max",
+    "overrides_in_words",
     "read_study",
     "summarize",
     "summary_columns",
