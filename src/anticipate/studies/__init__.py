@@ -4,6 +4,7 @@
     jobs        one job = (cell, arch, seed): evolve, long life, frozen control, extended life
     executors   the Executor seam: ``local`` worker processes, ``ray`` tasks
     runner      planning (dedupe), the study directory, results.csv
+    summary     statistics and figures from results.csv and cells.json alone (--replot)
 
 From Python::
 
