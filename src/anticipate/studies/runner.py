@@ -9,6 +9,8 @@
                     one job's run directory (:mod:`anticipate.studies.jobs`)
     results.csv     one row per (cell, arch, seed), sorted so (:func:`results_header`),
                     written when every job is done
+    summary.md, summary.csv, comparisons.csv, figures/
+                    statistics and figures from results.csv (:mod:`anticipate.studies.summary`)
 
 Two jobs of equal identity, (config hash, seed), run once: auto-teaching under a grid of an
 AAA-only setting, say.  The job runs in the directory of its first (cell, arch, seed) and its
@@ -38,9 +40,10 @@ from anticipate.studies.spec import Cell, Study, format_value
 
 __all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study", "summarize"]
 
-#: what a study writes in its --out (part B adds summary.md, summary.csv, figures/)
+#: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
+#: figures/)
 OWN_FILES = ("cells.json", "study.toml", "jobs", "results.csv", "summary.md", "summary.csv",
-             "figures")
+             "comparisons.csv", "figures")
 
 
 @dataclass(frozen=True)
