@@ -3,19 +3,24 @@
 The modules, in the order data flows through them (SPEC §1 -> §2 -> figures)::
 
     config         typed, frozen configuration: presets, TOML files, --set overrides (SPEC §1)
+    codes, _jit    colour and outcome codes; the compile flags, one source
     world          arena, differential-drive kinematics, crash and target tests (paper §2.1)
     sensing        8 IR sensors x 4 walls, dark walls, noise, the 4 pair means (paper §4.1)
     sensors        the IR response: a fitted curve (default) or EvoRobot's sampled table
     rng, _math     counter-based random numbers; exp/sigmoid the SIMD loops can vectorise
+    lanes          the kernel's lane buffer: its rows and how to address them
     controllers    reactive, autoteaching, aaa: genome layout and compiled step, by name
     lifetime       the compiled kernel (numba): many robots live many epochs while they learn
+    compiling      the kernel variants a run needs, compiled up front in parallel
     envs           the same world and sensors as a Gymnasium environment (optional extra)
     evolution      the ask/tell (mu + lambda) / (mu, lambda) ES of paper §2.1
-    experiments    evaluation during evolution, the evolve loop, the final re-evaluation
+    experiments    evaluation during evolution, the evolve loop (one run or a lockstep
+                   batch), the final re-evaluation
     schedule       wall-colour schedules as short strings (alternate:10, white:100,dark:900)
     study          long lives, adaptation scenarios, trajectories, reproduce (SPEC §2)
+    studies        many-run studies: study files, jobs, executors (local, Ray), summary
     runs           run directories, atomic files, champions
-    stats, plots   crash statistics and Mann-Whitney U; the paper's figures
+    stats, plots   crash statistics, tests and confidence intervals; the figures
     cli            the ``anticipate`` command (cli_study: the study commands; cli_common:
                    their shared errors, exit codes and checks)
 
@@ -56,6 +61,7 @@ _LAZY: dict[str, str] = {
     "trajectories": "anticipate.study",
     "reproduce": "anticipate.study",
     "SCALES": "anticipate.study",
+    "run_study": "anticipate.studies.runner",
 }
 
 __all__ = ["__version__", "make_env", *_LAZY]
@@ -65,6 +71,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ im
     from anticipate.config import PRESETS, Config, load_config  # noqa: F401
     from anticipate.experiments import evolve  # noqa: F401
     from anticipate.runs import Champion, load_champion  # noqa: F401
+    from anticipate.studies.runner import run_study  # noqa: F401
     from anticipate.study import SCALES, long_lives, longrun, reproduce, trajectories  # noqa: F401
 
 

@@ -7,11 +7,14 @@
     anticipate trajectories CHAMPION --starts K --adapt white:100 --out DIR
     anticipate reproduce [--out DIR] [--scale paper|quick] [--runs 11] [--archs ...]
     anticipate plot DIR
+    anticipate study FILE --out DIR [--executor local|ray] [--workers N] [--runs N]
+    anticipate study --replot DIR
+    anticipate compile [--archs A,B] [--precision P] [--models M] [--json]
     anticipate bench [--arch A] [--robots N] [--steps T] [--json]
 
 A mistake a user can make (bad value, bad file, bad directory) prints one line
 ``error: ...`` and exits with code 2 (``--debug`` shows the traceback); Ctrl-C exits 130
-after saying how to resume.  The study commands (longrun, trajectories, reproduce, plot) are
+after saying how to resume.  The study commands (longrun, trajectories, reproduce, plot, study) are
 in :mod:`anticipate.cli_study`; the errors, exit codes and checks both use are in
 :mod:`anticipate.cli_common`.
 """
