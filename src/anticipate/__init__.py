@@ -39,9 +39,10 @@ nor any kernel; the kernel compiles (or loads from its disk cache) at the first 
 
 from __future__ import annotations
 
-import importlib
 from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
+
+from anticipate._lazy import lazy_getattr
 
 try:
     __version__ = version("anticipate")
@@ -87,14 +88,8 @@ def make_env(**kwargs: Any) -> Any:
     return gymnasium.make(envs.ENV_ID, **kwargs)
 
 
-def __getattr__(name: str) -> Any:
-    """Import a public name's module on first use (PEP 562) and keep the name here."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+#: import a public name's module on first use (PEP 562) and keep the name here
+__getattr__ = lazy_getattr(globals(), _LAZY)
 
 
 def __dir__() -> list[str]:

@@ -17,8 +17,7 @@ initializer) before it may import numba.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from anticipate._lazy import lazy_getattr
 
 _LAZY = {
     "run_study": "anticipate.studies.runner",
@@ -34,10 +33,4 @@ _LAZY = {
 __all__ = list(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr(globals(), _LAZY)
