@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
-from anticipate import lifetime
+from anticipate import controllers, lifetime
 from anticipate.lifetime import Variant
 
 __all__ = ["CompileError", "Compiled", "compile_variants", "default_jobs", "variants"]
@@ -111,9 +111,9 @@ def compile_variants(todo: Iterable[Variant], jobs: int = 0,
 
 
 def _cost(v: Variant) -> float:
-    """A rough relative compile cost, for the start order only."""
-    return {"aaa": 3.0, "autoteaching": 1.0, "reactive": 1.0}.get(v.arch, 2.0) * (
-        1.5 if v.model == "table" else 1.0)
+    """A rough relative compile cost, for the start order only: the genome's size (AAA's 101
+    genes compile longest), more for the sampled-table model."""
+    return controllers.get(v.arch).n_genes * (1.5 if v.model == "table" else 1.0)
 
 
 def _wait_any(running: dict[subprocess.Popen, tuple[Variant, float]]) -> subprocess.Popen:

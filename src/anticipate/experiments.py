@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -356,9 +356,7 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
 def batch_key(cfg: config_mod.Config) -> tuple:
     """Runs whose configs have equal keys can share kernel calls (:func:`evolve_batch`): the
     same architecture and kernel parameters but for the learning rate (per life)."""
-    from dataclasses import replace as dc_replace
-
-    return (cfg.controller.arch, dc_replace(kernel_params(cfg), learning_rate=0.0),
+    return (cfg.controller.arch, replace(kernel_params(cfg), learning_rate=0.0),
             cfg.run.threads)
 
 
@@ -399,11 +397,6 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
     bar.close()
     scores = reevaluate_batch([r.cfg for r in batch], [r.es.state.parents for r in batch])
     return [r.finish(sc) for r, sc in zip(batch, scores, strict=True)]
-
-
-def final_champion(cfg: config_mod.Config, population: np.ndarray, out: Path) -> runs.Champion:
-    """Re-evaluate the final population (SPEC §1) and write reevaluation.csv, champion.npz."""
-    return write_champion(cfg, population, reevaluate(cfg, population), out)
 
 
 def write_champion(cfg: config_mod.Config, population: np.ndarray, scores: np.ndarray,

@@ -360,7 +360,8 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
     lr_, event_, epoch_, errsum_ = row(S, R_LR), row(S, R_EVENT), row(S, R_EPOCH), row(S, R_ERRSUM)
     nxt = lo
     active = 0
-    row(S, R_LANES)[0] = min(LANES, hi - lo)
+    used = min(LANES, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
+    row(S, R_LANES)[0] = used
     for k in range(LANES):
         if nxt < hi:
             life[k] = nxt
@@ -377,7 +378,6 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
             y_[k] = 0.5 * sc.height
             c_[k] = 1.0
             ir_[k] = 1.0
-    used = min(LANES, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
     while active > 0:
         if MODEL != MODEL_CURVE:  # the table model is not vectorised
             for k in range(used):
@@ -438,11 +438,6 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out):
 # --------------------------------------------------------------------------------------------
 
 _TEMPLATE_GLOBALS = dict(globals())
-
-#: the kernel's compile flags (one source: anticipate._jit); code that must compute the
-#: kernel's bits outside it (the Gymnasium env, ControllerAgent) uses the same
-KERNEL_JIT = _jit.KERNEL
-
 
 class Kernel(NamedTuple):
     """The compiled parts of one kernel variant."""

@@ -18,7 +18,7 @@ import json
 import sys
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,7 @@ from anticipate.experiments import (
     LONG_NOISE,
     LONG_STARTS,
     Progress,
+    batch_key,
     evolve_batch,
     kernel_params,
 )
@@ -89,8 +90,7 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
         if st.table is None and st.done >= st.job.epochs:
             st.finish()
     open_ = [st for st in state if st.table is None]
-    keys = {(st.job.champions[0].arch, replace(kernel_params(st.cfg), learning_rate=0.0))
-            for st in open_}
+    keys = {batch_key(st.cfg) for st in open_}
     if len(keys) > 1:
         raise runs.RunError("a batch of long lives must share the architecture and the world "
                             f"and sensor settings; got {len(keys)} kinds")
@@ -168,12 +168,12 @@ class _LongLifeState:
             self.weights = d["weights"]
         else:
             self.done = 0
-            self.merged = {k: np.zeros((n, 0), dtype=np.float64) for k in _FIELDS}
+            self.merged: dict[str, np.ndarray] = {}  # the rows so far, [life, epoch]
             self.weights = np.stack([c.genome for c in champions])
 
     def advance(self, rows: dict[str, np.ndarray], weights: np.ndarray, span: int) -> None:
         """Append a segment of ``span`` epochs and write the partial file."""
-        if self.done == 0:
+        if not self.merged:
             self.merged = dict(rows)
         else:
             self.merged = {k: np.concatenate([self.merged[k], rows[k]], axis=1) for k in _FIELDS}
@@ -185,9 +185,9 @@ class _LongLifeState:
                                      "ident": np.array(self.ident)})
 
     def finish(self) -> None:
-        d = runs.load_npz(self.partial, _FIELDS, "partial long life")
-        table = {k: d[k] for k in _FIELDS}
-        table.update(colour=self.colours, final_weights=d["weights"],
+        """The table from the rows and weights in hand (what the partial file holds)."""
+        table = dict(self.merged)
+        table.update(colour=self.colours, final_weights=self.weights,
                      schedule=np.array(self.job.schedule), learning=np.array(self.job.learning))
         runs.save_npz(self.job.out_npz, table)
         self.partial.unlink(missing_ok=True)
@@ -412,10 +412,10 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                 say(f"scenario {a} {name}: {sched}")
                 jobs.append(LongLife(champions[a], scale.scenario_epochs, sched,
                                      out / "scenarios" / f"{a}__{name}.npz", label=f"{name} {a}"))
-        t0, n0 = time.perf_counter(), lifetime.robot_steps_total()
+        t0 = time.perf_counter()
         table = long_lives_batch(jobs, progress=progress)[0]
         # the batch's time goes to the two phases by their share of its robot-steps
-        meter.share(time.perf_counter() - t0, lifetime.robot_steps_total() - n0,
+        meter.share(time.perf_counter() - t0,
                     {"long_lives": sum(j.robot_steps for j in jobs[:2]),
                      "scenarios": sum(j.robot_steps for j in jobs[2:])})
         free = [i for i in range(len(champions[a]))
@@ -464,9 +464,9 @@ class _PhaseMeter:
         self.stop()
         self.current = (name, time.perf_counter(), lifetime.robot_steps_total())
 
-    def share(self, seconds: float, steps: int, parts: dict[str, int]) -> None:
-        """Work done for several phases at once (one batch of kernel calls): ``steps`` go to
-        the phases as ``parts`` say, and ``seconds`` in the same proportions."""
+    def share(self, seconds: float, parts: dict[str, int]) -> None:
+        """Work done for several phases at once (one batch of kernel calls): ``parts`` gives
+        each phase's robot-steps, and ``seconds`` go to the phases in the same proportions."""
         total = sum(parts.values())
         for name, n in parts.items():
             self.acc[name][0] += seconds * n / total if total else 0.0
