@@ -130,7 +130,7 @@ def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_ref, tmp_path, si
 
 # ------------------------------------------------------------------------------------ longrun
 
-LONG_EPOCHS = 20_000
+LONG_EPOCHS = 40_000  # the kernel got faster: enough work that the kill moments land inside it
 
 
 def _longrun(champion: Path, out: Path) -> list[str]:
