@@ -4,11 +4,11 @@
     python scripts/bench_kernel.py [--arch aaa] [--threads 1] [--repeats 5]
                                    [--precision float32] [--lives 4000] [--variant auto]
 
-Times ``lifetime.throughput`` (what ``anticipate bench`` times: one 500-step epoch per random
+Times ``kernel.throughput`` (what ``anticipate bench`` times: one 500-step epoch per random
 genome, learning and noise on) and prints the best and median robot-steps/s over the repeats,
 by wall clock and by process CPU time (the CPU-time rate is steadier on a shared machine; with
 --threads 1 both measure one core).  ``--variant full|lanes`` forces the all-lanes or the
-active-lanes kernel (``lifetime.compiled_kernel``).  Not a yardstick ratio: for that use
+active-lanes kernel (``kernel.compiled_kernel``).  Not a yardstick ratio: for that use
 scripts/bench.py.
 """
 
@@ -18,7 +18,7 @@ import argparse
 
 import numpy as np
 
-from anticipate import controllers, lifetime
+from anticipate import controllers, kernel
 from anticipate.config import ControllerConfig
 
 
@@ -32,12 +32,12 @@ def main() -> None:
     ap.add_argument("--variant", default="auto", choices=("auto", "full", "lanes"))
     a = ap.parse_args()
     ctrl = controllers.get(a.arch)
-    params = lifetime.KernelParams(noise_sigma=0.03,
+    params = kernel.KernelParams(noise_sigma=0.03,
                                    learning_rate=ControllerConfig(arch=ctrl.name).learning_rate,
                                    precision=a.precision)
     genomes = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
     full = {"auto": None, "full": True, "lanes": False}[a.variant]
-    _, wall, cpu = lifetime.throughput(ctrl, genomes, params, a.repeats, a.threads, full)
+    _, wall, cpu = kernel.throughput(ctrl, genomes, params, a.repeats, a.threads, full)
     print(f"{a.arch} {a.precision} variant={a.variant} threads={a.threads}: wall best "
           f"{max(wall) / 1e6:.2f} median {np.median(wall) / 1e6:.2f}, "
           f"cpu best {max(cpu) / 1e6:.2f} median {np.median(cpu) / 1e6:.2f} M robot-steps/s")

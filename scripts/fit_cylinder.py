@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from anticipate.sensors import (
+from anticipate.sim.sensors import (
     CURVE_PARAM_NAMES,
     CURVE_PARAMS,
     CYLINDER_RADIUS,

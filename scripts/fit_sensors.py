@@ -1,4 +1,4 @@
-"""Fit the IR curve of anticipate.sensors to a sampled Khepera table; compare with one ray.
+"""Fit the IR curve of anticipate.sim.sensors to a sampled Khepera table; compare with one ray.
 
 Usage::
 
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from anticipate.sensors import (
+from anticipate.sim.sensors import (
     CURVE_PARAM_NAMES,
     ROBOT_RADIUS,
     SENSOR_ANGLES,

@@ -19,7 +19,7 @@ every segment are traced step by step.  It checks, and prints:
   outputs, and gives the predictions the kernel made;
 - that no numpy floating-point warning (overflow, invalid, divide) happens on the numpy side
   (``np.errstate(all="raise")``; the compiled kernel uses the clamped sigmoid of
-  :mod:`anticipate._math`).
+  :mod:`anticipate.sim._math`).
 
 Exit status 1 if any check fails.  ``tests/test_numerics.py`` runs :func:`check` at a small
 size; this script runs the issue's full 10,000 epochs.
@@ -34,8 +34,8 @@ import warnings
 
 import numpy as np
 
-from anticipate import controllers, lifetime
-from anticipate.rng import life_keys
+from anticipate import controllers, kernel
+from anticipate.sim.rng import life_keys
 
 EXP_CLAMP = 60.0
 #: how far the kernel's motor outputs may be from this float64 forward pass: float32
@@ -75,11 +75,11 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
           precision: str = "float32") -> dict:
     """Run the lives; return what was measured and a list of failed checks (``failures``)."""
     ctrl = controllers.get(arch)
-    params = lifetime.KernelParams(epoch_steps=epoch_steps, learning_rate=lr, precision=precision)
+    params = kernel.KernelParams(epoch_steps=epoch_steps, learning_rate=lr, precision=precision)
     weights = genomes_of(kind, lives, ctrl.n_genes, bound, seed)
     schedule = (np.arange(epochs) // 10 % 2).astype(np.int8)  # dark 10, white 10, ...
     starts, noise = life_keys((seed, 1), lives), life_keys((seed, 2), lives)
-    ix = {f: lifetime.TRACE_FIELDS.index(f) for f in ("in0", "out0", "error", "weight_norm")}
+    ix = {f: kernel.TRACE_FIELDS.index(f) for f in ("in0", "out0", "error", "weight_norm")}
     out = dict(arch=arch, kind=kind, epochs=epochs, lives=lives, lr=lr, max_abs_weight=0.0,
                min_motor=1.0, max_motor=0.0, min_prediction=1.0, max_prediction=0.0,
                max_error=0.0, max_motor_mismatch=0.0, crashes=0, targets=0, failures=[])
@@ -93,7 +93,7 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
         with np.errstate(all="raise"), warnings.catch_warnings():
             warnings.simplefilter("error")
             colours = np.broadcast_to(schedule[done:stop], (lives, n_ep))
-            res = lifetime.run_lives(ctrl, weights, colours, starts, noise, params, trace=trace,
+            res = kernel.run_lives(ctrl, weights, colours, starts, noise, params, trace=trace,
                                      epoch0=done, announce=False)
             tr = res.traces
             ok = np.isfinite(tr[:, :, ix["out0"]])  # rows past an epoch's end are NaN
@@ -126,8 +126,8 @@ def check(arch: str, kind: str, *, epochs: int, lives: int, epoch_steps: int = 5
             out["min_motor"] = min(out["min_motor"], float(motors.min()))
             out["max_motor"] = max(out["max_motor"], float(motors.max()))
             out["max_error"] = max(out["max_error"], float(errors.max()))
-            out["crashes"] += int((res.outcome == lifetime.CRASH).sum())
-            out["targets"] += int((res.outcome == lifetime.TARGET).sum())
+            out["crashes"] += int((res.outcome == kernel.CRASH).sum())
+            out["targets"] += int((res.outcome == kernel.TARGET).sum())
         weights = res.final_weights
         done = stop
     if out["max_motor_mismatch"] > MOTOR_TOLERANCE[precision]:

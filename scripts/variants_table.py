@@ -18,12 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import lifetime, runs, stats
+from anticipate import kernel
+from anticipate.protocol import runs, stats
 
 
 def _crashes(npz: Path) -> np.ndarray:
     t = runs.load_npz(npz, ("outcome",), "long life")
-    return (t["outcome"] == lifetime.CRASH).sum(axis=1)
+    return (t["outcome"] == kernel.CRASH).sum(axis=1)
 
 
 def main() -> int:
@@ -38,7 +39,7 @@ def main() -> int:
         for npz in sorted((d / "longlife").glob("*.npz")):
             arch = npz.stem
             t = runs.load_npz(npz, ("outcome", "step"), "long life")
-            crash = t["outcome"] == lifetime.CRASH
+            crash = t["outcome"] == kernel.CRASH
             crashes[arch] = crash.sum(axis=1)
             late[arch] = (crash & (t["step"] > a.start_steps)).sum(axis=1)
             if (d / "frozen" / f"{arch}.npz").exists():

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import experiments
+from anticipate.protocol import experiments
 
 #: the shared champions' budget: the quick preset with 200-step epochs (short long lives)
 CHAMPION_OVERRIDES = ("run.seed=4", "world.epoch_steps=200")

@@ -12,29 +12,30 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from anticipate import animate, monitor, runs, study
 from anticipate.cli import main
+from anticipate.protocol import longlife, monitor, runs
+from anticipate.viz import animation
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_life_schedule():
-    assert animate.life_schedule("white:100", "dark", 101) == "white:100,dark:1"
-    assert animate.life_schedule("white:100", "white", 150) == "white:100,white:50"
-    assert animate.life_schedule("white:100", "dark", 100) == "white:100"
-    assert animate.life_schedule("alternate:10", "dark", 500) == "alternate:10;start=dark"
+    assert monitor.life_schedule("white:100", "dark", 101) == "white:100,dark:1"
+    assert monitor.life_schedule("white:100", "white", 150) == "white:100,white:50"
+    assert monitor.life_schedule("white:100", "dark", 100) == "white:100"
+    assert monitor.life_schedule("alternate:10", "dark", 500) == "alternate:10;start=dark"
 
 
 def test_frame_plan_takes_every_kth_step_and_each_last_one(champion):
     c = runs.load_champion(champion)
     life = monitor.monitored_life(c, 3, "white:3", trace_epochs=[0, 2])
     n = [int(np.isfinite(tr[:, 0]).sum()) for tr in life.traces]
-    plan = animate.frame_plan(life, 40)
+    plan = animation.frame_plan(life, 40)
     assert len(plan) <= 40 + 2
     for i in (0, 1):
         steps = [t for j, t in plan if j == i]
         assert steps[0] == 0 and steps[-1] == n[i] - 1 and steps == sorted(set(steps))
-    assert animate.frame_plan(life, 10_000) == [(i, t) for i in (0, 1) for t in range(n[i])]
+    assert animation.frame_plan(life, 10_000) == [(i, t) for i in (0, 1) for t in range(n[i])]
 
 
 def test_animate_cli_writes_a_gif_of_the_longrun_life(champion, tmp_path, capsys):
@@ -49,7 +50,7 @@ def test_animate_cli_writes_a_gif_of_the_longrun_life(champion, tmp_path, capsys
         frames, size = im.n_frames, im.size
     assert 3 <= frames <= 26 and said.startswith(f"{frames} frames")
     assert size == (576, 331)  # 8 x 4.6 inches at 72 dpi
-    ref = study.long_lives([runs.load_champion(champion)], 4, "white:2,dark:2",
+    ref = longlife.long_lives([runs.load_champion(champion)], 4, "white:2,dark:2",
                            tmp_path / "life.npz", progress=False)
     for e in (0, 3):
         outcome = ("timeout", "target", "crash")[int(ref["outcome"][0, e])]

@@ -43,12 +43,13 @@ def test_an_unknown_name_is_an_attribute_error():
 
 
 def test_the_lazy_names_are_the_modules_own():
-    from anticipate import config, experiments, runs, study
+    from anticipate import config
+    from anticipate.protocol import experiments, longlife, reproduce, runs
 
     assert anticipate.load_config is config.load_config and anticipate.Config is config.Config
     assert anticipate.evolve is experiments.evolve
     assert anticipate.load_champion is runs.load_champion
-    assert anticipate.longrun is study.longrun and anticipate.reproduce is study.reproduce
+    assert anticipate.longrun is longlife.longrun and anticipate.reproduce is reproduce.reproduce
 
 
 def test_make_env_is_the_registered_arena():

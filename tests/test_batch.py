@@ -2,7 +2,7 @@
 
 A life's result depends on its genome, keys and learning rate only, so evolution runs
 stepped in lockstep (``experiments.evolve_batch``) and long-life tables lived in shared calls
-(``study.long_lives_batch``) must write the same bytes as each alone.  The long lives are the
+(``longlife.long_lives_batch``) must write the same bytes as each alone.  The long lives are the
 shared AAA ``champion``'s (tests/conftest.py).
 """
 
@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, experiments, runs, study
+from anticipate import controllers
+from anticipate.protocol import experiments, longlife, runs
 
 
 def _files(d):
@@ -57,14 +58,15 @@ def test_long_lives_in_shared_calls_equal_each_alone(champion, tmp_path):
     shared kernel calls (segments of 30 epochs), store the tables each would alone."""
     champ = runs.load_champion(champion)
     champs = [champ, champ]
-    jobs = [study.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "learn.npz"),
-            study.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "frozen.npz",
+    jobs = [longlife.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "learn.npz"),
+            longlife.LongLife(champs, 70, "alternate:10", tmp_path / "b" / "frozen.npz",
                            learning=False),
-            study.LongLife(champs, 40, "white:20,dark:20", tmp_path / "b" / "scen.npz", seed=3)]
-    tables = study.long_lives_batch(jobs, segment=30, progress=False)
+            longlife.LongLife(champs, 40, "white:20,dark:20", tmp_path / "b" / "scen.npz", seed=3)]
+    tables = longlife.long_lives_batch(jobs, segment=30, progress=False)
     for j, t in zip(jobs, tables, strict=True):
-        alone = study.long_lives(j.champions, j.epochs, j.schedule, tmp_path / "a" / j.out_npz.name,
-                                 seed=j.seed, learning=j.learning, progress=False)
+        alone = longlife.long_lives(j.champions, j.epochs, j.schedule,
+                                    tmp_path / "a" / j.out_npz.name,
+                                    seed=j.seed, learning=j.learning, progress=False)
         for k in ("outcome", "step", "fitness", "error", "weight_norm", "final_weights", "colour"):
             assert np.array_equal(t[k], alone[k]), (j.out_npz.name, k)
         assert (tmp_path / "a" / j.out_npz.name).read_bytes() == j.out_npz.read_bytes()
@@ -75,19 +77,20 @@ def test_per_life_learning_rates_equal_separate_calls():
     """run_lives with learning_rates [0.1, 0, 0.1, 0] gives each life what a call with that
     rate for every life gives (the frozen control can share a call with the learning life),
     and the work meter counts every robot-step."""
-    from anticipate import controllers, lifetime, rng
+    from anticipate import controllers, kernel
+    from anticipate.sim import rng
 
     ctrl = controllers.get("aaa")
     g = np.random.default_rng(3).uniform(-2, 2, (4, ctrl.n_genes))
     colours = np.zeros((1, 3), np.int8)
     sk, nk = rng.life_keys(1, 4), rng.life_keys(2, 4)
-    before = lifetime.robot_steps_total()
-    mixed = lifetime.run_lives(ctrl, g, colours, sk, nk, lifetime.KernelParams(epoch_steps=200),
+    before = kernel.robot_steps_total()
+    mixed = kernel.run_lives(ctrl, g, colours, sk, nk, kernel.KernelParams(epoch_steps=200),
                                learning_rates=np.array([0.1, 0.0, 0.1, 0.0]))
-    assert lifetime.robot_steps_total() - before == mixed.robot_steps
+    assert kernel.robot_steps_total() - before == mixed.robot_steps
     for lr, rows in ((0.1, [0, 2]), (0.0, [1, 3])):
-        alone = lifetime.run_lives(ctrl, g, colours, sk, nk,
-                                   lifetime.KernelParams(epoch_steps=200, learning_rate=lr))
+        alone = kernel.run_lives(ctrl, g, colours, sk, nk,
+                                   kernel.KernelParams(epoch_steps=200, learning_rate=lr))
         for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
             assert np.array_equal(getattr(mixed, k)[rows], getattr(alone, k)[rows]), (lr, k)
     assert np.array_equal(mixed.final_weights[1], np.float32(g[1]).astype(np.float64))

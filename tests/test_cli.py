@@ -1,6 +1,6 @@
-"""The command line as a whole (issue 15): every subcommand the parser defines is listed by
+"""The command line as a whole: every subcommand the parser defines is listed by
 ``anticipate --help`` and answers its own ``--help``; the command modules import one leaf module
-(cli_common) and no import is guarded by ``except ImportError``, so a broken import fails loudly
+(cli.common) and no import is guarded by ``except ImportError``, so a broken import fails loudly
 instead of silently dropping commands; ``--help`` loads no numba."""
 
 from __future__ import annotations
@@ -14,10 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from anticipate import cli_common
 from anticipate.cli import build_parser, main
+from anticipate.cli import common as cli_common
 
-SRC = Path(__file__).resolve().parents[1] / "src" / "anticipate"
+SRC = Path(__file__).resolve().parents[1] / "src" / "anticipate" / "cli"
+GROUPS = ("run.py", "watch.py", "study.py", "kernel.py")
 
 
 def _commands(parser: argparse.ArgumentParser,
@@ -36,7 +37,7 @@ COMMANDS = _commands(build_parser())
 
 
 def test_the_parser_defines_the_documented_commands():
-    """The study commands come from cli_study: all eleven commands must be there."""
+    """The command groups together define all eleven commands."""
     top = {c[0] for c in COMMANDS}
     assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce",
                    "plot", "study", "monitor", "animate"}
@@ -82,15 +83,19 @@ def _imports(path: Path) -> list[str]:
 
 
 def test_no_import_cycle_between_the_command_modules():
-    """cli -> cli_study -> cli_common, never back: cli_common is a leaf."""
-    common, study, cli = (_imports(SRC / f) for f in ("cli_common.py", "cli_study.py", "cli.py"))
-    assert not any(m.startswith(("anticipate.cli", "anticipate.cli_study")) for m in common)
-    assert "anticipate.cli" not in study and not any(m.startswith("anticipate.cli.") for m in study)
-    assert "anticipate.cli" not in cli and "anticipate.cli.main" not in cli  # no self re-import
-    assert "anticipate.cli_study" in cli
+    """cli -> each command group -> cli.common, never back: cli.common is a leaf, and a group
+    imports no other group."""
+    common = _imports(SRC / "common.py")
+    assert not any(m.startswith("anticipate.cli") for m in common)
+    for f in GROUPS:
+        mods = {m for m in _imports(SRC / f) if m.startswith("anticipate.cli")}
+        assert mods <= {"anticipate.cli.common"} | {f"anticipate.cli.common.{n}"
+                                                    for n in dir(cli_common)}, (f, mods)
+    frame = _imports(SRC / "__init__.py")
+    assert {f"anticipate.cli.{g[:-3]}" for g in GROUPS} <= set(frame)
 
 
-@pytest.mark.parametrize("name", ["__init__.py", "cli.py", "cli_common.py", "cli_study.py"])
+@pytest.mark.parametrize("name", ["__init__.py", "common.py", *GROUPS])
 def test_no_guarded_import(name):
     """An import inside try/except silently drops what it imports when it breaks."""
     for node in ast.walk(ast.parse((SRC / name).read_text())):
@@ -101,12 +106,12 @@ def test_no_guarded_import(name):
 
 
 def test_exit_codes_are_defined_once():
-    """One source: cli_common; cli uses the same objects."""
+    """One source: cli.common; cli uses the same objects."""
     from anticipate import cli
 
     assert (cli.EXIT_USAGE, cli.EXIT_INTERRUPTED, cli.EXIT_TERMINATED) == (2, 130, 143)
     assert cli.UserError is cli_common.UserError and cli.Terminated is cli_common.Terminated
-    for f in ("cli.py", "cli_study.py"):
+    for f in ("__init__.py", *GROUPS):
         tree = ast.parse((SRC / f).read_text())
         assigned = {t.id for n in ast.walk(tree) if isinstance(n, ast.Assign)
                     for t in n.targets if isinstance(t, ast.Name)}

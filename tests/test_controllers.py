@@ -7,7 +7,7 @@ import pytest
 
 from anticipate import controllers
 from anticipate.controllers import aaa, autoteaching, reactive
-from anticipate.lanes import LANES, R_FIRST, R_IN0, R_LR, R_LR2, R_OUT0, R_OUT1, W0, new_buffer
+from anticipate.sim.lanes import LANES, R_FIRST, R_IN0, R_LR, R_LR2, R_OUT0, R_OUT1, W0, new_buffer
 
 
 def _buffer(ctrl, genomes):

@@ -21,10 +21,11 @@ gym = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import anticipate.envs  # noqa: E402, F401  (registers the environment)
-from anticipate import codes, controllers  # noqa: E402
+from anticipate import controllers  # noqa: E402
 from anticipate.config import preset, replace, to_toml  # noqa: E402
 from anticipate.envs import ENV_ID, ControllerAgent, KheperaArenaEnv, load_champion  # noqa: E402
-from anticipate.lifetime import TRACE_FIELDS, KernelParams, run_lives, start_state  # noqa: E402
+from anticipate.kernel import TRACE_FIELDS, KernelParams, run_lives, start_state  # noqa: E402
+from anticipate.sim import codes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 X, Y, TH, R0 = (TRACE_FIELDS.index(f) for f in ("x", "y", "th", "r0"))
@@ -294,7 +295,7 @@ def test_table_sensor_model_retraces_the_kernel():
     kernel's table-model traces to 1e-6 m until their epochs end."""
     if not SAMPLE.is_file():
         pytest.skip(f"real Khepera table not found at {SAMPLE} (set ANTICIPATE_SAMPLE_FILE)")
-    from anticipate.sensors import load_sample
+    from anticipate.sim.sensors import load_sample
 
     ctrl = controllers.get("reactive")
     n = 8

@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, experiments, runs
+from anticipate import controllers
 from anticipate.cli import main
+from anticipate.protocol import experiments, runs
 
 QUICK = ["--preset", "quick", "--quiet"]
 #: the registered architectures as the messages list them
@@ -443,7 +444,7 @@ def test_plot_of_nothing(tmp_path, capsys):
 
 def test_other_disk_errors_are_one_line(run_dir, tmp_path, capsys, monkeypatch):
     """An OSError outside the atomic writers (here: a figure on a full disk) is one line too."""
-    from anticipate import plots
+    from anticipate.viz import plots
 
     def full(*a, **k):
         raise OSError(errno.ENOSPC, "No space left on device",

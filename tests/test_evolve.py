@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import experiments, runs
 from anticipate.cli import main
+from anticipate.protocol import experiments, runs
 
 QUICK = ["--preset", "quick", "--set", "evolution.generations=8", "--quiet"]
 FILES = ("config.toml", "generations.csv", "checkpoint.npz", "reevaluation.csv", "champion.npz")

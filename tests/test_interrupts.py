@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import runs
 from anticipate.cli import main
+from anticipate.protocol import runs
 
 # the random moments of the signals, as fractions of the reference run's time; drawn once
 # from a fixed seed, so that a failure can be replayed

@@ -1,5 +1,5 @@
 """One source of compile flags (issue 15): every numba decorator in src/ takes its options
-from anticipate._jit, so no module compiles with flags of its own."""
+from anticipate.sim._jit, so no module compiles with flags of its own."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def test_no_module_spells_its_own_jit_flags(path):
             assert isinstance(node.keywords[0].value, ast.Name), where
         else:
             assert not lit, (f"{where}: {name}({', '.join(lit)}=...) spells its own flags; "
-                             "use anticipate._jit")
+                             "use anticipate.sim._jit")
     assert 'inline="always"' not in path.read_text(), f"{path}: numba IR inlining"
 
 
@@ -47,7 +47,7 @@ def test_no_undefined_name_waivers():
 
 def test_every_flag_set_spells_fastmath_and_error_model():
     """Inherited flags would make a helper's rounding depend on its first caller."""
-    from anticipate import _jit
+    from anticipate.sim import _jit
 
     for flags in (_jit.HELPER, _jit.KERNEL, _jit.PLAIN, _jit.OVERLOAD):
         assert flags["fastmath"] == {"contract"} and flags["error_model"] == "numpy"

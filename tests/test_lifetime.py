@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from anticipate import controllers, lifetime, world
-from anticipate.codes import DARK, WHITE
-from anticipate.lifetime import CRASH, TARGET, TIMEOUT, KernelParams, run_lives
-from anticipate.rng import life_keys
+from anticipate import controllers, kernel
+from anticipate.kernel import CRASH, TARGET, TIMEOUT, KernelParams, run_lives
+from anticipate.sim import world
+from anticipate.sim.codes import DARK, WHITE
+from anticipate.sim.rng import life_keys
 
 AAA = controllers.get("aaa")
 REACTIVE = controllers.get("reactive")
@@ -34,7 +35,7 @@ def test_straight_runner_crashes_at_the_step_computed_by_hand():
     p = KernelParams(noise_sigma=0.0)
     key = life_keys(7, 1)
     res = run_lives(REACTIVE, g, np.zeros((1, 1), np.int8), key, key, p)
-    x0, y0, th, tx, ty = lifetime.start_state(REACTIVE, p, int(key[0]), 0, DARK)
+    x0, y0, th, tx, ty = kernel.start_state(REACTIVE, p, int(key[0]), 0, DARK)
     v = (2 / (1 + math.exp(-20)) - 1) * 0.08 * 0.1
     t = 0
     while True:
@@ -63,7 +64,7 @@ def test_fitness_is_500_minus_the_step_on_target_else_zero():
 
 def _head(lives, n):
     """The first n lives of a result."""
-    return lifetime.Lives(*(getattr(lives, f)[:n] for f in ("outcome", "step", "fitness", "error",
+    return kernel.Lives(*(getattr(lives, f)[:n] for f in ("outcome", "step", "fitness", "error",
                                                             "weight_norm", "final_weights")),
                           lives.traces, lives.robot_steps)
 
@@ -126,7 +127,7 @@ def test_traces_follow_the_outcome():
         t = res.step[li, e]
         assert np.all(np.isfinite(tr[:t])) and np.all(np.isnan(tr[t:]))
         assert np.array_equal(tr[:t, 0], np.arange(1, t + 1))
-        ev = tr[t - 1, lifetime.TRACE_FIELDS.index("event")]
+        ev = tr[t - 1, kernel.TRACE_FIELDS.index("event")]
         assert {1: TARGET, 2: CRASH, 3: TIMEOUT}[int(ev)] == res.outcome[li, e]
         x, y = tr[: t - 1, 1], tr[: t - 1, 2]
         assert np.all((x > 0.0275) & (x < 0.6 - 0.0275) & (y > 0.0275) & (y < 0.2 - 0.0275))
@@ -135,9 +136,9 @@ def test_traces_follow_the_outcome():
 def test_same_start_keys_give_the_same_starts():
     """Lives sharing a start key meet the same start poses and targets (common random starts)."""
     p = KernelParams()
-    a = lifetime.start_state(AAA, p, 123, 4, DARK)
-    b = lifetime.start_state(AAA, p, 123, 4, DARK)
-    c = lifetime.start_state(AAA, p, 124, 4, DARK)
+    a = kernel.start_state(AAA, p, 123, 4, DARK)
+    b = kernel.start_state(AAA, p, 123, 4, DARK)
+    c = kernel.start_state(AAA, p, 124, 4, DARK)
     assert a == b and a != c
     x, y, th, tx, ty = a
     assert 0.0285 <= x <= 0.5715 and 0.0285 <= y <= 0.1715 and -math.pi <= th < math.pi
@@ -183,7 +184,7 @@ def test_float64_precision_follows_the_float32_kernel():
                        KernelParams(noise_sigma=0.0), trace=trace)
     double = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk,
                        KernelParams(noise_sigma=0.0, precision="float64"), trace=trace)
-    xy = slice(lifetime.TR_X, lifetime.TR_X + 2)
+    xy = slice(kernel.TR_X, kernel.TR_X + 2)
     steps = 20
     a, b = single.traces[:, :steps, xy], double.traces[:, :steps, xy]
     ok = np.isfinite(a) & np.isfinite(b)

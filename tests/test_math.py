@@ -1,4 +1,4 @@
-"""The kernel's elementary functions (anticipate._math) against numpy, in both precisions,
+"""The kernel's elementary functions (anticipate.sim._math) against numpy, in both precisions,
 and the rule that a float32 computation stays float32 (no silent widening to float64)."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numba as nb
 import numpy as np
 import pytest
 
-from anticipate import _math, sensing, world
-from anticipate.sensors import CURVE_PARAMS, ir_curve
+from anticipate.sim import _math, sensing, world
+from anticipate.sim.sensors import CURVE_PARAMS, ir_curve
 
 
 @nb.njit(cache=True)

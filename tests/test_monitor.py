@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, experiments, lifetime, monitor, plots_monitor, runs, study
-from anticipate._math import sigmoid_reference
+from anticipate import controllers, kernel
 from anticipate.cli import main
 from anticipate.controllers import aaa
+from anticipate.protocol import experiments, longlife, monitor, runs
+from anticipate.sim._math import sigmoid_reference
+from anticipate.viz import monitor_figures
 
 SCHEDULE = "alternate:3"
 
@@ -39,10 +41,10 @@ def test_record_epochs():
 @pytest.mark.parametrize("every", [1, 7])
 def test_monitored_life_is_bit_identical_to_longrun(champion, tmp_path, learning, every):
     """The same champion, schedule and seed: every per-epoch value and the final weights of
-    the monitored life equal longrun's (study.long_lives), with trace epochs cutting the
+    the monitored life equal longrun's (longlife.long_lives), with trace epochs cutting the
     segments too."""
     c = runs.load_champion(champion)
-    ref = study.long_lives([c], 40, SCHEDULE, tmp_path / "life.npz", seed=3, learning=learning,
+    ref = longlife.long_lives([c], 40, SCHEDULE, tmp_path / "life.npz", seed=3, learning=learning,
                            progress=False)
     life = monitor.monitored_life(c, 40, SCHEDULE, seed=3, learning=learning, every=every,
                                   trace_epochs=[5, 17])
@@ -148,10 +150,10 @@ def test_every_registered_architecture_is_monitorable(tmp_path, arch):
     ctrl = controllers.get(arch)
     life = monitor.monitored_life(c, 4, SCHEDULE, trace_epochs=[0, 3])
     assert life.weights.shape == (4, ctrl.n_genes)
-    assert life.trace_fields == (*lifetime.TRACE_FIELDS, *(n for n, _ in ctrl.watch))
+    assert life.trace_fields == (*kernel.TRACE_FIELDS, *(n for n, _ in ctrl.watch))
     assert life.traces.shape == (2, 200, len(life.trace_fields))
     out = tmp_path / "figs"
-    paths = plots_monitor.plot_monitor(life, out)
+    paths = monitor_figures.plot_monitor(life, monitor.block_table(life), out)
     assert len(paths) == 4 and all(p.stat().st_size > 1000 for p in paths)
 
 
@@ -162,8 +164,8 @@ def test_trace_figure_shows_watched_rows_it_cannot_pair(champion, tmp_path):
 
     life = monitor.monitored_life(runs.load_champion(champion), 2, SCHEDULE, trace_epochs=[1])
     renamed = tuple(n.replace("predicted_in", "predicted_h") for n in life.trace_fields)
-    base = plots_monitor.plot_traces(life, tmp_path / "a.png")
-    other = plots_monitor.plot_traces(dataclasses.replace(life, trace_fields=renamed),
+    base = monitor_figures.plot_traces(life, tmp_path / "a.png")
+    other = monitor_figures.plot_traces(dataclasses.replace(life, trace_fields=renamed),
                                       tmp_path / "b.png")
     from PIL import Image
 
@@ -202,8 +204,8 @@ def test_autoteaching_teacher_is_the_fixed_teacher_network(tmp_path):
 def test_replay_refuses_a_trace_it_does_not_reproduce(champion):
     c = runs.load_champion(champion)
     life = monitor.monitored_life(c, 1, SCHEDULE, trace_epochs=[0])
-    tr = life.traces[0, :, :lifetime.N_TRACE].copy()
-    tr[3, lifetime.TRACE_FIELDS.index("in1")] += 0.25  # not what the kernel sensed
+    tr = life.traces[0, :, :kernel.N_TRACE].copy()
+    tr[3, kernel.TRACE_FIELDS.index("in1")] += 0.25  # not what the kernel sensed
     with pytest.raises(RuntimeError, match="differs from the kernel at step"):
         monitor.replay_epoch(controllers.get(c.arch), life.genome, tr,
                              monitor.rate_rows(experiments.kernel_params(c.config), True))

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import _math, controllers, lifetime
+from anticipate import controllers, kernel
 from anticipate.config import ControllerConfig
-from anticipate.rng import life_keys
+from anticipate.sim import _math
+from anticipate.sim.rng import life_keys
 
 LEARNERS = [a for a, c in controllers.REGISTRY.items() if c.learns]
 
@@ -87,7 +88,7 @@ def test_default_learning_rate_from_the_bounds_is_clean(arch):
     g = 10.0 * np.random.default_rng(4).choice([-1.0, 1.0], (16, ctrl.n_genes))
     with np.errstate(all="raise"), warnings.catch_warnings():
         warnings.simplefilter("error")
-        res = lifetime.run_lives(ctrl, g, np.zeros((1, 200), np.int8), life_keys(5, 16),
-                                 life_keys(6, 16), lifetime.KernelParams(learning_rate=lr))
+        res = kernel.run_lives(ctrl, g, np.zeros((1, 200), np.int8), life_keys(5, 16),
+                                 life_keys(6, 16), kernel.KernelParams(learning_rate=lr))
     assert np.all(np.isfinite(res.final_weights)) and np.all(np.isfinite(res.error))
     assert np.all(np.isfinite(res.weight_norm))

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, experiments, runs
+from anticipate import controllers
 from anticipate.cli import main
 from anticipate.config import ConfigError, EvolutionConfig
 from anticipate.evolution import (
@@ -31,6 +31,7 @@ from anticipate.evolution import (
     optimizer_from_arrays,
 )
 from anticipate.evolution.openai_es import centred_ranks, gradient
+from anticipate.protocol import experiments, runs
 from anticipate.studies import runner, spec
 
 pytest.importorskip("cma")

@@ -1,4 +1,4 @@
-"""Tests of anticipate.plots: every figure writes a valid PNG and SVG of the expected size."""
+"""Tests of anticipate.viz.plots: every figure writes a valid PNG and SVG of the expected size."""
 
 from __future__ import annotations
 
@@ -11,16 +11,16 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from anticipate import plots
-from anticipate.plots import (
+from anticipate.protocol.stats import crash_rate
+from anticipate.sim.schedule import DARK, WHITE, parse_schedule
+from anticipate.viz import plots
+from anticipate.viz.plots import (
     DPI,
     plot_crash_rate,
     plot_lifetime_bars,
     plot_online_fitness,
     plot_trajectories,
 )
-from anticipate.schedule import DARK, WHITE, parse_schedule
-from anticipate.stats import crash_rate
 
 
 def check_written(paths, stem, size_in):
@@ -49,9 +49,9 @@ def test_imports_neither_pyplot_nor_simulation():
     """plots, stats and schedule load no pyplot (no GUI state) and nothing of the simulation
     (no numba kernel): checked in a fresh interpreter."""
     code = (
-        "import sys, anticipate.plots, anticipate.stats, anticipate.schedule\n"
-        "bad = [m for m in ('matplotlib.pyplot', 'numba', 'anticipate.lifetime', "
-        "'anticipate.sensing', 'anticipate.world') if m in sys.modules]\n"
+        "import sys, anticipate.viz.plots, anticipate.protocol.stats, anticipate.sim.schedule\n"
+        "bad = [m for m in ('matplotlib.pyplot', 'numba', 'anticipate.kernel', "
+        "'anticipate.sim.sensing', 'anticipate.sim.world') if m in sys.modules]\n"
         "print(bad)\n"
     )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}

@@ -17,9 +17,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from anticipate import controllers, lifetime, world
-from anticipate.lifetime import CRASH, TARGET, TRACE_FIELDS, KernelParams, run_lives
-from anticipate.rng import life_keys
+from anticipate import controllers, kernel
+from anticipate.kernel import CRASH, TARGET, TRACE_FIELDS, KernelParams, run_lives
+from anticipate.sim import world
+from anticipate.sim.rng import life_keys
 
 P = KernelParams()
 W, H, R = P.arena_width, P.arena_height, P.robot_radius
@@ -60,7 +61,7 @@ def test_every_step_without_a_crash_keeps_the_disc_inside(x, y, th, motors):
 def test_start_draws_put_the_robot_inside_and_off_the_target(key, epoch, colour):
     """Every start: the disc at least start_margin inside the walls, the target disc inside
     the arena, the robot centre not already on the target (SPEC §1)."""
-    x, y, th, tx, ty = lifetime.start_state(controllers.get("reactive"), P, key, epoch, colour)
+    x, y, th, tx, ty = kernel.start_state(controllers.get("reactive"), P, key, epoch, colour)
     m = R + P.start_margin
     assert m - 1e-12 <= x <= W - m + 1e-12 and m - 1e-12 <= y <= H - m + 1e-12
     assert -math.pi <= th <= math.pi
@@ -103,9 +104,9 @@ def test_kernel_traces_keep_the_world_invariants(case):
         assert len(rows) == res.step[i, e]
         x, y = rows[:, F["x"]], rows[:, F["y"]]
         inside = (R < x) & (x < W - R) & (R < y) & (y < H - R)
-        assert np.array_equal(inside, rows[:, F["event"]] != lifetime.EV_CRASH)
-        assert (rows[:-1, F["event"]] == lifetime.EV_NONE).all()
-        assert (rows[-1, F["event"]] == lifetime.EV_CRASH) == (res.outcome[i, e] == CRASH)
+        assert np.array_equal(inside, rows[:, F["event"]] != kernel.EV_CRASH)
+        assert (rows[:-1, F["event"]] == kernel.EV_NONE).all()
+        assert (rows[-1, F["event"]] == kernel.EV_CRASH) == (res.outcome[i, e] == CRASH)
         r = rows[:, F["r0"]:F["r0"] + 8]
         s = rows[:, F["in0"]:F["in0"] + 4]
         o = rows[:, F["out0"]:F["out0"] + 2]

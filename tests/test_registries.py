@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import toy_controller
-from anticipate import controllers, runs
+from anticipate import controllers
 from anticipate.cli import main
 from anticipate.config import (
     PRESET_DOCS,
@@ -29,6 +29,7 @@ from anticipate.config import (
     to_toml,
 )
 from anticipate.controllers.base import Controller
+from anticipate.protocol import runs
 from test_config_pins import PINNED
 
 

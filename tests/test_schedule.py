@@ -1,4 +1,4 @@
-"""Tests of anticipate.schedule: the wall-colour schedule language."""
+"""Tests of anticipate.sim.schedule: the wall-colour schedule language."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from anticipate import schedule as schedule_module
-from anticipate.schedule import (
+from anticipate.sim import schedule as schedule_module
+from anticipate.sim.schedule import (
     COLOURS,
     DARK,
     WHITE,
@@ -41,7 +41,7 @@ def test_docstring_examples_run():
 
 
 def test_codes_match_sensing_convention():
-    """DARK = 0, WHITE = 1 and COLOURS names them in code order (as anticipate.sensing)."""
+    """DARK = 0, WHITE = 1 and COLOURS names them in code order (as anticipate.sim.sensing)."""
     assert (DARK, WHITE) == (0, 1)
     assert COLOURS[DARK] == "dark" and COLOURS[WHITE] == "white"
 

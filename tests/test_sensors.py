@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from anticipate.sensors import (
+from anticipate.sim.sensors import (
     CURVE_PARAM_NAMES,
     CURVE_PARAMS,
     N_INPUTS,

@@ -1,4 +1,4 @@
-"""Tests of anticipate.stats: counts of long lives, the table, the test, crash rates."""
+"""Tests of anticipate.protocol.stats: counts of long lives, the table, the test, crash rates."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from anticipate.stats import (
+from anticipate.protocol.stats import (
     CRASH,
     PAPER,
     PAPER_SOURCES,
@@ -43,7 +43,7 @@ COLOUR = np.array([0, 0, 1, 1, 0, 0], dtype=np.int8)  # dark, dark, white, white
 
 
 def test_codes():
-    """Outcome codes are TIMEOUT 0, TARGET 1, CRASH 2 (as anticipate.lifetime)."""
+    """Outcome codes are TIMEOUT 0, TARGET 1, CRASH 2 (as anticipate.kernel)."""
     assert (TIMEOUT, TARGET, CRASH) == (0, 1, 2)
 
 

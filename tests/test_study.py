@@ -10,9 +10,10 @@ import shutil
 import numpy as np
 import pytest
 
-from anticipate import controllers, lifetime, runs, study
+from anticipate import controllers, kernel
 from anticipate.cli import main
-from anticipate.schedule import DARK, WHITE
+from anticipate.protocol import longlife, runs
+from anticipate.sim.schedule import DARK, WHITE
 
 LEARNERS = [a for a, c in controllers.REGISTRY.items() if c.learns]
 
@@ -38,9 +39,9 @@ def test_long_life_follows_its_schedule_epoch_by_epoch(champion, tmp_path):
 def test_interrupted_long_life_resumes_to_the_same_bits(champion_of, arch, tmp_path):
     """A long life stopped after its first segments and resumed equals one run straight."""
     c = runs.load_champion(champion_of(arch))
-    whole = study.long_lives([c], 60, "alternate:10", tmp_path / "a.npz", segment=60,
+    whole = longlife.long_lives([c], 60, "alternate:10", tmp_path / "a.npz", segment=60,
                              progress=False)
-    part = study.long_lives([c], 60, "alternate:10", tmp_path / "b.npz", segment=25,
+    part = longlife.long_lives([c], 60, "alternate:10", tmp_path / "b.npz", segment=25,
                             progress=False)
     for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
         assert np.array_equal(whole[k], part[k]), k
@@ -51,18 +52,18 @@ def test_a_long_life_killed_after_its_last_segment_finishes_on_rerun(champion, t
     file that holds the whole life: the rerun writes the table from it (no zero-epoch kernel
     call), equal to a life run straight."""
     c = runs.load_champion(champion)
-    whole = study.long_lives([c], 30, "alternate:10", tmp_path / "a.npz", progress=False)
-    study.long_lives([c], 30, "alternate:10", tmp_path / "b.npz", progress=False)
+    whole = longlife.long_lives([c], 30, "alternate:10", tmp_path / "a.npz", progress=False)
+    longlife.long_lives([c], 30, "alternate:10", tmp_path / "b.npz", progress=False)
     b, partial = tmp_path / "b.npz", tmp_path / "b.npz.partial.npz"
     d = runs.load_npz(b, ("outcome",), "t")
     runs.save_npz(partial, {**{k: d[k] for k in ("outcome", "step", "fitness", "error",
                                                  "weight_norm")},
                             "weights": d["final_weights"], "done": np.array(30),
                             "schedule": np.array("alternate:10"),
-                            "ident": np.array(study._LongLifeState(study.LongLife(
+                            "ident": np.array(longlife._LongLifeState(longlife.LongLife(
                                 [c], 30, "alternate:10", tmp_path / "c.npz")).ident)})
     b.unlink()
-    again = study.long_lives([c], 30, "alternate:10", b, progress=False)
+    again = longlife.long_lives([c], 30, "alternate:10", b, progress=False)
     assert not partial.exists()
     for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
         assert np.array_equal(whole[k], again[k]), k
@@ -73,7 +74,7 @@ def test_frozen_control_keeps_the_genome(champion_of, arch, tmp_path):
     """With learning frozen the weights stay the genome's for the whole life (the genome as
     the float32 kernel holds it)."""
     c = runs.load_champion(champion_of(arch))
-    t = study.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False,
+    t = longlife.long_lives([c], 30, "alternate:10", tmp_path / "f.npz", learning=False,
                          progress=False)
     assert np.array_equal(t["final_weights"][0], c.genome.astype(np.float32).astype(np.float64))
 
@@ -83,7 +84,7 @@ def test_trajectories_share_their_start_points(champion, tmp_path):
     assert main(["trajectories", str(champion), "--starts", "3", "--adapt", "white:20",
                  "--out", str(tmp_path / "t")]) == 0
     t = runs.load_npz(tmp_path / "t" / "trajectories.npz", ("traces_initial_dark",), "trajectories")
-    ix = lifetime.TRACE_FIELDS.index("x")
+    ix = kernel.TRACE_FIELDS.index("x")
     first = [t[f"traces_{w}_{c}"][:, 0, ix]
              for w in ("initial", "adapted") for c in ("dark", "white")]
     # the first recorded pose is one step from the common start: within one step's travel

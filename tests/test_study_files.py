@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import runs
 from anticipate.cli import main
+from anticipate.protocol import runs
 from anticipate.studies import runner, spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,5 @@
-"""Tests of the many-run statistics of anticipate.stats (SPEC §4): bootstrap CIs of medians,
+"""Tests of the many-run statistics of anticipate.protocol.stats (SPEC §4): bootstrap CIs of
+medians,
 Wilson CIs of fractions, Cliff's delta, the paired Wilcoxon test of learning vs frozen."""
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from anticipate import stats as stats_module
-from anticipate.stats import (
+from anticipate.protocol import stats as stats_module
+from anticipate.protocol.stats import (
     bootstrap_median_ci,
     cliffs_delta,
     cliffs_delta_ci,
@@ -47,7 +48,7 @@ def crashes_like(rng, n):
 
 
 def test_doctests():
-    """The examples in the docstrings of anticipate.stats run and give what they say."""
+    """The examples in the docstrings of anticipate.protocol.stats run and give what they say."""
     result = doctest.testmod(stats_module)
     assert result.failed == 0 and result.attempted >= 3
 

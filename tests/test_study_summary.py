@@ -14,10 +14,11 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from anticipate import plots, stats
-from anticipate.runs import RunError
+from anticipate.protocol import stats
+from anticipate.protocol.runs import RunError
 from anticipate.studies import summary
 from anticipate.studies.summary import summarize
+from anticipate.viz import plots
 
 KEY = "controller.aaa_learning_rate"
 HEADER = ["cell", KEY, "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
@@ -361,13 +362,15 @@ def test_study_plots_handle_empty_cells_and_check_shapes(tmp_path):
 
 def test_summary_imports_no_kernel():
     """The summary needs no simulation: importing it loads neither the kernel nor pyplot, and
-    compiles nothing (anticipate.runs reads configs, whose controllers declare numba functions:
+    compiles nothing (anticipate.protocol.runs reads configs, whose controllers declare numba
+    functions:
     none of them has a compiled signature)."""
     code = (
         "import gc, sys, anticipate.studies.summary\n"
         "from numba.core.registry import CPUDispatcher\n"
-        "bad = [m for m in ('matplotlib.pyplot', 'anticipate.lifetime', 'anticipate.world', "
-        "'anticipate.experiments', 'anticipate.study') if m in sys.modules]\n"
+        "bad = [m for m in ('matplotlib.pyplot', 'anticipate.kernel', 'anticipate.sim.world', "
+        "'anticipate.protocol.experiments', 'anticipate.protocol.longlife',\n"
+        "'anticipate.protocol.reproduce') if m in sys.modules]\n"
         "bad += [o.__name__ for o in gc.get_objects() if isinstance(o, CPUDispatcher) "
         "and o.signatures]\n"
         "print(bad)\n"

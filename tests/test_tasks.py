@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import config, controllers, experiments, lanes, lifetime, sensing, sensors, tasks
-from anticipate.codes import CRASH, DARK, EV_CRASH, TIMEOUT
-from anticipate.lifetime import KernelParams, run_lives
-from anticipate.rng import life_keys
+from anticipate import config, controllers, kernel, tasks
+from anticipate.kernel import KernelParams, run_lives
+from anticipate.protocol import experiments
+from anticipate.sim import lanes, sensing, sensors
+from anticipate.sim.codes import CRASH, DARK, EV_CRASH, TIMEOUT
+from anticipate.sim.rng import life_keys
 from anticipate.tasks import area, tracking
 
 REACTIVE = controllers.get("reactive")
@@ -81,7 +83,7 @@ def test_area_straight_run_counts_the_cells_computed_by_hand():
     for seed in (7, 8, 9):
         key = life_keys(seed, 1)
         res = run_lives(REACTIVE, _driver(20.0, 20.0), np.zeros((1, 1), np.int8), key, key, p)
-        x0, y0, th, tx, ty = lifetime.start_state(REACTIVE, p, int(key[0]), 0, DARK)
+        x0, y0, th, tx, ty = kernel.start_state(REACTIVE, p, int(key[0]), 0, DARK)
         assert math.isnan(tx) and math.isnan(ty)  # no target
         v = (2 / (1 + math.exp(-20)) - 1) * 0.08 * 0.1
         xs, ys = [x0], [y0]
@@ -111,7 +113,7 @@ def test_area_revisited_cells_count_once():
     assert (spin.outcome[0, 0], spin.step[0, 0], spin.fitness[0, 0]) == (TIMEOUT, 500, 1)
     # left wheel still (bias 0: o = 0.5, speed 0), right wheel at (2 sig(20) - 1) 0.08 m/s
     circle = run_lives(REACTIVE, _driver(0.0, 20.0), np.zeros((1, 1), np.int8), key, key, p)
-    x0, y0, th, _, _ = lifetime.start_state(REACTIVE, p, int(key[0]), 0, DARK)
+    x0, y0, th, _, _ = kernel.start_state(REACTIVE, p, int(key[0]), 0, DARK)
     r = 0.053 / 2
     cx, cy = x0 - r * math.sin(th), y0 + r * math.cos(th)  # the left wheel
     dphi = (2 / (1 + math.exp(-20)) - 1) * 0.08 * 0.1 / 0.053  # turn a step
@@ -202,7 +204,7 @@ def _tracking_lane(x: float, y: float, event: float = 0.0):
 def test_touching_the_cylinder_is_a_crash_exactly_at_contact():
     """Dyadic sizes (robot 1/32 m, cylinder 1/64 m: contact at a centre distance of 3/64 m,
     every number exact): a gap of 0 is a crash, one of 2^-30 m is not (and scores near)."""
-    w = lifetime.SimdScalars(0.6, 0.2, 1 / 32, 0.053, 0.1, 0.08, 0.02, 0.0, 500.0)
+    w = kernel.SimdScalars(0.6, 0.2, 1 / 32, 0.053, 0.1, 0.08, 0.02, 0.0, 500.0)
     path = np.array([[0.25, 0.125], [0.25, 0.125]])
     tp = (1 / 64, 0.05, *sensors.CYLINDER_PARAMS, 1.0)
     TS = np.zeros(0, np.int64)
@@ -234,7 +236,7 @@ def test_tracking_epochs_score_near_steps_and_crash_on_the_cylinder():
         assert res.score.max() > 0 and np.all(res.score <= res.step)
         want = tracking.object_path(0.6, 0.2, path, 0.02, 0.1, 300)
         t = int(res.step[0, 0])
-        got = res.traces[0, :t, [lifetime.TR_TX, lifetime.TR_TY]].T
+        got = res.traces[0, :t, [kernel.TR_TX, kernel.TR_TY]].T
         assert np.allclose(got, want[1:t + 1], atol=1e-6)
         keep = run_lives(AAA, g, np.zeros((n, 2), np.int8), life_keys(5, n), life_keys(6, n),
                          replace(p, crash_scores_zero=False))
@@ -376,8 +378,8 @@ def test_evolve_longrun_and_trajectories_run_each_task(tmp_path, capsys, kind):
     champion's config carries the task and the long life reports its epoch score."""
     import json
 
-    from anticipate import runs
     from anticipate.cli import main
+    from anticipate.protocol import runs
 
     run = tmp_path / "run"
     assert main(["evolve", "--preset", "quick", "--arch", "reactive", "--quiet", "--out",
@@ -415,7 +417,7 @@ def test_table_model_sums_the_wall_and_cylinder_tables():
     wv, cv = np.ascontiguousarray(walls.values), np.ascontiguousarray(cyl.values)
     for i in range(4):
         x, y, th, tx, ty = (np.float32(v) for v in
-                            lifetime.start_state(REACTIVE, p, int(keys[i]), 0, DARK))
+                            kernel.start_state(REACTIVE, p, int(keys[i]), 0, DARK))
         assert (tx, ty) == (np.float32(ox), np.float32(oy))
         for s in range(8):
             f32 = np.float32  # the kernel's types: float32 poses and sizes, dark walls (1 / 0.5)
@@ -425,10 +427,10 @@ def test_table_model_sums_the_wall_and_cylinder_tables():
                        + sensing.object_table_sensor(s, x, y, th, tx, ty, f32(0.0275),
                                                      np.float64(f32(0.0125)), cv,
                                                      cyl.first_distance, cyl.distance_step), 1.0)
-            assert res.traces[i, 0, lifetime.TR_R0 + s] == pytest.approx(want, abs=1e-6)
+            assert res.traces[i, 0, kernel.TR_R0 + s] == pytest.approx(want, abs=1e-6)
     curve = run_lives(REACTIVE, g, np.zeros((4, 1), np.int8), keys, keys,
                       replace(p, object_table=None), trace=[(i, 0) for i in range(4)])
-    assert np.isfinite(curve.traces[:, 0, lifetime.TR_R0:lifetime.TR_R0 + 8]).all()
+    assert np.isfinite(curve.traces[:, 0, kernel.TR_R0:kernel.TR_R0 + 8]).all()
 
 
 def test_config_knows_the_package_tasks_without_importing_them():

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, lifetime
-from anticipate.codes import DARK, WHITE
+from anticipate import controllers, kernel
 from anticipate.controllers import aaa, aaa_errin, aaa_hidden, recurrent
-from anticipate.lanes import (
+from anticipate.sim.codes import DARK, WHITE
+from anticipate.sim.lanes import (
     LANES,
     R_ERR,
     R_FIRST,
@@ -27,7 +27,7 @@ from anticipate.lanes import (
     W0,
     new_buffer,
 )
-from anticipate.rng import life_keys
+from anticipate.sim.rng import life_keys
 
 NEW = ("aaa_errin", "aaa_hidden", "recurrent")
 MODEL_BLOCKS = ("W3", "W5")  # the model's weights, at rate R_LR2; W1, W2 (agent) at R_LR
@@ -311,7 +311,7 @@ def test_a_bad_second_rate_is_refused_with_its_key():
 
 def test_kernel_params_carry_the_model_rate():
     """kernel_params: (agent, model) rates from the config; learning off freezes both."""
-    from anticipate.experiments import kernel_params
+    from anticipate.protocol.experiments import kernel_params
 
     cfg = config_mod.load_config("quick", overrides=["controller.aaa_model_learning_rate=0.4"])
     assert kernel_params(cfg).rates == (0.1, 0.4)
@@ -335,15 +335,15 @@ def test_new_archs_are_deterministic_for_any_batch_size_and_threads(arch):
     """A life's outcomes, errors and final weights are bit-identical alone, in a batch of 300
     on 2 threads, on 1 thread with another chunking, and in the active-lanes kernel."""
     ctrl, g, colours, sk, nk = _lives(arch, 300, seed=2)
-    p = lifetime.KernelParams(epoch_steps=200, learning_rate=0.1, model_learning_rate=0.05)
-    big = lifetime.run_lives(ctrl, g, colours, sk, nk, p, threads=2)
-    other = lifetime.run_lives(ctrl, g, colours, sk, nk, p, threads=1, unit=37)
-    lanes = lifetime.run_lives(ctrl, g[:20], colours, sk[:20], nk[:20], p, unit=7, full=False)
+    p = kernel.KernelParams(epoch_steps=200, learning_rate=0.1, model_learning_rate=0.05)
+    big = kernel.run_lives(ctrl, g, colours, sk, nk, p, threads=2)
+    other = kernel.run_lives(ctrl, g, colours, sk, nk, p, threads=1, unit=37)
+    lanes = kernel.run_lives(ctrl, g[:20], colours, sk[:20], nk[:20], p, unit=7, full=False)
     for k in ("outcome", "step", "error", "weight_norm", "final_weights"):
         assert np.array_equal(getattr(big, k), getattr(other, k)), k
         assert np.array_equal(getattr(big, k)[:20], getattr(lanes, k)), k
     for i in (0, 151, 299):
-        alone = lifetime.run_lives(ctrl, g[i:i + 1], colours, sk[i:i + 1], nk[i:i + 1], p)
+        alone = kernel.run_lives(ctrl, g[i:i + 1], colours, sk[i:i + 1], nk[i:i + 1], p)
         assert np.array_equal(alone.final_weights[0], big.final_weights[i])
         assert np.array_equal(alone.step[0], big.step[i])
     moved = not np.array_equal(big.final_weights, g.astype(np.float32).astype(np.float64))
@@ -354,12 +354,12 @@ def test_recurrent_epochs_do_not_depend_on_the_epoch_before():
     """The hidden state is reset at each epoch's start and nothing learns: epochs 2-3 of a
     4-epoch life equal the same epochs lived as a life of their own (epoch0 = 2)."""
     ctrl, g, colours, sk, nk = _lives("recurrent", 40, seed=5, epochs=4)
-    p = lifetime.KernelParams(epoch_steps=200)
-    whole = lifetime.run_lives(ctrl, g, colours, sk, nk, p)
-    tail = lifetime.run_lives(ctrl, g, colours[2:], sk, nk, p, epoch0=2)
+    p = kernel.KernelParams(epoch_steps=200)
+    whole = kernel.run_lives(ctrl, g, colours, sk, nk, p)
+    tail = kernel.run_lives(ctrl, g, colours[2:], sk, nk, p, epoch0=2)
     assert np.array_equal(whole.outcome[:, 2:], tail.outcome)
     assert np.array_equal(whole.step[:, 2:], tail.step)
-    assert (whole.outcome == lifetime.TIMEOUT).mean() < 1  # the robots do something
+    assert (whole.outcome == kernel.TIMEOUT).mean() < 1  # the robots do something
 
 
 def test_aaa_rates_in_the_kernel_equal_rates_and_freeze_together():
@@ -367,22 +367,22 @@ def test_aaa_rates_in_the_kernel_equal_rates_and_freeze_together():
     agent rate of 0 keeps W1, W2 at the genome; a per-life rate 0 ([life]) freezes every
     weight (the frozen control) while the pairs [life, 2] give each life its two rates."""
     ctrl, g, colours, sk, nk = _lives("aaa", 8, seed=7)
-    p = lifetime.KernelParams(epoch_steps=200, learning_rate=0.1)
-    base = lifetime.run_lives(ctrl, g, colours, sk, nk, p)
-    same = lifetime.run_lives(ctrl, g, colours, sk, nk,
-                              lifetime.KernelParams(epoch_steps=200, learning_rate=0.1,
+    p = kernel.KernelParams(epoch_steps=200, learning_rate=0.1)
+    base = kernel.run_lives(ctrl, g, colours, sk, nk, p)
+    same = kernel.run_lives(ctrl, g, colours, sk, nk,
+                              kernel.KernelParams(epoch_steps=200, learning_rate=0.1,
                                                     model_learning_rate=0.1))
     assert np.array_equal(base.final_weights, same.final_weights)
     g32 = g.astype(np.float32).astype(np.float64)
     pairs = np.array([[0.0, 0.2], [0.1, 0.1], [0.0, 0.0], [0.1, 0.1]] * 2)
-    mixed = lifetime.run_lives(ctrl, g, colours, sk, nk, p, learning_rates=pairs)
+    mixed = kernel.run_lives(ctrl, g, colours, sk, nk, p, learning_rates=pairs)
     agent = slice(0, ctrl.block("W2").stop)
     assert np.array_equal(mixed.final_weights[0, agent], g32[0, agent])
     assert not np.array_equal(mixed.final_weights[0], g32[0])
     assert np.array_equal(mixed.final_weights[2], g32[2])
     assert np.array_equal(mixed.final_weights[[1, 3]], base.final_weights[[1, 3]])
-    frozen = lifetime.run_lives(ctrl, g, colours, sk, nk,
-                                lifetime.KernelParams(epoch_steps=200, learning_rate=0.1,
+    frozen = kernel.run_lives(ctrl, g, colours, sk, nk,
+                                kernel.KernelParams(epoch_steps=200, learning_rate=0.1,
                                                       model_learning_rate=0.3),
                                 learning_rates=np.zeros(8))
     assert np.array_equal(frozen.final_weights, g32)
@@ -394,24 +394,24 @@ def test_gymnasium_agent_retraces_the_kernel_with_two_rates(arch):
     architecture driven through the Gymnasium arena by ControllerAgent retraces the kernel's
     life of 3 epochs exactly (pose at every step, outcome), the weights carrying over."""
     pytest.importorskip("gymnasium")
-    from anticipate import codes
     from anticipate.envs import ControllerAgent, KheperaArenaEnv
+    from anticipate.sim import codes
 
     ctrl = controllers.get(arch)
     n, epochs = 16, 3
     genomes = np.random.default_rng(9).uniform(-3, 3, (n, ctrl.n_genes))
     keys = np.arange(n, dtype=np.uint64) + np.uint64(500)
-    p = lifetime.KernelParams(noise_sigma=0.0, learning_rate=0.1, model_learning_rate=0.03)
+    p = kernel.KernelParams(noise_sigma=0.0, learning_rate=0.1, model_learning_rate=0.03)
     trace = [(i, e) for i in range(n) for e in range(epochs)]
-    lives = lifetime.run_lives(ctrl, genomes, np.full((n, epochs), DARK, np.int8), keys,
+    lives = kernel.run_lives(ctrl, genomes, np.full((n, epochs), DARK, np.int8), keys,
                                keys + np.uint64(9), p, trace=trace)
     traces = lives.traces.reshape(n, epochs, p.epoch_steps, -1)
     i = max(range(n), key=lambda j: int(lives.step[j].sum()))
     env = KheperaArenaEnv(noise_sigma=0.0, wall_colour="dark")
     agent = ControllerAgent(ctrl, genomes[i], learning_rate=0.1, model_learning_rate=0.03)
-    x, y = lifetime.TRACE_FIELDS.index("x"), lifetime.TRACE_FIELDS.index("y")
+    x, y = kernel.TRACE_FIELDS.index("x"), kernel.TRACE_FIELDS.index("y")
     for e in range(epochs):
-        start = lifetime.start_state(ctrl, p, int(keys[i]), e, DARK)
+        start = kernel.start_state(ctrl, p, int(keys[i]), e, DARK)
         obs, info = env.reset(seed=e, options={"start": start})
         poses = []
         for _ in range(p.epoch_steps):
@@ -434,8 +434,8 @@ def test_evolve_longrun_and_trajectories_run_for_the_new_archs(arch, tmp_path):
     counts the crashes of its table."""
     import json
 
-    from anticipate import runs
     from anticipate.cli import main
+    from anticipate.protocol import runs
 
     run = tmp_path / "run"
     assert main(["evolve", "--arch", arch, "--seed", "3", "--preset", "quick", "--out", str(run),

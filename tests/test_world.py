@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from anticipate import _jit, sensing, world
-from anticipate.sensors import CURVE_PARAMS, SENSOR_ANGLES, ir_curve
+from anticipate.sim import _jit, sensing, world
+from anticipate.sim.sensors import CURVE_PARAMS, SENSOR_ANGLES, ir_curve
 
 W, H, R = 0.60, 0.20, 0.0275
 BASE, DT = 0.053, 0.1
@@ -187,7 +187,7 @@ def test_nearer_walls_only_equals_the_sum_over_all_four(x, y, th, inv_rho):
 
 
 def test_arena_too_small_for_nearer_wall_sensing_is_refused():
-    from anticipate.lifetime import KernelParams
+    from anticipate.kernel import KernelParams
 
     with pytest.raises(ValueError, match="too small for the IR curve"):
         KernelParams(arena_width=0.6, arena_height=0.07).scalars()

@@ -15,8 +15,6 @@ block      genes  rows x columns
 
 from __future__ import annotations
 
-from anticipate._jit import helper
-from anticipate._math import like
 from anticipate.controllers.base import (
     R_ERR,
     R_IN0,
@@ -28,6 +26,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like
 
 NI, NM = 4, 2
 BLOCKS = layout(Block("W", NM, NI + 1, "motors (left, right)", "[s0..s3, bias]"))

@@ -1,30 +1,22 @@
 """Auto-teaching vs anticipatory (AAA) controllers on a simulated Khepera (PPSN 2004), reproduced.
 
-The modules, in the order data flows through them (SPEC §1 -> §2 -> figures)::
+The packages, by layer; each imports only the layers above it in this table::
 
+    files, _lazy   atomic files, CSV and npz; lazy public names (standard library and numpy)
+    sim            the world as pure functions: arena, kinematics, IR sensing, noise, random
+                   streams, wall-colour schedules, the lane buffer (paper §2.1, §4.1)
     config         typed, frozen configuration: presets, TOML files, --set overrides (SPEC §1)
-    codes, _jit    colour and outcome codes; the compile flags, one source
-    world          arena, differential-drive kinematics, crash and target tests (paper §2.1)
-    sensing        8 IR sensors x 4 walls, dark walls, noise, the 4 pair means (paper §4.1)
-    sensors        the IR response: a fitted curve (default) or EvoRobot's sampled table
-    rng, _math     counter-based random numbers; exp/sigmoid the SIMD loops can vectorise
-    lanes          the kernel's lane buffer: its rows and how to address them
-    controllers    reactive, autoteaching, aaa: genome layout and compiled step, by name
-    lifetime       the compiled kernel (numba): many robots live many epochs while they learn
-    compiling      the kernel variants a run needs, compiled up front in parallel
-    envs           the same world and sensors as a Gymnasium environment (optional extra)
-    evolution      the ask/tell (mu + lambda) / (mu, lambda) ES of paper §2.1
-    experiments    evaluation during evolution, the evolve loop (one run or a lockstep
-                   batch), the final re-evaluation
-    schedule       wall-colour schedules as short strings (alternate:10, white:100,dark:900)
-    study          long lives, adaptation scenarios, trajectories, reproduce (SPEC §2)
+    controllers    the architectures (reactive, auto-teaching, AAA and its variants, recurrent)
+    tasks          what an epoch asks: the target (the paper's), area, tracking
+    kernel         the compiled kernel (numba): many robots live many epochs while they learn
+    evolution      ask/tell optimizers: the paper's ES, CMA-ES, OpenAI-ES
+    viz            figures and animation, from arrays and stored tables
+    protocol       one run and the paper's protocol: evolve, long lives, reproduce, monitor
     studies        many-run studies: study files, jobs, executors (local, Ray), summary
-    runs           run directories, atomic files, champions
-    stats, plots   crash statistics, tests and confidence intervals; the figures
-    cli            the ``anticipate`` command (cli_study: the study commands; cli_common:
-                   their shared errors, exit codes and checks)
+    envs           the same world as a Gymnasium environment (optional extra)
+    cli            the ``anticipate`` command, one module per command group
 
-From Python (the README's "From Python" section runs this end to end)::
+From Python::
 
     import anticipate
     cfg = anticipate.load_config("quick", overrides=["evolution.generations=2"])
@@ -54,14 +46,14 @@ _LAZY: dict[str, str] = {
     "Config": "anticipate.config",
     "load_config": "anticipate.config",
     "PRESETS": "anticipate.config",
-    "evolve": "anticipate.experiments",
-    "Champion": "anticipate.runs",
-    "load_champion": "anticipate.runs",
-    "long_lives": "anticipate.study",
-    "longrun": "anticipate.study",
-    "trajectories": "anticipate.study",
-    "reproduce": "anticipate.study",
-    "SCALES": "anticipate.study",
+    "evolve": "anticipate.protocol.experiments",
+    "Champion": "anticipate.protocol.runs",
+    "load_champion": "anticipate.protocol.runs",
+    "long_lives": "anticipate.protocol.longlife",
+    "longrun": "anticipate.protocol.longlife",
+    "trajectories": "anticipate.protocol.longlife",
+    "reproduce": "anticipate.protocol.reproduce",
+    "SCALES": "anticipate.protocol.reproduce",
     "run_study": "anticipate.studies.runner",
 }
 
@@ -70,10 +62,11 @@ __all__ = ["__version__", "make_env", *_LAZY]
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ imports them
     # re-exported through _LAZY (which __all__ spreads), so unused here on purpose
     from anticipate.config import PRESETS, Config, load_config  # noqa: F401
-    from anticipate.experiments import evolve  # noqa: F401
-    from anticipate.runs import Champion, load_champion  # noqa: F401
+    from anticipate.protocol.experiments import evolve  # noqa: F401
+    from anticipate.protocol.longlife import long_lives, longrun, trajectories  # noqa: F401
+    from anticipate.protocol.reproduce import SCALES, reproduce  # noqa: F401
+    from anticipate.protocol.runs import Champion, load_champion  # noqa: F401
     from anticipate.studies.runner import run_study  # noqa: F401
-    from anticipate.study import SCALES, long_lives, longrun, reproduce, trajectories  # noqa: F401
 
 
 def make_env(**kwargs: Any) -> Any:

@@ -190,7 +190,7 @@ class SensorConfig(_Section):
         "sensor units", ge=0.0,
     )
     curve_params: tuple[float, ...] = _setting(
-        (), "parameters of the response curve; empty = anticipate.sensors.CURVE_PARAMS", "mixed"
+        (), "parameters of the response curve; empty = anticipate.sim.sensors.CURVE_PARAMS", "mixed"
     )
 
     def _check(self) -> None:
@@ -561,8 +561,8 @@ def validate(cfg: Config) -> Config:
         # the curve model evaluates only the nearer wall of each axis (sensing.curve_sensor)
     if cfg.sensors.model == "curve":
         # lazy: numba is slow to import
-        from anticipate.sensing import far_walls_out_of_range
-        from anticipate.sensors import CURVE_PARAMS
+        from anticipate.sim.sensing import far_walls_out_of_range
+        from anticipate.sim.sensors import CURVE_PARAMS
 
         d_max = float((cfg.sensors.curve_params or CURVE_PARAMS)[1])
         room = min(cfg.world.arena_width, cfg.world.arena_height)

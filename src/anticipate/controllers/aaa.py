@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate._math import like, sigmoid_reference
 from anticipate.controllers.base import (
     R_ERR,
     R_FIRST,
@@ -48,6 +46,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like, sigmoid_reference
 
 NI, NH, NM, NZ, NP = 4, 5, 2, 5, 4  # inputs, agent hidden, motors, model hidden, predictions
 

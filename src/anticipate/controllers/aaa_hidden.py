@@ -31,8 +31,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate._math import like, sigmoid_reference
 from anticipate.controllers import aaa
 from anticipate.controllers.base import (
     R_ERR,
@@ -52,6 +50,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like, sigmoid_reference
 
 NI, NH, NM, NZ = 4, 5, 2, 5  # inputs, agent hidden, motors, model hidden
 NP = NH  # predictions: the agent's hidden units

@@ -1,7 +1,7 @@
 """What a controller is: data (its genome layout) plus one compiled per-robot step function.
 
 The lifetime kernel never names an architecture.  Once per time step it calls
-``controller.step(S, n)`` on a lane buffer ``S`` (:mod:`anticipate.lanes`: its row table,
+``controller.step(S, n)`` on a lane buffer ``S`` (:mod:`anticipate.sim.lanes`: its row table,
 ``row(S, r)`` to address a row) holding ``LANES`` robots side by side; the step computes
 lanes ``0 .. n-1``.
 
@@ -21,10 +21,10 @@ Each computation is a short loop over the robots (``for k in range(n)``), innerm
 views hoisted before it: the compiler proves the rows never overlap and turns every such loop
 into SIMD code.
 
-A step function must use only arithmetic, ``math.sqrt`` and :mod:`anticipate._math` (no libm
+A step function must use only arithmetic, ``math.sqrt`` and :mod:`anticipate.sim._math` (no libm
 calls, no allocation) or the kernel's loop does not vectorise, must write its constants
 ``like(S, c)`` (a bare ``0.5`` is float64 and would widen a float32 step to float64), hoisted
-once per function, and is compiled with the helper flags of :mod:`anticipate._jit`.  Adding an
+once per function, and is compiled with the helper flags of :mod:`anticipate.sim._jit`.  Adding an
 architecture means a new module with a :class:`Controller` and one line in
 :mod:`anticipate.controllers`; the kernel is compiled for it on first use.
 """
@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate._math import like, sigmoid
-from anticipate.lanes import (
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like, sigmoid
+from anticipate.sim.lanes import (
     LANES,
     R_ERR,
     R_FIRST,

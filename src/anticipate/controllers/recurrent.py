@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate._math import like, sigmoid, sigmoid_reference
 from anticipate.controllers.base import (
     R_ERR,
     R_FIRST,
@@ -40,6 +38,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like, sigmoid, sigmoid_reference
 
 NI, NH, NM = 4, 5, 2
 BLOCKS = layout(

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import controllers
-from anticipate._math import PRECISIONS
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
@@ -28,7 +27,8 @@ from anticipate.controllers.base import (
     W0,
     new_buffer,
 )
-from anticipate.stepping import compiled_step
+from anticipate.kernel import compiled_step
+from anticipate.sim._math import PRECISIONS
 
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
 

@@ -1,7 +1,7 @@
 """The Khepera arena of the paper (§2.1) as a Gymnasium environment, on the kernel's physics.
 
-Every physical computation here is a call into :mod:`anticipate.world` and
-:mod:`anticipate.sensing`, the very functions the compiled lifetime kernel inlines: there is no
+Every physical computation here is a call into :mod:`anticipate.sim.world` and
+:mod:`anticipate.sim.sensing`, the very functions the compiled lifetime kernel inlines: there is no
 second physics, so a controller tried here behaves as it does in ``anticipate evolve``
 (tests/test_env.py replays noise-free kernel traces through this class: every bit agrees, the
 same functions compiled with the same flags in the same precision).
@@ -16,18 +16,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from anticipate import codes, lanes, sensing, sensors, tasks, world
-from anticipate._jit import kernel
-from anticipate._math import PRECISIONS
+from anticipate import tasks
 from anticipate.config import Config, preset
-from anticipate.drawing import RENDER_BORDER, draw_arena, update_arena
+from anticipate.sim import codes, lanes, sensing, sensors, world
+from anticipate.sim._jit import kernel
+from anticipate.sim._math import PRECISIONS
+from anticipate.viz.drawing import RENDER_BORDER, draw_arena, update_arena
 
 #: outcome names in ``info["outcome"]``: the kernel's step events (codes.EVENTS; "running"
 #: before an episode ends).  The functions below are compiled as the kernel is (multiply-adds
 #: may fuse), so that the arithmetic, and with it every bit of a noise-free trace, is the kernel's.
 OUTCOMES = codes.EVENTS
 OBSERVATIONS = ("pairs", "raw")
-MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target (as the kernel)
 RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
 
 
@@ -81,7 +81,7 @@ class KheperaArenaEnv(gym.Env):
     four walls with 8 infra-red proximity sensors and must reach a target disc of radius 2 cm
     that it cannot see.  All walls have one colour at a time: *white* walls are seen up to
     ~4 cm from the body, *dark* walls at half that range.  The physics is the compiled
-    kernel's own (:mod:`anticipate.world`, :mod:`anticipate.sensing`), called step by step.
+    kernel's own (:mod:`anticipate.sim.world`, :mod:`anticipate.sim.sensing`), called step by step.
 
     ## Action Space
 
@@ -136,7 +136,7 @@ class KheperaArenaEnv(gym.Env):
     [-pi, pi); target centre uniform with the target disc inside the arena; a draw with the
     robot centre already inside the target is drawn again (SPEC §1 "starts").  Drawn from
     ``np_random``.  ``options={"start": (x, y, th, target_x, target_y)}`` (m, m, rad, m, m)
-    sets it exactly, e.g. from :func:`anticipate.lifetime.start_state` to start where the
+    sets it exactly, e.g. from :func:`anticipate.kernel.lives.start_state` to start where the
     kernel started a given (life, epoch).
 
     Other tasks: the task's own start (the kernel's compiled one, :mod:`anticipate.tasks`),
@@ -366,7 +366,7 @@ class KheperaArenaEnv(gym.Env):
 
     def _draw_start(self) -> tuple[float, float, float, float, float]:
         """SPEC §1 starts, from ``np_random`` (``world.start_pose``, ``world.target_position``)."""
-        for _ in range(MAX_START_ATTEMPTS):
+        for _ in range(world.MAX_START_ATTEMPTS):
             u = self.np_random.random(5)
             x, y, th = world.start_pose(u[0], u[1], u[2], self.width, self.height,
                                         self.robot_radius, self.start_margin)
@@ -380,8 +380,8 @@ class KheperaArenaEnv(gym.Env):
     # the kernel's own functions
 
     def _init_task(self, cfg: Config) -> None:
-        from anticipate.experiments import kernel_params
-        from anticipate.lifetime import SimdScalars
+        from anticipate.kernel import SimdScalars
+        from anticipate.protocol.experiments import kernel_params
 
         self.task = tasks.get(cfg.task.kind)
         self.task_config = cfg.task

@@ -1,7 +1,7 @@
 """Optimizers of the controllers' genomes, behind one ask/tell seam (:class:`Optimizer`).
 
 ``evolution.algorithm`` picks one; each sees the same fitness (one noisy life per genome in
-the generation's wall colour, :func:`anticipate.experiments.evaluate`) and, at its default
+the generation's wall colour, :func:`anticipate.protocol.experiments.evaluate`) and, at its default
 popsize, the same number of lives per generation (120 in the ``paper`` preset)::
 
     es          es.py         the paper's (20+100)-ES with its operators (§2.1), the default

@@ -100,7 +100,7 @@ class Executor:
         self.address = address
 
     def prepare(self, variants: list) -> None:
-        """Compile the kernel ``variants`` (:class:`anticipate.lifetime.Variant`) the jobs
+        """Compile the kernel ``variants`` (:class:`anticipate.kernel.lives.Variant`) the jobs
         need, where this executor can do it before the jobs start."""
 
     def map(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[Any]:
@@ -150,9 +150,9 @@ class LocalExecutor(Executor):
         self._futures: dict[Future, int] = {}
 
     def prepare(self, variants: list) -> None:
-        from anticipate import compiling
+        from anticipate import kernel
 
-        compiling.compile_variants(variants, self.workers)
+        kernel.compile_variants(variants, self.workers)
 
     @property
     def running(self) -> int:

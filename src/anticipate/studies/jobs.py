@@ -97,8 +97,7 @@ def run_job(job: Job) -> dict[str, Any]:
     ensure_compiled(job.arch, job.model, job.precision, job.task)
 
     from anticipate import config as config_mod
-    from anticipate import experiments, runs, stats
-    from anticipate import study as study_mod
+    from anticipate.protocol import experiments, longlife, runs, stats
 
     cfg = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
     if config_mod.config_hash(cfg) != job.config_hash:
@@ -116,13 +115,13 @@ def run_job(job: Job) -> dict[str, Any]:
     gens = runs.read_csv(d / "generations.csv")
     online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
 
-    lives = [study_mod.LongLife([champ], job.long_epochs, job.schedule, d / "long.npz",
+    lives = [longlife.LongLife([champ], job.long_epochs, job.schedule, d / "long.npz",
                                 seed=job.seed, label=f"long life {job.label}")]
     if job.frozen_control:
-        lives.append(study_mod.LongLife([champ], job.long_epochs, job.schedule,
+        lives.append(longlife.LongLife([champ], job.long_epochs, job.schedule,
                                         d / "frozen.npz", seed=job.seed, learning=False,
                                         label=f"frozen control {job.label}"))
-    tables = study_mod.long_lives_batch(lives, progress=False)
+    tables = longlife.long_lives_batch(lives, progress=False)
     long = tables[0]
     s = stats.crash_summary(long["outcome"], long["colour"], cfg.world.start_crash_steps,
                             long["step"])
@@ -133,7 +132,7 @@ def run_job(job: Job) -> dict[str, Any]:
         frozen = int(stats.crash_summary(tables[1]["outcome"])["crashes"][0])
     ext_epochs, ext_crashes = 0, None
     if crashes == 0 and job.extended_epochs > 0:
-        ext = study_mod.long_lives([champ], job.extended_epochs, job.schedule,
+        ext = longlife.long_lives([champ], job.extended_epochs, job.schedule,
                                    d / "extended.npz", seed=job.seed, progress=False,
                                    label=f"extended life {job.label}")
         ext_epochs = int(ext["outcome"].shape[1])
@@ -219,8 +218,8 @@ def compile_once(missing: Callable[[], Sequence], compile_: Callable[[Sequence],
 
 def ensure_compiled(arch: str, model: str, precision: str, task: str = "target") -> bool:
     """The kernel variants of (arch, model, precision, task), compiled once on this machine."""
-    from anticipate import compiling, lifetime
+    from anticipate import kernel
 
-    variants = compiling.variants([arch], [precision], [model], [task])
-    return compile_once(lambda: [v for v in variants if not lifetime.is_compiled(v)],
-                        lambda todo: compiling.compile_variants(todo), lock_path())
+    variants = kernel.variants([arch], [precision], [model], [task])
+    return compile_once(lambda: [v for v in variants if not kernel.is_compiled(v)],
+                        lambda todo: kernel.compile_variants(todo), lock_path())

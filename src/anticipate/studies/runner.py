@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import runs
+from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import RESULT_KEYS, Job, read_result, result_text, run_job_safely
 from anticipate.studies.spec import Cell, Study, format_value
@@ -88,7 +88,7 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
 
 def _prepare_out(study: Study, out: Path) -> Path:
     """Check ``out`` (new, or this study's), then write study.toml and cells.json."""
-    from anticipate.cli_common import prepare_out
+    from anticipate.protocol.runs import prepare_out
 
     out = prepare_out(out, OWN_FILES, False, "study", recursive=True).resolve()
     ident = study.identity()
@@ -110,10 +110,10 @@ def _prepare_out(study: Study, out: Path) -> Path:
 
 
 def _variants(jobs: Iterable[Job]) -> list:
-    from anticipate import compiling
+    from anticipate import kernel
 
     combos = dict.fromkeys((j.arch, j.model, j.precision, j.task) for j in jobs)
-    return [v for a, m, p, t in combos for v in compiling.variants([a], [p], [m], [t])]
+    return [v for a, m, p, t in combos for v in kernel.variants([a], [p], [m], [t])]
 
 
 class _Progress:

@@ -368,7 +368,7 @@ def _variants(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict],
 
 def _check_readable(cfg: Config, cid: str, where: str) -> None:
     """A cell's sensor table must be readable before any work starts."""
-    from anticipate import experiments, runs
+    from anticipate.protocol import experiments, runs
 
     try:
         experiments.kernel_params(cfg)

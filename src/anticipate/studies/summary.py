@@ -20,11 +20,11 @@ and writes::
     figures/forest.{png,svg}   crash-free fraction and median crashes per cell and arch, CIs
     figures/crashes.{png,svg}  crashes per run per cell and arch (strip plot, symlog axis)
 
-Statistics (:mod:`anticipate.stats`, SPEC §4): percentile bootstrap with
+Statistics (:mod:`anticipate.protocol.stats`, SPEC §4): percentile bootstrap with
 :data:`N_RESAMPLES` resamples at level :data:`LEVEL`; each bootstrap's generator is seeded from
 its coordinates (cell, arch, quantity), and each group of runs is taken in seed order, so the
 numbers depend on the rows of results.csv only, not on their order: summarizing the same
-results.csv twice writes byte-identical files (the figures too, as :mod:`anticipate.plots`
+results.csv twice writes byte-identical files (the figures too, as :mod:`anticipate.viz.plots`
 writes them). The ``crash_free`` column is used as the study wrote it. p-values and CIs are
 per cell, not corrected for the number of cells.
 """
@@ -44,8 +44,9 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
-from anticipate import plots, runs, stats
-from anticipate.runs import RunError
+from anticipate.protocol import runs, stats
+from anticipate.protocol.runs import RunError
+from anticipate.viz import plots
 
 __all__ = [
     "COMPARISON_COLUMNS",
@@ -261,7 +262,8 @@ def _read_cells(path: Path) -> dict | None:
 
 def read_study(out_dir: str | Path) -> Study:
     """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json when
-    there is one. A missing or malformed file is a one-line :class:`~anticipate.runs.RunError`
+    there is one. A missing or malformed file is a one-line
+    :class:`~anticipate.protocol.runs.RunError`
     naming the file (and line) and what is wrong."""
     out = Path(out_dir)
     results = out / RESULTS
@@ -700,7 +702,8 @@ def summarize(out_dir: str | Path) -> list[Path]:
     its ``results.csv`` (and ``cells.json``) alone; return the paths written.
 
     A missing or malformed results.csv (no file, a missing column, a non-numeric count) is a
-    one-line :class:`~anticipate.runs.RunError` naming the file and what is wrong; nothing is
+    one-line :class:`~anticipate.protocol.runs.RunError` naming the file and what is wrong; nothing
+    is
     written then. Rerunning on the same results.csv writes byte-identical files.
     """
     out = Path(out_dir)

@@ -23,11 +23,11 @@ import math
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate.lanes import LANES, R_SCORE, R_TH, R_TX, R_TY, R_X, R_Y, row
-from anticipate.rng import counter, uniform
+from anticipate.sim._jit import helper
+from anticipate.sim.lanes import LANES, R_SCORE, R_TH, R_TX, R_TY, R_X, R_Y, row
+from anticipate.sim.rng import counter, uniform
+from anticipate.sim.world import start_pose
 from anticipate.tasks.base import Task, TaskData, counted_fitness, dummy_path, dummy_table
-from anticipate.world import start_pose
 
 
 def grid(width: float, height: float, cell_size: float) -> tuple[int, int]:

@@ -1,6 +1,6 @@
 """What a task is: data plus small compiled functions the kernel binds in (issue 13).
 
-The kernel (:mod:`anticipate.lifetime`) calls a task's functions at three places of its loop
+The kernel (:mod:`anticipate.kernel`) calls a task's functions at three places of its loop
 and never names a task:
 
 ``start(S, TS, k, key, ea, sc, tp, path)`` -- at an epoch's start, scalar code for lane k
@@ -13,7 +13,7 @@ and never names a task:
     ``EV_NONE``); the task moves its object, adds to ``R_SCORE`` and may set an event of its
     own (reaching the target, touching the object: a crash).  Returns how many lanes it
     gave an event that had none (the kernel looks for epoch ends when any lane has one).
-    It should be a SIMD loop (see :mod:`anticipate.lanes`) unless its work is small.
+    It should be a SIMD loop (see :mod:`anticipate.sim.lanes`) unless its work is small.
 ``sense(i, x, y, c, s, ox, oy, radius, tp)`` -- inside the sensing SIMD loop
     The reading of sensor i caused by the task's object at ``(ox, oy)`` (rows ``R_TX,
     R_TY``); it is added to the walls' reading and the sum clipped to 1, as EvoRobot does.
@@ -30,7 +30,7 @@ shaped, so the SIMD loops keep them in registers); ``path`` a float64 array of t
 ``words * LANES`` per unit (word ``j`` of lane ``k`` at ``j * LANES + k``), for per-lane state
 too large for lane-buffer rows (the cells visited, as a bit-set).
 
-Python-side, ``prepare(params, real)`` turns :class:`anticipate.lifetime.KernelParams` into
+Python-side, ``prepare(params, real)`` turns :class:`anticipate.kernel.lives.KernelParams` into
 :class:`TaskData` and ``fitness(outcome, when, score, params)`` the kernel's per-epoch
 outputs into the epoch fitness (what evolution sums, paper §2.1).
 """
@@ -43,8 +43,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from anticipate._jit import plain
-from anticipate.codes import CRASH
+from anticipate.sim._jit import plain
+from anticipate.sim.codes import CRASH
 
 
 class TaskData(NamedTuple):

@@ -10,14 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate.codes import EV_CRASH, EV_NONE, EV_TARGET, TARGET
-from anticipate.lanes import R_EVENT, R_TH, R_TX, R_TY, R_X, R_Y, at, row
-from anticipate.rng import counter, uniform
+from anticipate.sim._jit import helper
+from anticipate.sim.codes import EV_CRASH, EV_NONE, EV_TARGET, TARGET
+from anticipate.sim.lanes import R_EVENT, R_TH, R_TX, R_TY, R_X, R_Y, at, row
+from anticipate.sim.rng import counter, uniform
+from anticipate.sim.world import MAX_START_ATTEMPTS, in_target, start_pose, target_position
 from anticipate.tasks.base import Task, TaskData, dummy_path, dummy_table
-from anticipate.world import in_target, start_pose, target_position
-
-MAX_START_ATTEMPTS = 1000  # redraws when the robot starts inside the target
 
 
 @helper

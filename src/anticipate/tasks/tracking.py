@@ -32,18 +32,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate import sensors
-from anticipate._jit import helper, plain
-from anticipate._math import like
-from anticipate.codes import EV_CRASH, EV_NONE
-from anticipate.lanes import R_EVENT, R_SCORE, R_T, R_TH, R_TX, R_TY, R_X, R_Y, at, row
-from anticipate.rng import counter, uniform
-from anticipate.sensing import object_sensor, object_table_sensor
+from anticipate.sim import sensors
+from anticipate.sim._jit import helper, plain
+from anticipate.sim._math import like
+from anticipate.sim.codes import EV_CRASH, EV_NONE
+from anticipate.sim.lanes import R_EVENT, R_SCORE, R_T, R_TH, R_TX, R_TY, R_X, R_Y, at, row
+from anticipate.sim.rng import counter, uniform
+from anticipate.sim.sensing import object_sensor, object_table_sensor
+from anticipate.sim.world import MAX_START_ATTEMPTS, start_pose
 from anticipate.tasks.base import Task, TaskData, counted_fitness, dummy_table
-from anticipate.world import start_pose
 
 PATHS = ("shuttle", "loop")
-MAX_START_ATTEMPTS = 1000
 _LOOP_SAMPLES = 20_000  # points of the ellipse for its arc-length table
 
 

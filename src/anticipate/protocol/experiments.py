@@ -1,7 +1,7 @@
 """The paper's protocols: evaluation during evolution (§2.1), evolution, final re-evaluation.
 
 Every random number here comes from named coordinates through
-:class:`numpy.random.SeedSequence` (:func:`anticipate.rng.life_keys`):
+:class:`numpy.random.SeedSequence` (:func:`anticipate.sim.rng.life_keys`):
 
 ==========================  =============================================================
 stream                      coordinates
@@ -33,11 +33,13 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate import controllers, lifetime, runs, sensors
-from anticipate.codes import COLOURS, DARK, WHITE
+from anticipate import controllers, kernel
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
-from anticipate.lifetime import KernelParams, Lives
-from anticipate.rng import life_keys
+from anticipate.kernel import KernelParams, Lives
+from anticipate.protocol import runs
+from anticipate.sim import sensors
+from anticipate.sim.codes import COLOURS, DARK, WHITE
+from anticipate.sim.rng import life_keys
 
 STARTS, NOISE, REEVAL_STARTS, REEVAL_NOISE, LONG_STARTS, LONG_NOISE = range(1, 7)
 
@@ -147,7 +149,7 @@ def run_batch(cfgs: list[config_mod.Config], batches: list[tuple],
     rates = np.concatenate([np.tile(kernel_params(c).rates, (k, 1))
                             for c, k in zip(cfgs, sizes, strict=True)])
     genomes, colours, starts, noise = (np.concatenate([b[i] for b in batches]) for i in range(4))
-    res = lifetime.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfgs[0]),
+    res = kernel.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfgs[0]),
                              threads=cfgs[0].run.threads if threads is None else threads,
                              learning_rates=rates)
     out, lo = [], 0

@@ -12,8 +12,9 @@ plot_traces                per trace epoch, actual inputs against the prediction
                            before (AAA), motors against the teacher (auto-teaching)
 =========================  ====================================================================
 
-Built as :mod:`anticipate.plots` builds its figures (``Figure`` directly, no pyplot; PNG only:
-a heat map of 50,000 records is no SVG).  Takes a :class:`anticipate.monitor.MonitoredLife`.
+Built as :mod:`anticipate.viz.plots` builds its figures (``Figure`` directly, no pyplot; PNG only:
+a heat map of 50,000 records is no SVG).  Takes a
+:class:`anticipate.protocol.monitor.MonitoredLife`.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from anticipate.codes import CRASH, DARK, WHITE
+from anticipate.sim.codes import CRASH, DARK, WHITE
 
 __all__ = ["plot_block_drift", "plot_error_crashes", "plot_monitor", "plot_traces",
            "plot_weight_heatmap"]
@@ -39,7 +40,7 @@ _INPUTS = ("left", "front", "right", "back")  # the pair means, paper §4.1
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    from anticipate.runs import atomic_write_bytes
+    from anticipate.files import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
@@ -103,12 +104,11 @@ def plot_weight_heatmap(life, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_block_drift(life, path: Path) -> Path:
+def plot_block_drift(life, blocks: dict[str, np.ndarray], path: Path) -> Path:
     """Per block, the distance ``||w_B - g_B|| / sqrt(n_B)`` (root-mean-square change of a
-    weight) from the genome's weights, over the life; dark-wall epochs shaded, crashes red."""
-    from anticipate.monitor import block_table
-
-    t = block_table(life)
+    weight) from the genome's weights, over the life; dark-wall epochs shaded, crashes red.
+    ``blocks``: the monitor's block table (:func:`anticipate.protocol.monitor.block_table`)."""
+    t = blocks
     fig = Figure(figsize=(9, 3.8), dpi=DPI, layout="constrained")
     ax = fig.add_subplot()
     x = np.concatenate([[-1], life.record])
@@ -211,12 +211,13 @@ def plot_traces(life, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_monitor(life, out: Path) -> list[Path]:
-    """All the figures of a monitored life into ``out``; the trace figure only with traces."""
+def plot_monitor(life, blocks: dict[str, np.ndarray], out: Path) -> list[Path]:
+    """All the figures of a monitored life into ``out``; the trace figure only with traces.
+    ``blocks``: its block table (:func:`anticipate.protocol.monitor.block_table`)."""
     out.mkdir(parents=True, exist_ok=True)
     with matplotlib.rc_context({"font.size": 8}):
         paths = [plot_weight_heatmap(life, out / "monitor_weights.png"),
-                 plot_block_drift(life, out / "monitor_drift.png"),
+                 plot_block_drift(life, blocks, out / "monitor_drift.png"),
                  plot_error_crashes(life, out / "monitor_error.png")]
         if life.trace_epochs.size:
             paths.append(plot_traces(life, out / "monitor_traces.png"))

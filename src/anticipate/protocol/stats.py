@@ -3,7 +3,7 @@
 Everything here works on plain numpy arrays, so it never imports the simulation:
 
 * ``outcome[run, epoch]``: int8 outcome codes ``TIMEOUT = 0``, ``TARGET = 1``, ``CRASH = 2``
-  (the same codes as :mod:`anticipate.lifetime`); a 1-D ``outcome[epoch]`` is one run;
+  (the same codes as :mod:`anticipate.kernel`); a 1-D ``outcome[epoch]`` is one run;
 * ``step[run, epoch]``: 1-based step at which the epoch ended (target reached or crash);
 * ``colour[run, epoch]`` or ``colour[epoch]``: wall colour, ``DARK = 0``, ``WHITE = 1``.
 
@@ -28,7 +28,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy import stats as _sps
 
-from anticipate.codes import CRASH, DARK, OUTCOMES, TARGET, TIMEOUT, WHITE
+from anticipate.sim.codes import CRASH, DARK, OUTCOMES, TARGET, TIMEOUT, WHITE
 
 __all__ = [
     "CRASH",

@@ -34,7 +34,7 @@ from numba import types
 from numba.extending import overload
 from numba.np.numpy_support import as_dtype
 
-from anticipate._jit import OVERLOAD, helper
+from anticipate.sim._jit import OVERLOAD, helper
 
 #: Arguments of ``exp`` are clamped to this range in float64; ``exp(60)`` ~ 1e26 is still
 #: finite and a sigmoid is saturated to the last bit long before.

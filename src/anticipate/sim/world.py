@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import math
 
-from anticipate._jit import helper
-from anticipate._math import cos_small, like, sin_small, sinc_small
+from anticipate.sim._jit import helper
+from anticipate.sim._math import cos_small, like, sin_small, sinc_small
 
 
 @helper
@@ -117,6 +117,11 @@ def in_target(x: float, y: float, tx: float, ty: float, target_radius: float) ->
     dx = x - tx
     dy = y - ty
     return dx * dx + dy * dy < target_radius * target_radius
+
+
+#: redraws of an epoch's start when the robot begins inside the target (or the tracked
+#: object); SPEC §1 'starts'. The kernel's tasks and the Gymnasium env read this one value.
+MAX_START_ATTEMPTS = 1000
 
 
 @helper

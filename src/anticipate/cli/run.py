@@ -1,5 +1,5 @@
-"""The study commands of ``anticipate``: longrun, trajectories, reproduce, plot (SPEC §2),
-and study (many runs over a grid of settings, issue 11).
+"""One run and the paper's protocol from the command line: config, evolve, longrun,
+trajectories, reproduce, plot (paper §2, SPEC §2).
 
 Every value and file is checked before any work starts (a bad one is a one-line ``error:``,
 exit 2). An output directory is accepted when it is new, empty, or holds this command's own
@@ -15,44 +15,116 @@ import shutil
 import sys
 from pathlib import Path
 
-from anticipate.cli_common import (
+from anticipate.cli.common import (
     EXIT_INTERRUPTED,
+    MAX_EPOCHS,
     UserError,
+    add_config_args,
     check_arch,
     check_champion,
     check_count,
     check_schedule,
-    prepare_out,
+    interrupted,
+    load_config_args,
     resume_command,
 )
 
-#: the most epochs of one long life (its tables hold ~25 bytes per epoch and life)
-MAX_EPOCHS = 10_000_000
+
+def cmd_config_show(args: argparse.Namespace) -> int:
+    from anticipate.config import PRESET_DOCS, to_toml
+
+    if args.presets:
+        for name, doc in PRESET_DOCS.items():
+            print(f"{name:12s} {doc}")
+        return 0
+    print(to_toml(load_config_args(args)), end="")
+    return 0
 
 
-def _interrupted(what: str, how: str) -> int:
-    print(f"\ninterrupted: {what}; resume with: {how}", file=sys.stderr)
-    return EXIT_INTERRUPTED
+def cmd_evolve(args: argparse.Namespace) -> int:
+    from anticipate import config as config_mod
+    from anticipate.protocol import experiments, runs
+
+    if args.resume:
+        given = [f for f, v in (("--arch", args.arch), ("--seed", args.seed), ("--out", args.out),
+                                ("--preset", args.preset), ("--config", args.config),
+                                ("--threads", args.threads), ("--force", args.force or None))
+                 if v is not None] + (["--set"] if args.overrides else [])
+        if given:
+            raise UserError(f"--resume DIR continues the run stored in DIR; {', '.join(given)} "
+                            "cannot change it (allowed with --resume: --quiet)")
+        out = Path(args.resume)
+        cfg = runs.stored_config(out)
+        resume = True
+    else:
+        if not args.out:
+            raise UserError("evolve needs --out DIR (or --resume DIR)")
+        cfg = load_config_args(args)
+        flags = {}
+        if args.arch:
+            flags["controller.arch"] = ("--arch", check_arch(args.arch))
+        if args.seed is not None:
+            flags["run.seed"] = ("--seed", args.seed)
+        if args.threads is not None:
+            flags["run.threads"] = ("--threads", args.threads)
+        for key, (flag, value) in flags.items():
+            try:
+                cfg = config_mod.with_overrides(cfg, {key: value}, source=f"{flag} {value}")
+            except config_mod.ConfigError as e:
+                raise e.located(f"{flag} {value}") from None
+        out = Path(args.out)
+        resume = False
+    try:
+        res = experiments.evolve(cfg, out, resume=resume, force=args.force, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    c = res.champion
+    print(f"champion: {c.arch} seed {c.seed}, re-evaluation {cfg.evolution.champion_by} "
+          f"{c.score:.1f} over {len(c.scores)} lives -> {out / 'champion.npz'}")
+    return 0
 
 
-# ------------------------------------------------------------------------------------ longrun
+def _evolve_state(out: Path, generations: int) -> str:
+    """What an interrupted evolve left on disk, and how to go on."""
+    from anticipate.protocol import runs
+
+    if not (out / "config.toml").exists():
+        return "nothing was written yet; rerun the command"
+    resume = f"resume with: {resume_command(['evolve', '--resume', str(out)])}"
+    ckpt = out / "checkpoint.npz"
+    if not ckpt.exists():
+        return f"no generation was completed yet; {resume}"
+    try:
+        done = int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
+    except runs.RunError:
+        done = None
+    what = (f"{done} of {generations} generations" if done is not None
+            else "the last completed generation")
+    if done == generations:
+        what += " (the final re-evaluation was not finished)"
+    return f"{what} are in {ckpt}; {resume}"
+
 
 #: what a long life writes in its --out (removed by ``longrun --force``)
 LONGRUN_FILES = ("longrun.json", "life.npz", "life.npz.partial.npz", "life.csv", "summary.json")
 
+
 def cmd_longrun(args: argparse.Namespace) -> int:
-    from anticipate import study
+    from anticipate.protocol import longlife
 
     check_count("--epochs", args.epochs, 1, MAX_EPOCHS)
     check_count("--seed", args.seed, 0)
     check_champion(args.champion, args.arch)
     check_schedule(args.schedule, "--schedule", args.epochs)
+    from anticipate.protocol.runs import prepare_out
+
     out = prepare_out(args.out, LONGRUN_FILES, args.force, "long life")
     if args.force:  # start over, whatever --out holds of a long life
         for name in LONGRUN_FILES:
             (out / name).unlink(missing_ok=True)
     _remove_stale_partials(out)
-    from anticipate import runs
+    from anticipate.protocol import runs
     for name in ("life.npz", "life.npz.partial.npz"):  # damaged on disk: say how to recover
         if (out / name).exists():
             try:
@@ -61,10 +133,10 @@ def cmd_longrun(args: argparse.Namespace) -> int:
                 raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; pass --force to "
                                     "compute the long life again") from None
     try:
-        s = study.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
+        s = longlife.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                           learning=not args.frozen, force=args.force, progress=not args.quiet)
     except KeyboardInterrupt:
-        return _interrupted(_longrun_state(out, args.epochs), resume_command(args.argv))
+        return interrupted(_longrun_state(out, args.epochs), resume_command(args.argv))
     scored = (f"{s['targets']} targets" if "mean_epoch_score" not in s
               else f"mean epoch score {s['mean_epoch_score']:.1f} ({s['task']})")
     print(f"{s['architecture']}: {s['crashes']} crashes, {scored} in {args.epochs} "
@@ -73,7 +145,7 @@ def cmd_longrun(args: argparse.Namespace) -> int:
 
 
 def _longrun_state(out: Path, epochs: int) -> str:
-    from anticipate import runs
+    from anticipate.protocol import runs
 
     if (out / "life.npz").exists():
         return f"the whole life is in {out / 'life.npz'} (its tables were not all written)"
@@ -87,10 +159,9 @@ def _longrun_state(out: Path, epochs: int) -> str:
     return f"{done} of {epochs} epochs are in {partial}"
 
 
-# ------------------------------------------------------------------------------- trajectories
-
 def cmd_trajectories(args: argparse.Namespace) -> int:
-    from anticipate import plots, runs, study
+    from anticipate.protocol import longlife, runs
+    from anticipate.viz import plots
 
     check_count("--starts", args.starts, 1, 200)
     check_count("--seed", args.seed, 0)
@@ -99,6 +170,8 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
     if sched.covered_epochs is None:
         raise UserError(f"--adapt {args.adapt!r} must be a fixed number of epochs, e.g. white:100 "
                         "(no open-ended alternate)")
+    from anticipate.protocol.runs import prepare_out
+
     out = prepare_out(args.out, ("trajectories.json", "trajectories.npz"), args.force,
                       "trajectories")
     npz, marker = out / "trajectories.npz", out / "trajectories.json"
@@ -112,17 +185,15 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
     elif npz.exists() and args.force:
         npz.unlink()
     runs.atomic_write_text(marker, ident)
-    t = study.trajectories(champ, args.starts, args.adapt, npz, seed=args.seed)
+    t = longlife.trajectories(champ, args.starts, args.adapt, npz, seed=args.seed)
     moving = champ.config.task.kind == "tracking"
     paths = plots.plot_trajectories(
-        study.trajectory_panels(t, args.adapt, moving), out / "trajectories",
+        longlife.trajectory_panels(t, args.adapt, moving), out / "trajectories",
         title=f"{champ.arch} champion: the same {args.starts} start points",
         object_radius=champ.config.task.object_radius)
     print(f"trajectories -> {npz}, {paths[0]}")
     return 0
 
-
-# ---------------------------------------------------------------------------------- reproduce
 
 #: what a reproduction writes in its --out (removed by ``reproduce --force``)
 REPRODUCE_PARTS = ("reproduce.json", "summary.md", "summary.csv", "evolve", "longlife", "frozen",
@@ -131,26 +202,27 @@ REPRODUCE_PARTS = ("reproduce.json", "summary.md", "summary.csv", "evolve", "lon
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from anticipate import config as config_mod
-    from anticipate import controllers, experiments, runs, study
+    from anticipate import controllers
+    from anticipate.protocol import experiments, reproduce, runs
 
     archs = [a.strip() for a in args.archs.split(",") if a.strip()]
     if not archs:
         raise UserError(f"--archs {args.archs!r} names no architecture; allowed: a comma-separated "
                         f"list of {', '.join(controllers.ARCHITECTURES)}")
-    if args.scale not in study.SCALES:
+    if args.scale not in reproduce.SCALES:
         raise UserError(f"unknown scale {args.scale!r} in --scale; "
-                        f"allowed: {', '.join(study.SCALES)}")
+                        f"allowed: {', '.join(reproduce.SCALES)}")
     check_count("--runs", args.runs, 1, 10_000)
     for a in archs:
         check_arch(a, "--archs")
-    scale = study.SCALES[args.scale]
+    scale = reproduce.SCALES[args.scale]
     n_runs = args.runs or scale.runs
     # every run's config, and its sensor table, before any work
     config_mod.load_config(scale.preset, overrides=args.overrides)  # the --set items as given
     configs = {}
     for a in archs:
         for seed in range(1, n_runs + 1):
-            configs[a, seed] = study.run_config(scale, args.overrides, a, seed)
+            configs[a, seed] = reproduce.run_config(scale, args.overrides, a, seed)
     experiments.kernel_params(next(iter(configs.values())))
     out = Path(args.out or f"runs/{args.scale}")
     if args.force and out.is_dir():
@@ -160,6 +232,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 shutil.rmtree(p)
             else:
                 p.unlink(missing_ok=True)
+    from anticipate.protocol.runs import prepare_out
+
     out = prepare_out(out, REPRODUCE_PARTS, args.force, "reproduction", recursive=True)
     # champions already there must be those this reproduction would evolve
     for (a, seed), cfg in configs.items():
@@ -167,9 +241,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         if (d / "champion.npz").exists():
             runs.load_champion(d, arch=a, config=cfg)
     try:
-        study.reproduce(out, scale, archs, args.runs, args.overrides, progress=not args.quiet)
+        reproduce.reproduce(out, scale, archs, args.runs, args.overrides, progress=not args.quiet)
     except KeyboardInterrupt:
-        return _interrupted(f"finished runs, lives and tables are kept in {out} (each evolution "
+        return interrupted(f"finished runs, lives and tables are kept in {out} (each evolution "
                             "run has its checkpoint.npz, each long life its .partial.npz)",
                             resume_command(args.argv))
     _remove_stale_partials(out, recursive=True)
@@ -185,10 +259,9 @@ def _remove_stale_partials(d: Path, recursive: bool = False) -> None:
             p.unlink(missing_ok=True)
 
 
-# --------------------------------------------------------------------------------------- plot
-
 def cmd_plot(args: argparse.Namespace) -> int:
-    from anticipate import plots, runs, study
+    from anticipate.protocol import longlife, reproduce, runs
+    from anticipate.viz import plots
 
     d = Path(args.dir)
     if not d.exists():
@@ -198,7 +271,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise runs.RunError(f"{d} is not a directory; allowed: a reproduce, longrun or "
                             "trajectories output directory")
     if (d / "reproduce.json").exists():
-        paths = study.plot_study(d)
+        paths = reproduce.plot_study(d)
     elif (d / "life.npz").exists():
         t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"),
                           "long-life table")
@@ -206,7 +279,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
                                          title=f"long life ({t['schedule']})")
     elif (d / "trajectories.npz").exists():
         t = runs.load_npz(d / "trajectories.npz", ("traces_initial_dark", "adapt"), "trajectories")
-        paths = plots.plot_trajectories(study.trajectory_panels(t, str(t["adapt"])),
+        paths = plots.plot_trajectories(longlife.trajectory_panels(t, str(t["adapt"])),
                                         d / "trajectories")
     else:
         raise runs.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or "
@@ -217,59 +290,27 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-# -------------------------------------------------------------------------------------- study
-
-def cmd_study(args: argparse.Namespace) -> int:
-    if args.replot:
-        return _replot(args)
-    if not args.file or not args.out:
-        raise UserError("study needs FILE and --out DIR (or --replot DIR)")
-    from anticipate.studies import executors, runner, spec
-
-    check_count("--runs", args.runs, 1, spec.MAX_RUNS)
-    check_count("--workers", args.workers, 1)
-    study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
-    try:
-        ex = executors.get_executor(args.executor, args.workers, args.address)
-        run = runner.StudyRun(study, args.out, ex, progress=not args.quiet)
-        try:
-            path = run.run()
-        except KeyboardInterrupt:
-            return _interrupted(f"{run.done} of {run.total} jobs finished, kept in "
-                                f"{run.out / 'jobs'} (an unfinished job resumes from its "
-                                "checkpoint)", resume_command(args.argv))
-    except executors.ExecutorError as e:
-        raise UserError(str(e)) from None
-    print(f"results -> {path}")
-    written = runner.summarize(run.out)
-    for p in written or ():
-        print(p)
-    return 0
-
-
-def _replot(args: argparse.Namespace) -> int:
-    """``study --replot DIR``: part B's statistics and figures from DIR/results.csv alone."""
-    from anticipate import runs
-    from anticipate.studies import runner
-
-    if args.file or args.out:
-        raise UserError("--replot DIR redraws a finished study; FILE and --out cannot go "
-                        "with it")
-    d = Path(args.replot)
-    if not (d / "results.csv").is_file():
-        raise runs.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
-                            "of an `anticipate study` that ran to the end")
-    written = runner.summarize(d)
-    if written is None:
-        raise UserError("--replot needs anticipate.studies.summary, which this build lacks")
-    for p in written or ():
-        print(p)
-    return 0
-
-
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Add longrun, trajectories, reproduce, plot and study to the subcommands ``sub`` of the
-    ``anticipate`` parser."""
+    """Add config, evolve, longrun, trajectories, reproduce and plot to the subcommands
+    ``sub`` of the ``anticipate`` parser."""
+    p = sub.add_parser("config", help="show the resolved configuration")
+    csub = p.add_subparsers(dest="config_command", required=True)
+    ps = csub.add_parser("show", help="print the resolved config as TOML")
+    add_config_args(ps)
+    ps.add_argument("--presets", action="store_true", help="list the registered presets")
+    ps.set_defaults(func=cmd_config_show)
+
+    p = sub.add_parser("evolve", help="evolve one controller (paper §2.1)")
+    p.add_argument("--arch", help="reactive, autoteaching or aaa (default: the config's)")
+    p.add_argument("--seed", type=int, help="run seed (default: the config's)")
+    p.add_argument("--out", help="run directory")
+    p.add_argument("--resume", metavar="DIR", help="continue a stopped run from its checkpoint")
+    p.add_argument("--force", action="store_true", help="overwrite a different run in --out")
+    p.add_argument("--threads", type=int, help="threads (0 = all cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    add_config_args(p)
+    p.set_defaults(func=cmd_evolve)
+
     p = sub.add_parser("longrun", help="a champion's long life (paper §2.3, §4.2)")
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
     p.add_argument("--epochs", type=int, default=1000, help="epochs of life (default 1000)")
@@ -313,21 +354,3 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("dir", help="a reproduce, longrun or trajectories output directory")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("study", help="many runs over a grid of settings, on this machine or a "
-                                     "Ray cluster (issue 11)")
-    p.add_argument("file", nargs="?", help="a study file (TOML), e.g. studies/paper-100.toml")
-    p.add_argument("--out", help="study directory (rerunning the command resumes it)")
-    p.add_argument("--executor", default="local",
-                   help="local (worker processes) or ray (Ray tasks); default local")
-    p.add_argument("--address", help="with --executor ray: a running cluster (auto, "
-                                     "ray://HOST:10001); default: a local Ray instance")
-    p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
-                                               "--address: the cluster's CPUs)")
-    p.add_argument("--runs", type=int, help="seeds 1..N per (cell, arch), instead of the file's")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="a setting of every cell, added to the file's [set] (repeatable)")
-    p.add_argument("--quiet", action="store_true", help="no progress line")
-    # part B (statistics, figures): redraw them from DIR/results.csv alone
-    p.add_argument("--replot", metavar="DIR",
-                   help="redraw summary and figures of a finished study from its results.csv")
-    p.set_defaults(func=cmd_study)

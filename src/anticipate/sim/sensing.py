@@ -1,12 +1,12 @@
 """Sensing: what the 8 IR sensors read at a pose in the arena (walls, noise, pair means).
 
-The response curve of one sensor to one wall lives in :mod:`anticipate.sensors` (the sensor
+The response curve of one sensor to one wall lives in :mod:`anticipate.sim.sensors` (the sensor
 *models*); this module places the sensors on the robot and sums the walls.
 
 Geometry (SPEC §1): sensor i sits on the body rim at angle ``phi_i`` from the heading and
 looks outward along that direction.  For each of the 4 walls the sensor's distance to the
 wall line and the angle between its axis and the wall normal go into the single-wall
-response of :mod:`anticipate.sensors`; the 4 contributions are summed and clipped to 1, as
+response of :mod:`anticipate.sim.sensors`; the 4 contributions are summed and clipped to 1, as
 EvoRobot does, so in a corner both walls count.  Dark walls: distances are divided by the
 colour factor ``rho`` (0.5: a dark wall is seen at half the range).  Noise: additive
 Gaussian, then clipped to [0, 1].  The network sees the 4 pair means (left, front, right,
@@ -22,10 +22,10 @@ import math
 
 import numpy as np
 
-from anticipate._jit import helper, plain
-from anticipate._math import like
-from anticipate.rng import counter, normal_pair
-from anticipate.sensors import SENSOR_ANGLES, ir_curve, table_reading
+from anticipate.sim._jit import helper, plain
+from anticipate.sim._math import like
+from anticipate.sim.rng import counter, normal_pair
+from anticipate.sim.sensors import SENSOR_ANGLES, ir_curve, table_reading
 
 SENSOR_COS = np.cos(SENSOR_ANGLES)
 SENSOR_SIN = np.sin(SENSOR_ANGLES)

@@ -19,8 +19,8 @@ from statistics import NormalDist
 
 import numpy as np
 
-from anticipate._jit import helper
-from anticipate._math import like
+from anticipate.sim._jit import helper
+from anticipate.sim._math import like
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -1,6 +1,6 @@
 """What the command modules share: errors, exit codes, argument and output-directory checks.
 
-A leaf module: :mod:`anticipate.cli` (the parser and ``main``) and :mod:`anticipate.cli_study`
+A leaf module: :mod:`anticipate.cli` (the parser and ``main``) and :mod:`anticipate.cli.run`
 (longrun, trajectories, reproduce, plot) both import it at the top, and it imports neither, so
 there is no import cycle.  It imports only the standard library at the top, so that
 ``anticipate --help`` stays fast; the checks that need the package import it when they run.
@@ -11,17 +11,17 @@ Exit codes: 0 done, :data:`EXIT_USAGE` a mistake the user can fix (one line ``er
 
 from __future__ import annotations
 
+import argparse
 import difflib
-import os
 import shlex
 import signal
-import tempfile
-from pathlib import Path
+import sys
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # for annotations only: importing runs at run time would load numba
-    from anticipate.runs import Champion
-    from anticipate.schedule import Schedule
+    from anticipate.config import Config
+    from anticipate.protocol.runs import Champion
+    from anticipate.sim.schedule import Schedule
 
 #: a mistake the user can fix (bad value, file or directory), as argparse uses for usage errors
 EXIT_USAGE = 2
@@ -29,6 +29,33 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 128 + signal.SIGINT
 #: SIGTERM (a job scheduler's stop), 128 + SIGTERM
 EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+#: the most epochs of one long life (its tables hold ~25 bytes per epoch and life)
+MAX_EPOCHS = 10_000_000
+
+
+def interrupted(what: str, how: str) -> int:
+    """Say what an interrupted command kept and the command that resumes it; exit 130."""
+    print(f"\ninterrupted: {what}; resume with: {how}", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def add_config_args(p: argparse.ArgumentParser) -> None:
+    """--preset, --config and --set: the settings of a command that loads a config."""
+    p.add_argument("--preset", default=None,
+                   help="named preset: paper, nolfi1997, quick or a registered one "
+                        "(config show --presets lists them)")
+    p.add_argument("--config", default=None, metavar="FILE", help="a TOML file of settings")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one setting, e.g. --set evolution.generations=50 (repeatable)")
+
+
+def load_config_args(args: argparse.Namespace, extra: list[str] = ()) -> Config:
+    """The config that --preset, --config and --set name (default preset: paper)."""
+    from anticipate.config import load_config
+
+    return load_config(args.preset or "paper", args.config, [*args.overrides, *extra])
 
 
 class UserError(Exception):
@@ -65,7 +92,7 @@ def check_arch(arch: str, flag: str = "--arch") -> str:
 def check_champion(path: str, arch: str | None) -> Champion:
     """Load the champion at ``path`` (a ``champion.npz`` or a run directory), checked before
     any work: complete, and of architecture ``arch`` when one is given."""
-    from anticipate import runs
+    from anticipate.protocol import runs
 
     if arch is not None:
         check_arch(arch)
@@ -75,7 +102,7 @@ def check_champion(path: str, arch: str | None) -> Champion:
 def check_schedule(text: str, flag: str, epochs: int | None = None) -> Schedule:
     """Parse the schedule ``text`` given with ``flag``; with ``epochs``, it must also cover
     that many epochs.  The error names the flag."""
-    from anticipate.schedule import ScheduleError, parse_schedule
+    from anticipate.sim.schedule import ScheduleError, parse_schedule
 
     try:
         s = parse_schedule(text)
@@ -90,33 +117,3 @@ def resume_command(argv: list[str], drop: tuple[str, ...] = ("--force",)) -> str
     """The command line that resumes an interrupted command: the same one, without ``--force``
     (which would start it over)."""
     return shlex.join(["anticipate", *[a for a in argv if a not in drop]])
-
-
-def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
-                recursive: bool = False) -> Path:
-    """Check an output directory before work starts: create it (or say why it cannot be),
-    check it can be written, and refuse one that holds something other than this command's
-    own files (``own``: the names that mark them) unless ``force``."""
-    from anticipate.runs import RunError, is_temp_file, remove_temp_files
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise RunError(f"--out {out} exists and is not a directory; choose a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
-    except OSError as e:
-        raise RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
-    os.close(fd)
-    os.unlink(probe)
-    names = {p.name for p in out.iterdir() if not is_temp_file(p)}
-    if names and not names & set(own) and not force:
-        raise RunError(f"--out {out} is not empty and holds no {what}; choose another --out, "
-                       "or pass --force to write there anyway")
-    remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
-    return out

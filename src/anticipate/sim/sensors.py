@@ -1,6 +1,6 @@
 """Sensor models: one Khepera IR sensor's response to a wall, a fitted curve or the sampled table.
 
-Where the sensors sit and how walls add up is :mod:`anticipate.sensing`.
+Where the sensors sit and how walls add up is :mod:`anticipate.sim.sensing`.
 
 Spec sheet (SPEC §1, rows "IR sensors", "network inputs", "IR response", "dark walls"; the
 researcher's version with the figures and the command that measured them is docs/sensors.md).
@@ -92,8 +92,8 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate._jit import helper, plain
-from anticipate._math import exp_bounded, like
+from anticipate.sim._jit import helper, plain
+from anticipate.sim._math import exp_bounded, like
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
 SENSOR_ANGLES_DEG: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -165.0, 165.0)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipate import sensors
+from anticipate.sim import sensors
 
 __all__ = ["RENDER_BORDER", "draw_arena", "update_arena"]
 

@@ -40,7 +40,7 @@ Examples the CLI uses::
 ``;start=``, and a later one carries it only where it overrides the opposite-colour rule, so
 ``parse_schedule(str(s)) == s`` whatever ``start`` ``s`` was parsed with.
 
-Colour codes are :mod:`anticipate.codes` (``DARK = 0``, ``WHITE = 1``), re-exported here.
+Colour codes are :mod:`anticipate.sim.codes` (``DARK = 0``, ``WHITE = 1``), re-exported here.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anticipate.codes import COLOURS, DARK, WHITE
+from anticipate.sim.codes import COLOURS, DARK, WHITE
 
 __all__ = [
     "COLOURS",

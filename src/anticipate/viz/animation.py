@@ -1,15 +1,13 @@
-"""``anticipate animate``: a champion's epochs as a GIF or MP4 (issue 12).
+"""A monitored life's epochs drawn as GIF or MP4 frames (``anticipate animate``).
 
-The life is the monitored one (:func:`anticipate.monitor.monitored_life`: the kernel's life,
-the epochs to show traced step by step, the controller's watched rows replayed), along the
-``--adapt`` schedule and then ``--walls`` walls; ``--epochs 0,100 --adapt white:100`` shows
-the first epoch (the genome's weights) and the first one after 100 white epochs of learning.
-Each frame: the arena (:mod:`anticipate.drawing`, as the Gymnasium environment draws it) with
-the robot, its 8 IR rays coloured by their reading, its trail and the target; bars of the 4
-inputs with the model's prediction of each made one step before (AAA) and of the 2 motors
-with the teacher's targets (auto-teaching); the weight norm over the life with the current
-step on it.  Written by matplotlib's animation writers: Pillow for ``.gif``, ffmpeg for
-``.mp4``.
+The life comes from the protocol (:func:`anticipate.protocol.monitor.animate` runs it:
+:func:`~anticipate.protocol.monitor.monitored_life`, the epochs to show traced step by step,
+the controller's watched rows replayed); this module only draws.  Each frame: the arena
+(:mod:`anticipate.viz.drawing`, as the Gymnasium environment draws it) with the robot, its 8
+IR rays coloured by their reading, its trail and the target; bars of the 4 inputs with the
+model's prediction of each made one step before (AAA) and of the 2 motors with the
+teacher's targets (auto-teaching); the weight norm over the life with the current step on
+it.  Written by matplotlib's animation writers: Pillow for ``.gif``, ffmpeg for ``.mp4``.
 """
 
 from __future__ import annotations
@@ -17,15 +15,18 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from anticipate import codes, lifetime, runs, sensors
-from anticipate.codes import COLOURS, DARK
-from anticipate.monitor import MonitoredLife, monitored_life
-from anticipate.schedule import parse_schedule
+from anticipate.sim import codes, sensors
+from anticipate.sim.codes import COLOURS, DARK, EV_NONE
+from anticipate.sim.traces import TRACE_FIELDS
 
-__all__ = ["WRITERS", "animate", "frame_plan", "life_schedule", "writer_for"]
+if TYPE_CHECKING:  # annotations only: the figures import no protocol
+    from anticipate.protocol.monitor import MonitoredLife
+
+__all__ = ["WRITERS", "AnimateError", "frame_plan", "write_frames", "writer_for"]
 
 #: output suffix -> matplotlib animation writer
 WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -53,20 +54,10 @@ def writer_for(path: str | Path, fps: int):
     return animation.writers[name](fps=fps)
 
 
-def life_schedule(adapt: str, walls: str, epochs: int) -> str:
-    """The wall schedule of a life of ``epochs`` epochs: ``adapt``, then ``walls`` walls for
-    the epochs a fixed-length ``adapt`` does not cover."""
-    s = parse_schedule(adapt)
-    n = s.covered_epochs
-    if n is None or n >= epochs:
-        return str(s)
-    return f"{s},{walls}:{epochs - n}"
-
-
 def frame_plan(life: MonitoredLife, max_frames: int) -> list[tuple[int, int]]:
     """(trace, step index) of every frame: the steps of the traced epochs one after the other,
     every k-th so that there are at most ``max_frames`` (the last step of each always)."""
-    f = lifetime.TRACE_FIELDS.index("step")
+    f = TRACE_FIELDS.index("step")
     lengths = [int(np.isfinite(tr[:, f]).sum()) for tr in life.traces]
     stride = max(1, math.ceil(sum(lengths) / max_frames))
     plan = []
@@ -83,7 +74,7 @@ def _figure(life: MonitoredLife, cfg, dpi: int, has_pred: bool, has_teacher: boo
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from anticipate.drawing import draw_arena
+    from anticipate.viz.drawing import draw_arena
 
     w = cfg.world
     fig = Figure(figsize=(8.0, 4.6), dpi=dpi)
@@ -134,25 +125,15 @@ def _freeze_static(fig, moving: list) -> None:
     fig.figimage(background, origin="upper", zorder=-10)
 
 
-def animate(champion_path: str | Path, epochs: list[int], out: str | Path, *,
-            adapt: str = "white:100", walls: str = "dark", max_frames: int = 300,
-            fps: int = 15, seed: int = 0, learning: bool = True, dpi: int = 72,
-            progress: bool = False) -> dict:
-    """Write the animation of ``epochs`` of ``champion``'s life to ``out`` (.gif or .mp4);
-    returns what it drew (frames, epochs, their outcomes)."""
-    from anticipate.drawing import update_arena
+def write_frames(life: MonitoredLife, cfg, plan: list[tuple[int, int]], out: str | Path,
+                 writer, dpi: int = 72) -> None:
+    """Draw the frames of ``plan`` (:func:`frame_plan`) of a monitored ``life`` (its traces
+    and watched rows; ``cfg`` its champion's config) with ``writer`` (:func:`writer_for`) into
+    ``out``, written whole or not at all (a partial file is removed)."""
+    from anticipate.viz.drawing import update_arena
 
     out = Path(out)
-    writer = writer_for(out, fps)  # before any work: a missing writer is a one-line error
-    champ = runs.load_champion(champion_path)
-    cfg = champ.config
-    epochs = sorted(set(int(e) for e in epochs))
-    n = epochs[-1] + 1
-    schedule = life_schedule(adapt, walls, n)
-    life = monitored_life(champ, n, schedule, seed=seed, learning=learning, every=n,
-                          trace_epochs=epochs, progress=progress)
     f = {name: i for i, name in enumerate(life.trace_fields)}
-    plan = frame_plan(life, max_frames)
     has_pred = all(f"predicted_in{i}" in f for i in range(4))
     has_teacher = all(f"teacher_out{m}" in f for m in range(2))
     fig, a = _figure(life, cfg, dpi, has_pred, has_teacher)
@@ -169,7 +150,7 @@ def animate(champion_path: str | Path, epochs: list[int], out: str | Path, *,
                 colour = COLOURS[int(life.colour[ep])]
                 reach = curve[1] * (sens.dark_factor if life.colour[ep] == DARK else 1.0)
                 event = int(r[f["event"]])
-                what = ("" if event == lifetime.EV_NONE else
+                what = ("" if event == EV_NONE else
                         "  " + codes.EVENTS[event].upper())
                 update_arena(a["arena"], r[f["x"]], r[f["y"]], r[f["th"]], r[f["target_x"]],
                              r[f["target_y"]], r[[f[f"r{k}"] for k in range(8)]], colour,
@@ -193,6 +174,3 @@ def animate(champion_path: str | Path, epochs: list[int], out: str | Path, *,
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
-    return {"frames": len(plan), "epochs": epochs, "schedule": schedule,
-            "outcomes": {ep: lifetime.OUTCOMES[int(life.outcome[ep])] for ep in epochs},
-            "out": str(out)}

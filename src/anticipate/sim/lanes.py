@@ -1,6 +1,6 @@
 """The lane buffer: ``LANES`` robots side by side, one flat array of rows, robot index last.
 
-The lifetime kernel (:mod:`anticipate.lifetime`) and every controller step work on one
+The lifetime kernel (:mod:`anticipate.kernel`) and every controller step work on one
 buffer ``S`` per unit of lives: a flat float32 (or float64, ``run.precision``) array of rows
 of ``LANES`` values.  Value ``r`` of robot ``k`` is ``row(S, r)[k]``: hoist the views once per
 function (``x = row(S, R_X)``), then index them in a loop over the robots,
@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipate._jit import helper
+from anticipate.sim._jit import helper
 
 #: robots side by side in the kernel's SIMD loop (a compile-time constant: see above)
 LANES = 64

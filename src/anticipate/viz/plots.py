@@ -17,7 +17,7 @@ global figure registry, nothing shown, safe to call from worker threads. Sizes a
 (:data:`DPI`, the ``figsize`` of each function), so a PNG is ``figsize * DPI`` pixels.
 
 Codes: wall colour ``DARK = 0``, ``WHITE = 1``; outcome ``TIMEOUT = 0``, ``TARGET = 1``,
-``CRASH = 2`` (:mod:`anticipate.codes`).
+``CRASH = 2`` (:mod:`anticipate.sim.codes`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
-from anticipate.codes import CRASH, DARK, TARGET, WHITE
+from anticipate.sim.codes import CRASH, DARK, TARGET, WHITE
 
 __all__ = [
     "DPI",
@@ -67,7 +67,7 @@ def _paths(stem) -> tuple[Path, Path]:
 def _save(fig: Figure, stem) -> list[Path]:
     png, svg = _paths(stem)
     png.parent.mkdir(parents=True, exist_ok=True)
-    from anticipate.runs import atomic_write_bytes  # lazy: keeps this module light
+    from anticipate.files import atomic_write_bytes
 
     with matplotlib.rc_context({"svg.hashsalt": "anticipate", "svg.fonttype": "none"}):
         for path, kw in ((png, dict(format="png", dpi=DPI, metadata={"Software": None})),
@@ -292,7 +292,8 @@ def plot_crash_rate(
 ) -> list[Path]:
     """Fig. 5: crash rate per window of ``window`` epochs, one step line per scenario.
 
-    ``rates[scenario]`` is :func:`anticipate.stats.crash_rate` output (fraction of the epochs of
+    ``rates[scenario]`` is :func:`anticipate.protocol.stats.crash_rate` output (fraction of the
+    epochs of
     each window that ended in a crash, mean over runs). ``n_epochs`` clips the last window
     when it is shorter than ``window``.
     """

@@ -17,7 +17,7 @@ and keeps:
   next inputs, the auto-teaching teacher's targets; nothing for the reactive control).
 
 How, without touching the kernel: the life runs in segments of the lifetime kernel
-(``lifetime.run_lives`` with ``epoch0``, each segment from the previous one's final weights:
+(``kernel.run_lives`` with ``epoch0``, each segment from the previous one's final weights:
 bit-identical to the life in one call), cut at every record and at the start of every trace
 epoch.  The watched rows live in the controller's scratch, which the kernel does not return,
 so a traced epoch is replayed through the controller's own compiled step
@@ -34,12 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import controllers, lifetime, runs
-from anticipate.codes import COLOURS, OUTCOMES
+from anticipate import controllers, kernel
 from anticipate.controllers import Controller
-from anticipate.experiments import LONG_NOISE, LONG_STARTS, Progress, kernel_params
-from anticipate.rng import life_keys
-from anticipate.schedule import parse_schedule
+from anticipate.protocol import runs
+from anticipate.protocol.experiments import LONG_NOISE, LONG_STARTS, Progress, kernel_params
+from anticipate.sim.codes import COLOURS, OUTCOMES
+from anticipate.sim.rng import life_keys
+from anticipate.sim.schedule import parse_schedule
 
 __all__ = [
     "CSV_BASE", "MONITOR_FILES", "MonitoredLife", "block_table", "monitor", "monitored_life",
@@ -93,15 +94,15 @@ def record_epochs(epochs: int, every: int) -> np.ndarray:
 
 
 def trace_fields(controller: Controller) -> tuple[str, ...]:
-    """The fields of a monitored trace row: the kernel's (``lifetime.TRACE_FIELDS``), then
+    """The fields of a monitored trace row: the kernel's (``kernel.TRACE_FIELDS``), then
     the controller's watched rows (``Controller.watch``)."""
-    return (*lifetime.TRACE_FIELDS, *(name for name, _ in controller.watch))
+    return (*kernel.TRACE_FIELDS, *(name for name, _ in controller.watch))
 
 
-def rate_rows(params: lifetime.KernelParams, learning: bool) -> list[tuple[int, float]]:
+def rate_rows(params: kernel.KernelParams, learning: bool) -> list[tuple[int, float]]:
     """The lane rows the kernel fills with a life's learning rates, and their values (0 for
     a frozen life): ``R_LR`` (AAA: the agent's) and ``R_LR2`` (AAA's model rate)."""
-    from anticipate.lanes import R_LR, R_LR2
+    from anticipate.sim.lanes import R_LR, R_LR2
 
     agent, model = params.rates if learning else (0.0, 0.0)
     return [(R_LR, float(agent)), (R_LR2, float(model))]
@@ -117,12 +118,12 @@ def replay_epoch(controller: Controller, weights: np.ndarray, trace: np.ndarray,
 
     Raises RuntimeError if the replay's motors or error differ in any bit from the trace:
     then its watched rows would not be the kernel's either."""
-    from anticipate.lanes import LANES, R_ERR, R_FIRST, R_IN0, R_OUT0, R_OUT1, W0, new_buffer
-    from anticipate.stepping import compiled_step
+    from anticipate.kernel import compiled_step
+    from anticipate.sim.lanes import LANES, R_ERR, R_FIRST, R_IN0, R_OUT0, R_OUT1, W0, new_buffer
 
-    f = {name: i for i, name in enumerate(lifetime.TRACE_FIELDS)}
+    f = {name: i for i, name in enumerate(kernel.TRACE_FIELDS)}
     n = int(np.isfinite(trace[:, f["step"]]).sum())
-    real = lifetime.PRECISIONS[precision]
+    real = kernel.PRECISIONS[precision]
     step = compiled_step(controller)
     S = new_buffer(controller, weights, dtype=real)  # one lane: the kernel's rows for it
     for r, v in rates:
@@ -166,7 +167,7 @@ def monitored_life(champion: runs.Champion, epochs: int, schedule: str, *, seed:
     rec = record_epochs(epochs, every)
     cuts = np.unique(np.concatenate([[0, epochs], rec + 1, trace_epochs]))
     cuts = cuts[cuts <= epochs]
-    real = lifetime.PRECISIONS[params.precision]
+    real = kernel.PRECISIONS[params.precision]
     genome = champion.genome.astype(real).astype(np.float64)  # as the kernel holds it
     w = champion.genome[None].astype(np.float64)
     rows = {k: np.zeros(epochs, dt) for k, dt in (("outcome", np.int8), ("step", np.int32),
@@ -180,14 +181,14 @@ def monitored_life(champion: runs.Champion, epochs: int, schedule: str, *, seed:
     ri = 0
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         traced = [i for i, e in enumerate(trace_epochs) if a <= e < b]
-        res = lifetime.run_lives(ctrl, w, colours[None, a:b], sk, nk, params,
+        res = kernel.run_lives(ctrl, w, colours[None, a:b], sk, nk, params,
                                  trace=[(0, int(trace_epochs[i] - a)) for i in traced],
                                  threads=cfg.run.threads, epoch0=int(a),
                                  learning_rates=rates)
         for i, tr in zip(traced, res.traces, strict=True):  # trace epochs start a segment
-            traces[i, :, :lifetime.N_TRACE] = tr
+            traces[i, :, :kernel.N_TRACE] = tr
             if ctrl.watch:
-                traces[i, :, lifetime.N_TRACE:] = replay_epoch(
+                traces[i, :, kernel.N_TRACE:] = replay_epoch(
                     ctrl, w[0], tr, rate_rows(params, learning), params.precision)
         for k in rows:
             rows[k][a:b] = getattr(res, k)[0]
@@ -196,7 +197,7 @@ def monitored_life(champion: runs.Champion, epochs: int, schedule: str, *, seed:
         if ri < rec.size and rec[ri] == b - 1:
             weights[ri] = w[0]
             ri += 1
-        bar.update(int(b), f"{int((rows['outcome'][:b] == lifetime.CRASH).sum())} crashes")
+        bar.update(int(b), f"{int((rows['outcome'][:b] == kernel.CRASH).sum())} crashes")
     bar.close()
     return MonitoredLife(ctrl.name, ctrl.blocks, genome, str(schedule), learning, every, rec,
                          weights, colours, trace_epochs=trace_epochs, traces=traces,
@@ -252,10 +253,10 @@ def save(life: MonitoredLife, out: Path) -> None:
 def summary(life: MonitoredLife) -> dict:
     """The life in a few numbers: crashes, and per block its final drift and largest change."""
     blocks = block_table(life)
-    crash = life.outcome == lifetime.CRASH
+    crash = life.outcome == kernel.CRASH
     s = {"architecture": life.arch, "epochs": life.epochs, "schedule": life.schedule,
          "learning": life.learning, "every": life.every, "crashes": int(crash.sum()),
-         "targets": int((life.outcome == lifetime.TARGET).sum()),
+         "targets": int((life.outcome == kernel.TARGET).sum()),
          "first_crash_epoch": int(np.argmax(crash)) if crash.any() else None,
          "mean_error": float(life.error.mean()), "blocks": {}}
     for b in life.blocks:
@@ -285,8 +286,44 @@ def monitor(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
     s["champion"] = str(champion_path)
     s["seed"] = seed
     if figures:
-        from anticipate import plots_monitor
+        from anticipate.viz import monitor_figures
 
-        s["figures"] = [str(p) for p in plots_monitor.plot_monitor(life, out)]
+        s["figures"] = [str(p) for p in monitor_figures.plot_monitor(life, block_table(life), out)]
     runs.atomic_write_text(out / "summary.json", json.dumps(s, indent=1) + "\n")
     return s
+
+
+# ------------------------------------------------------------------------------ animation
+
+def life_schedule(adapt: str, walls: str, epochs: int) -> str:
+    """The wall schedule of a life of ``epochs`` epochs: ``adapt``, then ``walls`` walls for
+    the epochs a fixed-length ``adapt`` does not cover."""
+    s = parse_schedule(adapt)
+    n = s.covered_epochs
+    if n is None or n >= epochs:
+        return str(s)
+    return f"{s},{walls}:{epochs - n}"
+
+
+def animate(champion_path: str | Path, epochs: list[int], out: str | Path, *,
+            adapt: str = "white:100", walls: str = "dark", max_frames: int = 300,
+            fps: int = 15, seed: int = 0, learning: bool = True, dpi: int = 72,
+            progress: bool = False) -> dict:
+    """Write the animation of ``epochs`` of ``champion``'s life to ``out`` (.gif or .mp4);
+    returns what it drew (frames, epochs, their outcomes)."""
+    from anticipate.viz.animation import frame_plan, write_frames, writer_for
+
+    out = Path(out)
+    writer = writer_for(out, fps)  # before any work: a missing writer is a one-line error
+    champ = runs.load_champion(champion_path)
+    cfg = champ.config
+    epochs = sorted(set(int(e) for e in epochs))
+    n = epochs[-1] + 1
+    schedule = life_schedule(adapt, walls, n)
+    life = monitored_life(champ, n, schedule, seed=seed, learning=learning, every=n,
+                          trace_epochs=epochs, progress=progress)
+    plan = frame_plan(life, max_frames)
+    write_frames(life, cfg, plan, out, writer, dpi)
+    return {"frames": len(plan), "epochs": epochs, "schedule": schedule,
+            "outcomes": {ep: OUTCOMES[int(life.outcome[ep])] for ep in epochs},
+            "out": str(out)}

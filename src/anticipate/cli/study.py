@@ -1,0 +1,85 @@
+"""Many-run studies from the command line: ``anticipate study`` (a grid of settings, many
+seeds, on worker processes or a Ray cluster) and ``study --replot``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from anticipate.cli.common import (
+    UserError,
+    check_count,
+    interrupted,
+    resume_command,
+)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    if args.replot:
+        return _replot(args)
+    if not args.file or not args.out:
+        raise UserError("study needs FILE and --out DIR (or --replot DIR)")
+    from anticipate.studies import executors, runner, spec
+
+    check_count("--runs", args.runs, 1, spec.MAX_RUNS)
+    check_count("--workers", args.workers, 1)
+    study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
+    try:
+        ex = executors.get_executor(args.executor, args.workers, args.address)
+        run = runner.StudyRun(study, args.out, ex, progress=not args.quiet)
+        try:
+            path = run.run()
+        except KeyboardInterrupt:
+            return interrupted(f"{run.done} of {run.total} jobs finished, kept in "
+                                f"{run.out / 'jobs'} (an unfinished job resumes from its "
+                                "checkpoint)", resume_command(args.argv))
+    except executors.ExecutorError as e:
+        raise UserError(str(e)) from None
+    print(f"results -> {path}")
+    written = runner.summarize(run.out)
+    for p in written or ():
+        print(p)
+    return 0
+
+
+def _replot(args: argparse.Namespace) -> int:
+    """``study --replot DIR``: part B's statistics and figures from DIR/results.csv alone."""
+    from anticipate.protocol import runs
+    from anticipate.studies import runner
+
+    if args.file or args.out:
+        raise UserError("--replot DIR redraws a finished study; FILE and --out cannot go "
+                        "with it")
+    d = Path(args.replot)
+    if not (d / "results.csv").is_file():
+        raise runs.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
+                            "of an `anticipate study` that ran to the end")
+    written = runner.summarize(d)
+    if written is None:
+        raise UserError("--replot needs anticipate.studies.summary, which this build lacks")
+    for p in written or ():
+        print(p)
+    return 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add study to the subcommands ``sub`` of the ``anticipate`` parser."""
+    p = sub.add_parser("study", help="many runs over a grid of settings, on this machine or a "
+                                     "Ray cluster (issue 11)")
+    p.add_argument("file", nargs="?", help="a study file (TOML), e.g. studies/paper-100.toml")
+    p.add_argument("--out", help="study directory (rerunning the command resumes it)")
+    p.add_argument("--executor", default="local",
+                   help="local (worker processes) or ray (Ray tasks); default local")
+    p.add_argument("--address", help="with --executor ray: a running cluster (auto, "
+                                     "ray://HOST:10001); default: a local Ray instance")
+    p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
+                                               "--address: the cluster's CPUs)")
+    p.add_argument("--runs", type=int, help="seeds 1..N per (cell, arch), instead of the file's")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a setting of every cell, added to the file's [set] (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    # part B (statistics, figures): redraw them from DIR/results.csv alone
+    p.add_argument("--replot", metavar="DIR",
+                   help="redraw summary and figures of a finished study from its results.csv")
+    p.set_defaults(func=cmd_study)

@@ -1,0 +1,204 @@
+"""Run directories: what a run leaves on disk, written so that nothing is ever half-written.
+
+An ``anticipate evolve`` run directory holds::
+
+    config.toml        the whole resolved configuration (the run's identity)
+    generations.csv    generation, colour, best, mean, median, std, evaluations (one row each)
+    timing.csv         wall-clock seconds per generation (the one file that differs between
+                       identical runs)
+    checkpoint.npz     ES state after the last completed generation + the rows so far
+    reevaluation.csv   the final population re-evaluated: per individual its lives' fitness
+    champion.npz       the champion: genome, architecture, config, config hash, scores
+
+
+Every file is written atomically (:mod:`anticipate.files`): a reader, or a run killed at
+any moment, only ever sees a complete previous or a complete new version.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from anticipate import config as config_mod
+from anticipate.files import (
+    RunError,
+    atomic_write_bytes,
+    atomic_write_text,
+    deferred_signals,
+    is_temp_file,
+    load_npz,
+    read_csv,
+    remove_temp_files,
+    save_npz,
+    write_csv,
+)
+
+__all__ = [
+    "CHAMPION_KEYS", "Champion", "RunError", "atomic_write_bytes", "atomic_write_text",
+    "config_differences", "deferred_signals", "is_temp_file", "load_champion", "load_npz",
+    "prepare_out", "prepare_run_dir", "read_csv", "remove_temp_files", "save_champion",
+    "save_npz", "stored_config", "write_csv",
+]
+
+
+def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool) -> Path:
+    """Create or check a run directory for a run with ``config_toml``.
+
+    - a new or empty directory: created, the config written;
+    - the same config already there: allowed with ``resume`` (or ``force`` to start over);
+      otherwise an error saying to pass ``--resume``;
+    - another run's config there: refused unless ``force``.
+    """
+    out = Path(out)
+    cfg_path = out / "config.toml"
+    if out.exists() and not out.is_dir():
+        raise RunError(f"output {out} exists and is not a directory; choose a directory for --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunError(f"cannot create output directory {out} ({e.strerror}); "
+                       "choose a writable --out") from None
+    if not os.access(out, os.W_OK):
+        raise RunError(f"output directory {out} is not writable; choose a writable --out")
+    if cfg_path.exists():
+        stored = cfg_path.read_text()
+        same = stored == config_toml
+        if force:
+            for name in ("checkpoint.npz", "champion.npz", "generations.csv", "timing.csv",
+                         "reevaluation.csv"):
+                (out / name).unlink(missing_ok=True)
+        elif not same:
+            raise RunError(f"{out} holds a different run (its config.toml differs"
+                           f"{_differing(stored, config_toml)}); "
+                           "choose another --out, or pass --force to overwrite it")
+        elif not resume:
+            raise RunError(f"{out} already holds this run; pass --resume to continue it "
+                           "(or --force to start it over)")
+    elif any(not is_temp_file(p) for p in out.iterdir()) and not force:
+        raise RunError(f"{out} is not empty and holds no anticipate run; "
+                       "choose another --out, or pass --force")
+    remove_temp_files(out)
+    atomic_write_text(cfg_path, config_toml)
+    return out
+
+
+def config_differences(a: config_mod.Config, b: config_mod.Config) -> list[str]:
+    """The dotted keys whose values differ between two configs."""
+    da, db = config_mod.as_dict(a), config_mod.as_dict(b)
+    return [f"{s}.{k}" for s in da for k in da[s] if da[s][k] != db[s][k]]
+
+
+def _differing(stored_toml: str, config_toml: str) -> str:
+    """`` in key, key`` for a message, or nothing when the stored config does not parse."""
+    try:
+        keys = config_differences(config_mod.from_toml(stored_toml),
+                                  config_mod.from_toml(config_toml))
+    except config_mod.ConfigError:
+        return ""
+    if not keys:
+        return ""
+    return " in " + ", ".join(keys[:4]) + (f" and {len(keys) - 4} more" if len(keys) > 4 else "")
+
+
+def stored_config(run_dir: str | Path) -> config_mod.Config:
+    """The config stored in a run directory (for ``--resume DIR``)."""
+    path = Path(run_dir) / "config.toml"
+    if not path.is_file():
+        raise RunError(f"{run_dir} holds no run to resume (no config.toml)")
+    return config_mod.from_toml(path.read_text(), source=str(path))
+
+
+@dataclass(frozen=True)
+class Champion:
+    """An evolved controller: what ``champion.npz`` holds."""
+
+    genome: np.ndarray
+    arch: str
+    config: config_mod.Config
+    config_hash: str
+    scores: np.ndarray        # fitness of each re-evaluation life
+    score: float              # the score that made it champion (mean or max of ``scores``)
+    seed: int
+    path: str = ""
+
+
+CHAMPION_KEYS = ("genome", "arch", "config", "config_hash", "scores", "score", "seed")
+
+
+def save_champion(path: str | Path, champ: Champion) -> None:
+    save_npz(path, {
+        "genome": champ.genome, "arch": np.array(champ.arch),
+        "config": np.array(config_mod.to_toml(champ.config)),
+        "config_hash": np.array(champ.config_hash), "scores": champ.scores,
+        "score": np.array(champ.score), "seed": np.array(champ.seed),
+    })
+
+
+def load_champion(path: str | Path, arch: str | None = None,
+                  config: config_mod.Config | None = None) -> Champion:
+    """Load a ``champion.npz`` (or the one inside a run directory); checks it is complete, that
+    its genome fits its architecture and, if ``arch`` is given, that it is of that kind; if
+    ``config`` is given, that it was evolved with that configuration."""
+    from anticipate import controllers
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "champion.npz"
+    d = load_npz(path, CHAMPION_KEYS, "champion")
+    a = str(d["arch"])
+    try:
+        ctrl = controllers.get(a)
+    except ValueError as e:
+        raise RunError(f"champion {path}: {e}") from None
+    if arch is not None and a != arch:
+        raise RunError(f"champion {path} is an {a!r} controller, not {arch!r}; "
+                       f"pass a champion of architecture {arch!r}")
+    genome = np.asarray(d["genome"], dtype=np.float64)
+    if genome.shape != (ctrl.n_genes,):
+        raise RunError(f"champion {path}: genome has shape {genome.shape}, an {a} genome has "
+                       f"{ctrl.n_genes} genes")
+    cfg = config_mod.from_toml(str(d["config"]), source=f"{path} (config)")
+    h = str(d["config_hash"])
+    if config_mod.config_hash(cfg) != h:
+        raise RunError(f"champion {path}: its config does not match its config hash {h} "
+                       "(the file was altered)")
+    if config is not None and h != config_mod.config_hash(config):
+        keys = config_differences(cfg, config)
+        raise RunError(f"champion {path} was evolved with another config (hash {h}, this command "
+                       f"needs {config_mod.config_hash(config)}; they differ in "
+                       f"{', '.join(keys[:4]) or 'comments only'}); pass a champion of this config")
+    return Champion(genome, a, cfg, h, np.asarray(d["scores"]), float(d["score"]),
+                    int(d["seed"]), str(path))
+
+
+def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
+                recursive: bool = False) -> Path:
+    """Check an output directory before work starts: create it (or say why it cannot be),
+    check it can be written, and refuse one that holds something other than this command's
+    own files (``own``: the names that mark them) unless ``force``."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise RunError(f"--out {out} exists and is not a directory; choose a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
+                       "directory") from None
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
+    except OSError as e:
+        raise RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
+                       "directory") from None
+    os.close(fd)
+    os.unlink(probe)
+    names = {p.name for p in out.iterdir() if not is_temp_file(p)}
+    if names and not names & set(own) and not force:
+        raise RunError(f"--out {out} is not empty and holds no {what}; choose another --out, "
+                       "or pass --force to write there anyway")
+    remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
+    return out
