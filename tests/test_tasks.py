@@ -435,5 +435,5 @@ def test_table_model_sums_the_wall_and_cylinder_tables():
 
 def test_config_knows_the_package_tasks_without_importing_them():
     """The choices of task.kind are the registry's, but reading a config compiles nothing."""
-    assert config._task_kinds()[:3] == tasks.names()[:3]
-    assert set(tasks.names()) <= set(config._task_kinds())
+    assert config.sections._task_kinds()[:3] == tasks.names()[:3]
+    assert set(tasks.names()) <= set(config.sections._task_kinds())

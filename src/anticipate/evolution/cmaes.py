@@ -41,12 +41,9 @@ import numpy as np
 
 from anticipate.config import EvolutionConfig
 from anticipate.evolution.es import _frozen, es_rng, init_population, told_fitness, told_metrics
+from anticipate.sim.streams import CMAES_STREAM, OPTIMIZER_INIT, OPTIMIZER_SAMPLE
 
 __all__ = ["CMAES", "CMAESState", "CMAES_STREAM", "require_pycma"]
-
-#: sub-stream of the run's ES streams used by CMA-ES (the ES uses 0 and 1)
-CMAES_STREAM = 2
-_INIT, _SAMPLE = 0, 1
 
 
 def require_pycma() -> Any:
@@ -139,7 +136,7 @@ class CMAES:
         cma = require_pycma()
         self.cfg, self.bound, self.seed = cfg, float(bound), int(seed)
         self.popsize = cfg.popsize()
-        x0 = init_population(es_rng(seed, CMAES_STREAM, _INIT), 1, n_genes, init_range)[0]
+        x0 = init_population(es_rng(seed, CMAES_STREAM, OPTIMIZER_INIT), 1, n_genes, init_range)[0]
         self._rng: np.random.Generator | None = None
         opts = {
             "popsize": self.popsize,
@@ -165,7 +162,7 @@ class CMAES:
     def _randn(self, *shape: int) -> np.ndarray:
         """pycma's ``randn(lam, N)``: the standard normals of this generation's Generator."""
         if self._rng is None:
-            self._rng = es_rng(self.seed, CMAES_STREAM, _SAMPLE, self.generation)
+            self._rng = es_rng(self.seed, CMAES_STREAM, OPTIMIZER_SAMPLE, self.generation)
         return self._rng.standard_normal(shape)
 
     @classmethod

@@ -59,6 +59,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from anticipate.config import EvolutionConfig
+from anticipate.sim.streams import ES_INIT, ES_STREAM, ES_VARIATION
 
 __all__ = [
     "ES_STREAM",
@@ -76,10 +77,6 @@ __all__ = [
     "EvolutionStrategy",
 ]
 
-#: Tag of the ES's random streams inside the run's seed ("ES" in ASCII).
-ES_STREAM = 0x4553
-_INIT = 0
-_VARIATION = 1
 
 
 # ---------------------------------------------------------------------------------------------
@@ -335,7 +332,7 @@ class EvolutionStrategy:
     ) -> None:
         if n_genes < 1:
             raise ValueError(f"n_genes must be >= 1, got {n_genes}")
-        parents = init_population(es_rng(seed, _INIT), cfg.mu, n_genes, init_range)
+        parents = init_population(es_rng(seed, ES_INIT), cfg.mu, n_genes, init_range)
         self._setup(cfg, bound, ESState(parents, np.full(cfg.mu, np.nan), 0, seed))
 
     @classmethod
@@ -385,7 +382,7 @@ class EvolutionStrategy:
 
     def offspring(self) -> np.ndarray:
         """This generation's lam offspring (deterministic given the state)."""
-        rng = es_rng(self._state.seed, _VARIATION, self._state.generation)
+        rng = es_rng(self._state.seed, ES_VARIATION, self._state.generation)
         return make_offspring(rng, self._state.parents, self.cfg.lam, self.cfg, self.bound)
 
     def ask(self) -> np.ndarray:

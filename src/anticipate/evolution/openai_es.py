@@ -39,12 +39,10 @@ import numpy as np
 
 from anticipate.config import EvolutionConfig
 from anticipate.evolution.es import _frozen, es_rng, init_population, told_fitness, told_metrics
+from anticipate.sim.streams import OPENAI_ES_STREAM, OPTIMIZER_INIT, OPTIMIZER_SAMPLE
 
 __all__ = ["OpenAIES", "OpenAIESState", "OPENAI_ES_STREAM", "centred_ranks", "gradient"]
 
-#: sub-stream of the run's ES streams used by OpenAI-ES (the ES uses 0 and 1, CMA-ES 2)
-OPENAI_ES_STREAM = 3
-_INIT, _SAMPLE = 0, 1
 BETA1, BETA2, ADAM_EPS = 0.9, 0.999, 1e-8  # Adam, as evorobotpy2 (Kingma & Ba 2015)
 
 
@@ -121,7 +119,7 @@ class OpenAIES:
                  seed: int) -> None:
         if n_genes < 1:
             raise ValueError(f"n_genes must be >= 1, got {n_genes}")
-        centre = init_population(es_rng(seed, OPENAI_ES_STREAM, _INIT), 1, n_genes,
+        centre = init_population(es_rng(seed, OPENAI_ES_STREAM, OPTIMIZER_INIT), 1, n_genes,
                                  init_range)[0]
         zeros = np.zeros(n_genes)
         self._setup(cfg, bound, OpenAIESState(centre, zeros, zeros, np.zeros((0, n_genes)),
@@ -165,7 +163,7 @@ class OpenAIES:
 
     def noise(self) -> np.ndarray:
         """This generation's standard-normal perturbations eps, (popsize, G)."""
-        rng = es_rng(self._state.seed, OPENAI_ES_STREAM, _SAMPLE, self._state.generation)
+        rng = es_rng(self._state.seed, OPENAI_ES_STREAM, OPTIMIZER_SAMPLE, self._state.generation)
         n, G = self.popsize, self.n_genes
         if not self.cfg.openai_es_antithetic:
             return rng.standard_normal((n, G))

@@ -40,8 +40,14 @@ from anticipate.protocol import runs
 from anticipate.sim import sensors
 from anticipate.sim.codes import COLOURS, DARK, WHITE
 from anticipate.sim.rng import life_keys
-
-STARTS, NOISE, REEVAL_STARTS, REEVAL_NOISE, LONG_STARTS, LONG_NOISE = range(1, 7)
+from anticipate.sim.streams import (  # noqa: F401 (LONG_*: the protocol's long lives read them here)
+    LONG_NOISE,
+    LONG_STARTS,
+    NOISE,
+    REEVAL_NOISE,
+    REEVAL_STARTS,
+    STARTS,
+)
 
 GENERATION_COLUMNS = ["generation", "colour", "best", "mean", "median", "std", "evaluations"]
 

@@ -31,8 +31,8 @@ from anticipate.protocol.experiments import (
 )
 from anticipate.sim.rng import life_keys
 from anticipate.sim.schedule import COLOURS, DARK, WHITE, parse_schedule
+from anticipate.sim.streams import TRAJECTORY_STARTS
 
-TRAJECTORY_STARTS = 7
 LIFE_COLUMNS = ["epoch", "colour", "outcome", "step", "fitness", "prediction_error", "weight_norm"]
 
 
