@@ -49,3 +49,38 @@ def champion_of(tmp_path_factory) -> Iterator[Callable[[str], Path]]:
 def champion(champion_of) -> Path:
     """The shared AAA champion (``champion_of("aaa")``): read-only."""
     return champion_of("aaa")
+
+
+#: the one line a test needing a real-robot table skips with when it is not here
+def data_skip_reason(name: str) -> str:
+    return f"{name} not found: set ANTICIPATE_DATA (it comes from evorobotpy2, xdiscrim/)"
+
+
+@pytest.fixture(scope="session")
+def data_file() -> Callable[[str], Path]:
+    """``data_file(name)``: the path of the real-robot table ``name`` (``khepera-wall.sample``,
+    ``khepera-scylinder.sample``) as :func:`anticipate.data.find` finds it; the test is
+    skipped, with one line saying how to provide it, when it is not there (the tables are
+    evorobotpy2's and never part of the repository)."""
+    from anticipate import data
+
+    def get(name: str) -> Path:
+        path = data.find(name)
+        if path is None:
+            pytest.skip(data_skip_reason(name))
+        return path
+
+    return get
+
+
+@pytest.fixture
+def no_data(tmp_path, monkeypatch) -> Path:
+    """No data folder at all: ``ANTICIPATE_DATA`` an empty folder (returned) and no
+    fallback folder (``./data``, ``../shared/data``), as in a fresh clone."""
+    from anticipate import data
+
+    empty = tmp_path / "no-data"
+    empty.mkdir()
+    monkeypatch.setenv(data.ENV_VAR, str(empty))
+    monkeypatch.setattr(data, "fallback_dirs", lambda: [])
+    return empty

@@ -56,8 +56,14 @@ _TABLES: dict[tuple, sensors.SampleTable] = {}
 
 
 def _load_table(path: str) -> sensors.SampleTable:
-    """A sample table, read once per process (keyed by path, size and modification time)."""
+    """A sample table, read once per process (keyed by path, size and modification time).
+    ``path`` is a setting's: the file as given, else looked up by :mod:`anticipate.data`
+    (``ANTICIPATE_DATA``); nowhere is a one-line RunError saying where it comes from."""
     import os
+
+    from anticipate import data
+
+    path = str(data.resolve(path))
     try:
         st = os.stat(path)
         key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
