@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The whole protocol's throughput against the kernel's own, in one sitting (issue 10).
+"""The whole protocol's throughput against the kernel's own, in one sitting.
 
     python scripts/bench_protocol.py [--out runs/bench_paper] [--scale paper] [--keep]
 

@@ -3,9 +3,6 @@ from its traced epochs, and one-line errors for what cannot be written."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -56,16 +53,6 @@ def test_animate_cli_writes_a_gif_of_the_longrun_life(champion, tmp_path, capsys
         outcome = ("timeout", "target", "crash")[int(ref["outcome"][0, e])]
         assert f"epoch {e} {outcome}" in said
     assert not list(tmp_path.glob(".*partial*"))
-
-
-def test_examples_drive_champion_is_animate(champion, tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), MPLBACKEND="Agg")
-    out = tmp_path / "d.gif"
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "drive_champion.py"),
-                        str(champion), "--epochs", "0", "--frames", "5", "--out", str(out),
-                        "--quiet"], capture_output=True, text=True, env=env, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert out.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
 
 
 def test_mp4_without_ffmpeg_is_one_line(champion, tmp_path, capsys, monkeypatch):

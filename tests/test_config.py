@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-import doctest
 import math
 import tomllib
 
 import pytest
 
-from anticipate import config as config_module
 from anticipate.config import (
     PRESETS,
     SECTIONS,
@@ -30,12 +28,6 @@ from anticipate.config import (
     to_toml,
     with_overrides,
 )
-
-
-def test_docstring_examples_run():
-    """The module docstring's examples are executable and correct."""
-    result = doctest.testmod(config_module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

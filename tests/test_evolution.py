@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import doctest
 
 import numpy as np
 import pytest
 
-from anticipate import evolution as evolution_module
 from anticipate.config import preset
 from anticipate.evolution import (
     ESState,
@@ -33,12 +31,6 @@ def sphere3(X: np.ndarray) -> np.ndarray:
 
 def rng(seed: int = 0) -> np.random.Generator:
     return np.random.default_rng(seed)
-
-
-def test_docstring_examples_run():
-    """The module docstring's ask/tell example is executable and correct."""
-    result = doctest.testmod(evolution_module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 # --- operators -------------------------------------------------------------------------------

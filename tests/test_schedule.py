@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import doctest
-
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from anticipate.sim import schedule as schedule_module
 from anticipate.sim.schedule import (
     COLOURS,
     DARK,
@@ -32,12 +29,6 @@ def runs(colours: np.ndarray) -> list[tuple[int, int, int]]:
             out.append((start, i - 1, int(colours[start])))
             start = i
     return out
-
-
-def test_docstring_examples_run():
-    """The module docstring's examples are executable and correct."""
-    result = doctest.testmod(schedule_module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_codes_match_sensing_convention():

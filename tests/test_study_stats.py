@@ -4,7 +4,6 @@ Wilson CIs of fractions, Cliff's delta, the paired Wilcoxon test of learning vs 
 
 from __future__ import annotations
 
-import doctest
 import itertools
 import math
 import warnings
@@ -45,12 +44,6 @@ def crashes_like(rng, n):
     """Zero-inflated crash counts, as a study gives: ~40 % crash-free, the rest spread 1..1000."""
     free = rng.random(n) < 0.4
     return np.where(free, 0, rng.integers(1, 1000, n))
-
-
-def test_doctests():
-    """The examples in the docstrings of anticipate.protocol.stats run and give what they say."""
-    result = doctest.testmod(stats_module)
-    assert result.failed == 0 and result.attempted >= 3
 
 
 # ------------------------------------------------------------------------------------ Wilson

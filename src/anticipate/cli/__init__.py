@@ -141,6 +141,3 @@ class _sigterm_as_interrupt:
         if self.previous is not None:
             signal.signal(signal.SIGTERM, self.previous)
 
-
-if __name__ == "__main__":  # python -m anticipate.cli
-    sys.exit(main())

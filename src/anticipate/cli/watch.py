@@ -107,7 +107,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Add monitor and animate to the subcommands ``sub`` of the ``anticipate`` parser."""
     p = sub.add_parser("monitor", help="every weight of a champion during a long life "
-                                       "(issue 12, paper §5)")
+                                       "(paper §5)")
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
     p.add_argument("--epochs", type=int, default=1000, help="epochs of life (default 1000)")
     p.add_argument("--schedule", default="alternate:10",
@@ -125,7 +125,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_monitor)
 
-    p = sub.add_parser("animate", help="a champion's epochs as a GIF or MP4 (issue 12)")
+    p = sub.add_parser("animate", help="a champion's epochs as a GIF or MP4")
     p.add_argument("champion", help="champion.npz, or a run directory holding one")
     p.add_argument("--epochs", default="0,100", metavar="E,E,...",
                    help="the epochs of the life to show (default 0,100)")

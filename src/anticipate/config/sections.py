@@ -381,7 +381,7 @@ def _task_kinds() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class TaskConfig(_Section):
-    """What an epoch asks of the robot and how it scores (issue 13; paper §2.1, §5, §6)."""
+    """What an epoch asks of the robot and how it scores (paper §2.1, §5, §6)."""
 
     SECTION: ClassVar[str] = "task"
 

@@ -1,4 +1,4 @@
-"""Gymnasium environments over the kernel's own world and sensor code (issue 6).
+"""Gymnasium environments over the kernel's own world and sensor code.
 
 ``import anticipate.envs`` registers ``anticipate/KheperaArena-v0``::
 

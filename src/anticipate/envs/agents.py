@@ -49,11 +49,14 @@ class ControllerAgent:
     in the kernel; :meth:`reset` starts a new life (genome weights, zero scratch).  Tell the
     agent when an episode starts (``first=True``): AAA does not learn on an epoch's first step.
 
-    >>> import gymnasium as gym, anticipate.envs                      # doctest: +SKIP
-    >>> env = gym.make("anticipate/KheperaArena-v0")                  # doctest: +SKIP
-    >>> agent = ControllerAgent("aaa", random_genome("aaa", 0))       # doctest: +SKIP
-    >>> obs, info = env.reset(seed=0)                                 # doctest: +SKIP
-    >>> action = agent.policy(obs, info)                              # doctest: +SKIP
+    >>> import gymnasium as gym
+    >>> from anticipate.envs import ControllerAgent, random_genome
+    >>> env = gym.make("anticipate/KheperaArena-v0")
+    >>> agent = ControllerAgent("aaa", random_genome("aaa", 0))
+    >>> obs, info = env.reset(seed=0)
+    >>> action = agent.policy(obs, info)
+    >>> action.shape, env.action_space.contains(action)
+    ((2,), True)
     """
 
     def __init__(

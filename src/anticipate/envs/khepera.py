@@ -190,7 +190,7 @@ class KheperaArenaEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version (issue 6): the physics of the compiled lifetime kernel of
+    * v0: initial version: the physics of the compiled lifetime kernel of
       ``anticipate`` 0.1.0.
     """
 

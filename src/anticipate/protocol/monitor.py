@@ -1,4 +1,4 @@
-"""Watching a life: every weight of a champion at the end of every K-th epoch (issue 12).
+"""Watching a life: every weight of a champion at the end of every K-th epoch.
 
 The paper closes (§5) on the debate between Nolfi, for whom learning during life changes
 behaviour, and Harvey, for whom the gain may come from the weights' drift alone: "a detailed

@@ -147,10 +147,10 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                 say(f"scenario {a} {name}: {sched}")
                 jobs.append(LongLife(champions[a], scale.scenario_epochs, sched,
                                      out / "scenarios" / f"{a}__{name}.npz", label=f"{name} {a}"))
-        t0 = time.perf_counter()
+        batch_t0 = time.perf_counter()  # not t0: say() counts from the protocol's start
         table = long_lives_batch(jobs, progress=progress)[0]
         # the batch's time goes to the two phases by their share of its robot-steps
-        meter.share(time.perf_counter() - t0,
+        meter.share(time.perf_counter() - batch_t0,
                     {"long_lives": sum(j.robot_steps for j in jobs[:2]),
                      "scenarios": sum(j.robot_steps for j in jobs[2:])})
         free = [i for i in range(len(champions[a]))

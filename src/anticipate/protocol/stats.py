@@ -12,7 +12,7 @@ auto-teaching, 142 for the best one; §4.2: 8 of 11 AAA champions never crash), 
 crash rates over epochs (Fig. 5), and tests nothing; we add a two-sided Mann-Whitney U test
 between the architectures (SPEC §2.6).
 
-Statistics for many-run studies (SPEC §4, issue 11), on per-run values such as crashes per
+Statistics for many-run studies (SPEC §4), on per-run values such as crashes per
 champion: :func:`bootstrap_median_ci` (the median with a percentile bootstrap CI),
 :func:`wilson_ci` (a fraction, e.g. crash-free runs, with the Wilson score interval),
 :func:`cliffs_delta` and :func:`cliffs_delta_ci` (the effect size beside :func:`mann_whitney`),

@@ -1,4 +1,4 @@
-"""The compile flags of every numba function in the package: one source (issue 15).
+"""The compile flags of every numba function in the package: one source.
 
 Three kinds of compiled function, three sets of flags; ``tests/test_jit.py`` fails when a
 decorator elsewhere spells its own options.

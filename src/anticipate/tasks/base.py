@@ -1,4 +1,4 @@
-"""What a task is: data plus small compiled functions the kernel binds in (issue 13).
+"""What a task is: data plus small compiled functions the kernel binds in.
 
 The kernel (:mod:`anticipate.kernel`) calls a task's functions at three places of its loop
 and never names a task:

@@ -1,4 +1,4 @@
-"""The figures of ``anticipate monitor`` (issue 12): a life seen weight by weight.
+"""The figures of ``anticipate monitor``: a life seen weight by weight.
 
 =========================  ====================================================================
 function                   figure

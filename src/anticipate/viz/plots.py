@@ -7,8 +7,8 @@ plot_online_fitness        Fig. 1-left, 4-left: best and mean fitness per genera
 plot_lifetime_bars         Fig. 1-right, 2, 4-right: per epoch, step of target (+) or crash (-)
 plot_crash_rate            Fig. 5: crash rate per window of epochs in adaptation scenarios
 plot_trajectories          Fig. 6: trajectories in the arena, dark walls thick, white thin
-plot_study_forest          (issue 11) crash-free fraction and median crashes per cell, with CIs
-plot_crash_distribution    (issue 11) crashes per run per cell and architecture, a strip plot
+plot_study_forest          crash-free fraction and median crashes per cell, with CIs
+plot_crash_distribution    crashes per run per cell and architecture, a strip plot
 =========================  ====================================================================
 
 Each function writes ``stem.png`` and ``stem.svg`` and returns their paths. Figures are built
@@ -462,7 +462,7 @@ def plot_study_forest(
     title: str = "Crash-free fraction and median crashes per cell",
     width: float = 9.0,
 ) -> list[Path]:
-    """A forest plot of a study (issue 11): one row per cell, one marker per architecture.
+    """A forest plot of a study: one row per cell, one marker per architecture.
 
     ``labels[i]``: cell ``i``'s label (its overrides in words; wrapped), top to bottom.
     ``per_arch[arch] = {"crash_free": array[3, n_cells], "crashes": array[3, n_cells]}``:
@@ -535,7 +535,7 @@ def plot_crash_distribution(
     title: str = "Crashes per run, per cell and architecture",
     width: float = 9.0,
 ) -> list[Path]:
-    """A strip plot of a study's crashes per run (issue 11): one row per cell, the runs of each
+    """A strip plot of a study's crashes per run: one row per cell, the runs of each
     architecture as points (spread vertically inside the row, deterministic), a bar at
     their median, the number of runs at 0 written beside them (they overlap), the x axis
     symlog (0 stays visible; 1..1000 logarithmic).

@@ -1,0 +1,7 @@
+"""``python -m anticipate.cli``: the ``anticipate`` command."""
+
+import sys
+
+from anticipate.cli import main
+
+sys.exit(main())
