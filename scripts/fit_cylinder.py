@@ -1,11 +1,12 @@
-"""Fit the IR curve of a sensor and a small cylinder to a sampled Khepera table (issue 13).
+"""Fit the IR curve of a sensor and a small cylinder to a sampled Khepera table.
 
 Usage::
 
     PYTHONPATH=src python scripts/fit_cylinder.py [SAMPLE_FILE]
 
-SAMPLE_FILE defaults to $ANTICIPATE_CYLINDER_FILE, else ../shared/data/khepera-scylinder.sample
-beside the repository.  The model is the wall's curve (``sensors.ir_curve``, 4 parameters) on
+SAMPLE_FILE defaults to khepera-scylinder.sample (evorobotpy2, folder xdiscrim/) as
+anticipate.data finds it: in $ANTICIPATE_DATA, else ./data, else ../shared/data beside the
+repository.  The model is the wall's curve (``sensors.ir_curve``, 4 parameters) on
 the cylinder's geometry (``sensors.cylinder_geometry``: the gap from the sensor to the
 cylinder's surface, the angle to its centre), fitted by least squares over every entry with a
 gap > 0 (rows of contact cannot occur: touching is a crash).  Prints ``CYLINDER_PARAMS``
@@ -16,24 +17,25 @@ literals of ``sensors.CYLINDER_PARAMS`` come from.
 
 from __future__ import annotations
 
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
+from anticipate import data
+from anticipate.files import RunError
 from anticipate.sim.sensors import (
     CURVE_PARAM_NAMES,
     CURVE_PARAMS,
     CYLINDER_RADIUS,
+    SampleFileError,
     cylinder_gap_rows,
     cylinder_geometry,
     ir_curve_many,
     load_sample,
 )
 
-DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "khepera-scylinder.sample"
+DEFAULT = "khepera-scylinder.sample"  # looked up by anticipate.data when not a path here
 STARTS = [[0.002, 0.02, 0.005, 0.01], [0.005, 0.03, 0.01, 0.02], [0.0, 0.015, 0.003, 0.005],
           [0.003, 0.025, 0.008, 0.03]]
 LOWER, UPPER = [0.0, 0.003, 1e-4, 0.0], [0.05, 0.2, 0.2, 0.2]
@@ -44,8 +46,12 @@ def predict(d: np.ndarray, c: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def main(argv: list[str]) -> int:
-    path = Path(argv[0]) if argv else Path(os.environ.get("ANTICIPATE_CYLINDER_FILE", DEFAULT))
-    table = load_sample(path)
+    try:
+        path = data.resolve(argv[0] if argv else DEFAULT)
+        table = load_sample(path)
+    except (RunError, SampleFileError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     d, c = cylinder_geometry(table, CYLINDER_RADIUS)
     gap = cylinder_gap_rows(table.n_distances, table.first_distance, table.distance_step)
     use = np.broadcast_to((gap > 0)[:, None, None], table.values.shape)

@@ -4,36 +4,38 @@ Usage::
 
     PYTHONPATH=src python scripts/fit_sensors.py [SAMPLE_FILE] [--plot FILE.png] [--checks]
 
-SAMPLE_FILE defaults to $ANTICIPATE_SAMPLE_FILE, else ../shared/data/khepera-wall.sample beside
-the repository.  Prints the fitted ``CURVE_PARAMS`` ready to paste into sensors.py, and the
-RMSE / max error over all table entries of: the curve, a one-ray-per-sensor baseline (same
-distance profile at the ray length d / cos a, its own 3 parameters fitted the same way), and
-the floor that no curve shared by all sensors can beat (the spread between sensors at the same
-distance and angle).  ``--checks`` adds the evidence for the table's handedness (the curve
-refitted with the orientation read the other way) and a fit of an asymmetric (tilted) lobe.
+SAMPLE_FILE defaults to khepera-wall.sample (evorobotpy2, folder xdiscrim/) as anticipate.data
+finds it: in $ANTICIPATE_DATA, else ./data, else ../shared/data beside the repository.  Prints
+the fitted ``CURVE_PARAMS`` ready to paste into sensors.py, and the RMSE / max error over all
+table entries of: the curve, a one-ray-per-sensor baseline (same distance profile at the ray
+length d / cos a, its own 3 parameters fitted the same way), and the floor that no curve shared
+by all sensors can beat (the spread between sensors at the same distance and angle).
+``--checks`` adds the evidence for the table's handedness (the curve refitted with the
+orientation read the other way) and a fit of an asymmetric (tilted) lobe.
 This script is where the literals in sensors.py come from.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
+from anticipate import data
+from anticipate.files import RunError
 from anticipate.sim.sensors import (
     CURVE_PARAM_NAMES,
     ROBOT_RADIUS,
     SENSOR_ANGLES,
+    SampleFileError,
     SampleTable,
     ir_curve_many,
     load_sample,
 )
 
-DEFAULT_SAMPLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "khepera-wall.sample"
+DEFAULT_SAMPLE = "khepera-wall.sample"  # looked up by anticipate.data when not a path here
 
 #: Deterministic starting points (m): the fit has flat regions (clipping), so try several.
 STARTS = [
@@ -200,14 +202,16 @@ def plot(table: SampleTable, p: np.ndarray, q: np.ndarray, path: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default = os.environ.get("ANTICIPATE_SAMPLE_FILE", str(DEFAULT_SAMPLE))
-    ap.add_argument("sample", nargs="?", default=default,
-                    help=f"a .sample file (default {default})")
+    ap.add_argument("sample", nargs="?", default=DEFAULT_SAMPLE,
+                    help=f"a .sample file (default {DEFAULT_SAMPLE}, found in $ANTICIPATE_DATA)")
     ap.add_argument("--plot", metavar="FILE", help="write a comparison PNG")
     ap.add_argument("--checks", action="store_true",
                     help="also check the table's handedness and fit an asymmetric (tilted) lobe")
     args = ap.parse_args(argv)
-    table = load_sample(args.sample)
+    try:
+        table = load_sample(data.resolve(args.sample))
+    except (RunError, SampleFileError) as e:
+        ap.exit(2, f"error: {e}\n")
 
     p = fit(curve, table, STARTS, LOWER, UPPER)
     q = fit(one_ray, table, [x[:3] for x in STARTS], LOWER[:3], UPPER[:3])

@@ -286,25 +286,21 @@ def test_aaa_learning_carries_over_epochs_as_in_the_kernel():
         assert _max_deviation(traces[i, e], poses) == 0.0
 
 
-SAMPLE = Path(os.environ.get("ANTICIPATE_SAMPLE_FILE",
-                             ROOT.parent / "shared" / "data" / "khepera-wall.sample"))
-
-
-def test_table_sensor_model_retraces_the_kernel():
+def test_table_sensor_model_retraces_the_kernel(data_file):
     """``sensors.model = "table"`` (the sampled EvoRobot table): reactive lives retrace the
     kernel's table-model traces to 1e-6 m until their epochs end."""
-    if not SAMPLE.is_file():
-        pytest.skip(f"real Khepera table not found at {SAMPLE} (set ANTICIPATE_SAMPLE_FILE)")
     from anticipate.sim.sensors import load_sample
+
+    sample = data_file("khepera-wall.sample")
 
     ctrl = controllers.get("reactive")
     n = 8
     genomes = np.random.default_rng(0).uniform(-3.0, 3.0, (n, ctrl.n_genes))
     keys = np.arange(n, dtype=np.uint64) + np.uint64(77)
-    params = KernelParams(noise_sigma=0.0, sensor_model="table", table=load_sample(SAMPLE))
+    params = KernelParams(noise_sigma=0.0, sensor_model="table", table=load_sample(sample))
     lives = run_lives(ctrl, genomes, np.zeros((n, 1), np.int8), keys, keys + np.uint64(9),
                       params, trace=[(i, 0) for i in range(n)])
-    cfg = replace(preset("paper"), **{"sensors.model": "table", "sensors.table_file": str(SAMPLE)})
+    cfg = replace(preset("paper"), **{"sensors.model": "table", "sensors.table_file": str(sample)})
     env = KheperaArenaEnv(noise_sigma=0.0, config=cfg)
     assert max(lives.step[:, 0]) == params.epoch_steps
     for i in range(n):

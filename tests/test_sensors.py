@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import platform
 import re
 from pathlib import Path
@@ -34,21 +33,14 @@ from anticipate.sim.sensors import (
     table_reading,
 )
 
-SAMPLE = Path(
-    os.environ.get(
-        "ANTICIPATE_SAMPLE_FILE",
-        Path(__file__).resolve().parents[2] / "shared" / "data" / "khepera-wall.sample",
-    )
-)
 D_SAT, D_MAX, DECAY, K_ANGLE = (float(x) for x in CURVE_PARAMS)
 MIRROR = (5, 4, 3, 2, 1, 0, 7, 6)  # sensor seen in a left-right mirror
 
 
 @pytest.fixture(scope="module")
-def real_table() -> SampleTable:
-    if not SAMPLE.is_file():
-        pytest.skip(f"real Khepera table not found at {SAMPLE} (set ANTICIPATE_SAMPLE_FILE)")
-    return load_sample(SAMPLE)
+def real_table(data_file) -> SampleTable:
+    """The real Khepera wall table (anticipate.data finds it; skipped when it is not here)."""
+    return load_sample(data_file("khepera-wall.sample"))
 
 
 def hand_curve(d: float, a_deg: float) -> float:

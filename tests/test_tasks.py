@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,11 +128,11 @@ def test_area_revisited_cells_count_once():
 
 # ------------------------------------------------------------------ tracking
 
-SAMPLE_DIR = Path(__file__).resolve().parents[2] / "shared" / "data"
-CYLINDER_FILE = SAMPLE_DIR / "khepera-scylinder.sample"
-needs_cylinder = pytest.mark.skipif(
-    not CYLINDER_FILE.exists(),
-    reason=f"the cylinder table {CYLINDER_FILE} is absent (it is never copied into the repo)")
+@pytest.fixture(scope="module")
+def cylinder_table(data_file) -> sensors.SampleTable:
+    """The real Khepera table of the small cylinder (anticipate.data finds it; skipped when it
+    is not here: it is never copied into the repository)."""
+    return sensors.load_sample(data_file("khepera-scylinder.sample"))
 
 
 def test_shuttle_positions_at_known_times():
@@ -244,10 +243,9 @@ def test_tracking_epochs_score_near_steps_and_crash_on_the_cylinder():
         assert np.array_equal(keep.score, res.score)
 
 
-@needs_cylinder
-def test_cylinder_curve_fits_its_table():
+def test_cylinder_curve_fits_its_table(cylinder_table):
     """The fitted curve's error over the table's gap > 0 entries (docs/sensors.md)."""
-    table = sensors.load_sample(CYLINDER_FILE)
+    table = cylinder_table
     d, c = sensors.cylinder_geometry(table)
     gap = sensors.cylinder_gap_rows(table.n_distances, table.first_distance, table.distance_step)
     use = np.broadcast_to((gap > 0)[:, None, None], table.values.shape)
@@ -257,11 +255,10 @@ def test_cylinder_curve_fits_its_table():
     assert 0.06 < rmse < 0.08  # 0.0748 as fitted; the floor of any shared curve is 0.0685
 
 
-@needs_cylinder
-def test_cylinder_table_reading_uses_evorobot_rows_and_columns():
+def test_cylinder_table_reading_uses_evorobot_rows_and_columns(cylinder_table):
     """Robot at the origin heading +x, the cylinder to its right (beta = -90 degrees: column
     45) at a gap of 1 mm (row 3): each sensor reads that table entry; past the last row, 0."""
-    table = sensors.load_sample(CYLINDER_FILE)
+    table = cylinder_table
     v = np.ascontiguousarray(table.values)
     R, r = 0.0275, 0.0125
     for i in range(8):
@@ -397,16 +394,11 @@ def test_evolve_longrun_and_trajectories_run_each_task(tmp_path, capsys, kind):
     assert (traj / "trajectories.png").exists()
 
 
-WALL_FILE = SAMPLE_DIR / "khepera-wall.sample"
-
-
-@needs_cylinder
-@pytest.mark.skipif(not WALL_FILE.exists(), reason=f"the wall table {WALL_FILE} is absent")
-def test_table_model_sums_the_wall_and_cylinder_tables():
+def test_table_model_sums_the_wall_and_cylinder_tables(data_file, cylinder_table):
     """sensors.model = "table" with task.object_table_file: the first step's readings (noise
     off) are the walls' table readings plus the cylinder's, clipped; without the cylinder's
     table the cylinder comes from its curve instead."""
-    walls, cyl = sensors.load_sample(WALL_FILE), sensors.load_sample(CYLINDER_FILE)
+    walls, cyl = sensors.load_sample(data_file("khepera-wall.sample")), cylinder_table
     g = np.random.default_rng(2).uniform(-1, 1, (4, REACTIVE.n_genes))
     keys = np.arange(4, dtype=np.uint64) + np.uint64(3)
     p = KernelParams(noise_sigma=0.0, task="tracking", sensor_model="table", table=walls,
