@@ -93,3 +93,21 @@ def test_paper_config_toml_is_byte_identical_to_golden_file():
     """The default config's TOML, as written into run directories, equals the stored file
     (the digest above says *that* it changed; this diff says *where*)."""
     assert to_toml(Config()) == (GOLDEN / "config_paper.toml").read_text(encoding="utf-8")
+
+
+def test_a_run_whose_comments_were_reworded_resumes(tmp_path):
+    """A run directory's config.toml is the commented TOML of its day: a later rewording of a
+    setting's description (or a module path in it) leaves the settings, and so the run, the
+    same. It resumes, and gets today's comments; a changed setting is still another run."""
+    from anticipate.protocol import runs
+
+    cfg = load_config("quick")
+    today = to_toml(cfg)
+    old = today.replace("anticipate.sim.sensors.CURVE_PARAMS", "anticipate.sensors.CURVE_PARAMS")
+    assert old != today
+    (tmp_path / "config.toml").write_text(old)
+    runs.prepare_run_dir(tmp_path, today, resume=True, force=False)
+    assert (tmp_path / "config.toml").read_text() == today
+    other = to_toml(load_config("quick", overrides=["evolution.generations=7"]))
+    with pytest.raises(runs.RunError, match="holds a different run"):
+        runs.prepare_run_dir(tmp_path, other, resume=True, force=False)

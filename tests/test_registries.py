@@ -54,13 +54,13 @@ def _learner(name: str, setting: str) -> Controller:
 
 
 def test_builtin_learning_rates_come_from_their_controllers():
-    """Each architecture's rate is the [controller] key its module names, with the default
-    its module declares; one that does not learn reads none."""
+    """Each architecture's rate is the [controller] key its module names (at the default the
+    config declares for it); one that does not learn reads none."""
     cfg = ControllerConfig()
     for c in controllers.REGISTRY.values():
         rate = ControllerConfig(arch=c.name).learning_rate
         if c.learns:
-            assert rate == getattr(cfg, c.learning_rate_setting) == c.learning_rate_default
+            assert rate == getattr(cfg, c.learning_rate_setting)
         else:
             assert c.learning_rate_setting is None and rate == 0.0
     assert (cfg.aaa_learning_rate, cfg.autoteaching_learning_rate) == (0.1, 0.2)
@@ -197,3 +197,26 @@ def test_register_preset_refuses_rebinding_a_name(registries):
     with pytest.raises(TypeError):
         register_preset("notaconfig", {"run": {}}, "a dict")  # type: ignore[arg-type]
     assert preset("quick").evolution.generations == 5
+
+
+def test_the_config_names_the_package_architectures_in_registry_order():
+    """config.sections names the package's architectures so that a config loads without the
+    controller modules (numba); the names and their order are the registry's."""
+    from anticipate.config import sections
+
+    assert sections._BUILTIN_ARCHS == tuple(controllers.REGISTRY)[:len(sections._BUILTIN_ARCHS)]
+    assert set(sections._BUILTIN_ARCHS) <= set(controllers.REGISTRY)
+
+
+def test_a_config_loads_without_numba():
+    """Importing the settings and loading a config (presets, TOML, --set) loads no numba."""
+    import subprocess
+    import sys
+
+    code = ("import sys, anticipate.config as c\n"
+            "cfg = c.load_config('quick', overrides=['controller.arch=autoteaching'])\n"
+            "c.from_toml(c.to_toml(cfg))\n"
+            "print('numba' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from anticipate.sim import _jit, sensing, world
+from anticipate.sim import _jit, fitted, sensing, world
 from anticipate.sim.sensors import CURVE_PARAMS, SENSOR_ANGLES, ir_curve
 
 W, H, R = 0.60, 0.20, 0.0275
@@ -177,7 +177,7 @@ def test_nearer_walls_only_equals_the_sum_over_all_four(x, y, th, inv_rho):
     up) is the same reading, because the farther walls read exactly 0 in this arena.  (Equal
     to the last bit or two only: all compiled code may fuse multiply-adds, _jit.HELPER, and
     the two codes have different shapes, so LLVM fuses differently.)"""
-    assert sensing.far_walls_out_of_range(W, H, P[1])
+    assert fitted.far_walls_out_of_range(W, H, P[1])
     c, s = math.cos(th), math.sin(th)
     for i in range(8):
         four, far_x, far_y = _four_walls(i, x, y, c, s, inv_rho, P)

@@ -10,16 +10,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
-from anticipate import controllers
 from anticipate.config._settings import (
     ConfigError,
     _fail,
     _Section,
     _setting,
 )
+from anticipate.sim.fitted import CURVE_PARAMS, far_walls_out_of_range
 
 #: the default of ``controller.aaa_agent_learning_rate`` and ``aaa_model_learning_rate``: the
 #: rate follows ``controller.aaa_learning_rate``
@@ -28,19 +29,27 @@ FOLLOW_RATE = -1.0
 _SPLIT_RATES = ("aaa_agent_learning_rate", "aaa_model_learning_rate")
 
 
+#: the package's own architectures (:mod:`anticipate.controllers` registers them, in this
+#: order), named here so that a config loads without importing the controller modules, which
+#: compile kernel helpers (numba)
+_BUILTIN_ARCHS = ("reactive", "autoteaching", "aaa", "aaa_errin", "aaa_hidden", "recurrent")
+
+
 def _architectures() -> tuple[str, ...]:
-    """The choices of ``controller.arch``: the registered controllers, read each time a value
-    is checked or written, so that one registered after this module was imported counts."""
-    return tuple(controllers.REGISTRY)
+    """The choices of ``controller.arch``: the package's architectures and any registered
+    since, read each time a value is checked or written (a controller registered from outside
+    has imported the registry already)."""
+    registry = sys.modules.get("anticipate.controllers")
+    extra = tuple(n for n in registry.REGISTRY if n not in _BUILTIN_ARCHS) if registry else ()
+    return _BUILTIN_ARCHS + extra
 
 
-def _declared_default(setting: str) -> float:
-    """The default of the learning-rate key ``setting``, as the controller that reads it
-    declares (``learning_rate_default``): the value sits beside the rule it tunes."""
-    for c in controllers.REGISTRY.values():
-        if c.learning_rate_setting == setting and c.learning_rate_default is not None:
-            return c.learning_rate_default
-    raise LookupError(f"no registered controller declares a default for controller.{setting}")
+def _controller(arch: str) -> Any:
+    """The registered controller ``arch`` (imports the registry, and so numba: called where
+    a run is being built, never while a config loads)."""
+    from anticipate import controllers
+
+    return controllers.get(arch)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -160,13 +169,12 @@ class ControllerConfig(_Section):
         choices=_architectures,
     )
     learning: bool = _setting(True, "whether the weights keep learning during life")
-    # one key per learning rule; its default is declared by the controller module that reads it
+    # one key per learning rule (a controller names the key it reads: learning_rate_setting)
     aaa_learning_rate: float = _setting(
-        _declared_default("aaa_learning_rate"),
-        "back-propagation step eta of the AAA architecture (assumption)", "1", ge=0.0,
+        0.1, "back-propagation step eta of the AAA architecture (assumption)", "1", ge=0.0,
     )
     autoteaching_learning_rate: float = _setting(
-        _declared_default("autoteaching_learning_rate"),
+        0.2,
         "delta-rule step eta of the auto-teaching agent (assumption)", "1", ge=0.0,
     )
     # AAA and its variants: the agent's and the model's own rates (rows R_LR, R_LR2)
@@ -194,8 +202,10 @@ class ControllerConfig(_Section):
                 self.init_range,
                 f"0 < init_range <= genome_bound ({self.genome_bound!r})",
             )
-        # a registered controller may name a key that does not exist: say so here, not in a run
-        setting = controllers.get(self.arch).learning_rate_setting
+        # a controller registered from outside may name a key that does not exist: say so here,
+        # not in a run (the package's own name theirs right; their modules need not load)
+        setting = (_controller(self.arch).learning_rate_setting
+                   if self.arch not in _BUILTIN_ARCHS else None)
         rates = [f.name for f in dataclasses.fields(self) if f.name.endswith("_learning_rate")
                  and f.name not in _SPLIT_RATES]
         if setting is not None and setting not in rates:
@@ -212,7 +222,7 @@ class ControllerConfig(_Section):
     def learning_rate(self) -> float:
         """The learning rate of ``arch``: the ``[controller]`` key its controller names in
         ``learning_rate_setting`` (0 for one that does not learn); ``learning`` is not applied."""
-        setting = controllers.get(self.arch).learning_rate_setting
+        setting = _controller(self.arch).learning_rate_setting
         return 0.0 if setting is None else getattr(self, setting)
 
     @property
@@ -221,7 +231,7 @@ class ControllerConfig(_Section):
         controller names in ``rate_settings``, each ``learning_rate`` at its default
         (:data:`FOLLOW_RATE`); both ``learning_rate`` for a one-rate controller."""
         base = self.learning_rate
-        keys = controllers.get(self.arch).rate_settings
+        keys = _controller(self.arch).rate_settings
         if not keys:
             return base, base
         agent, model = (getattr(self, k) for k in keys)
@@ -494,9 +504,6 @@ def validate(cfg: Config) -> Config:
                         "object_speed * time_step <= arena_height / 2 (one step)")
         # the curve model evaluates only the nearer wall of each axis (sensing.curve_sensor)
     if cfg.sensors.model == "curve":
-        # lazy: numba is slow to import
-        from anticipate.sim.sensing import far_walls_out_of_range
-        from anticipate.sim.sensors import CURVE_PARAMS
 
         d_max = float((cfg.sensors.curve_params or CURVE_PARAMS)[1])
         room = min(cfg.world.arena_width, cfg.world.arena_height)

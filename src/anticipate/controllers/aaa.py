@@ -167,7 +167,6 @@ CONTROLLER = Controller(
     description="agent 4-5-2 + model [h, a] -> 5 -> 4 predicted inputs; "
                 "back-propagation of the prediction error into all 101 weights (paper §3-4)",
     learning_rate_setting="aaa_learning_rate",
-    learning_rate_default=0.1,  # eta (assumption, SPEC §1)
     watch=tuple((f"predicted_in{i}", P + i) for i in range(NP)),  # the model's output s^
     rate_settings=("aaa_agent_learning_rate", "aaa_model_learning_rate"),
 )

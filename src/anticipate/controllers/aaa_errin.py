@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate.controllers import aaa
 from anticipate.controllers.base import (
     R_ERR,
     R_FIRST,
@@ -181,7 +180,6 @@ CONTROLLER = Controller(
     description="AAA whose agent also sees the last prediction errors s - s^ (paper §6, "
                 "Fig. 3 arrow 6); back-propagation into all 121 weights",
     learning_rate_setting="aaa_learning_rate",
-    learning_rate_default=aaa.CONTROLLER.learning_rate_default,  # AAA's key: AAA's eta
     watch=tuple((f"predicted_in{i}", P + i) for i in range(NP)),  # the model's output s^
     rate_settings=("aaa_agent_learning_rate", "aaa_model_learning_rate"),
 )

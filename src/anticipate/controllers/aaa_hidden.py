@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate.controllers import aaa
 from anticipate.controllers.base import (
     R_ERR,
     R_FIRST,
@@ -173,7 +172,6 @@ CONTROLLER = Controller(
     description="AAA whose model predicts the agent's next hidden layer, not the sensors "
                 "(paper §5); back-propagation into all 107 weights",
     learning_rate_setting="aaa_learning_rate",
-    learning_rate_default=aaa.CONTROLLER.learning_rate_default,  # AAA's key: AAA's eta
     watch=tuple((f"predicted_h{j}", P + j) for j in range(NP)),  # the predicted hidden layer
     rate_settings=("aaa_agent_learning_rate", "aaa_model_learning_rate"),
 )

@@ -96,6 +96,5 @@ CONTROLLER = Controller(
     description="agent and teacher, no hidden layer; the agent follows the teacher "
                 "by the delta rule (Nolfi & Parisi 1997)",
     learning_rate_setting="autoteaching_learning_rate",
-    learning_rate_default=0.2,  # eta (assumption, SPEC §1)
     watch=tuple((f"teacher_out{m}", T + m) for m in range(NM)),  # the teacher's targets t
 )

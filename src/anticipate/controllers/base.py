@@ -176,11 +176,9 @@ class Controller:
     ``learning_rate_setting`` names the ``[controller]`` key of :mod:`anticipate.config` that
     holds this architecture's learning rate (``"aaa_learning_rate"``); the kernel hands its
     value to the step in row ``R_LR``.  It is ``None`` exactly when ``learns`` is false: a
-    controller that does not learn reads no rate.  ``learning_rate_default`` is the default
-    of that key, our assumption for this architecture; the config declares the key with it,
-    so the value lives beside the learning rule it tunes.  It stays ``None`` for a controller
-    that reads a key another architecture declares, or repeats that module's value (the AAA
-    variants: ``aaa.CONTROLLER.learning_rate_default``).
+    controller that does not learn reads no rate.  The key's default, our assumption for the
+    architecture, is declared with the key in :mod:`anticipate.config.sections` (where every
+    setting is, so that a config loads without compiling a controller).
 
     ``rate_settings``: for a controller with two learning rules (AAA and its variants: agent
     and model), the ``[controller]`` keys of the agent's rate (row ``R_LR``) and the model's
@@ -195,7 +193,6 @@ class Controller:
     learns: bool
     description: str
     learning_rate_setting: str | None = None  # a [controller] key; None when learns is False
-    learning_rate_default: float | None = None  # that key's default, where this module declares it
     #: scratch rows worth watching during a life, as (name, scratch row) pairs: ``anticipate
     #: monitor`` and ``animate`` record them step by step (replaying the step outside the
     #: kernel, which stays as it is).  ``"predicted_in<i>"``: the prediction, made this step,
@@ -211,9 +208,6 @@ class Controller:
                 f"controller {self.name!r}: learning_rate_setting must name a [controller] key "
                 f"exactly when learns is true (learns={self.learns}, "
                 f"learning_rate_setting={self.learning_rate_setting!r})")
-        if self.learning_rate_default is not None and self.learning_rate_setting is None:
-            raise ValueError(f"controller {self.name!r}: learning_rate_default without a "
-                             "learning_rate_setting to declare")
         for label, r in self.watch:
             if not (label.isidentifier() and 0 <= r < self.n_state):
                 raise ValueError(f"controller {self.name!r}: watch ({label!r}, {r}) must name "

@@ -44,7 +44,7 @@ from anticipate.kernel.loop import (
     _start_epoch,
     _weight_norm,
 )
-from anticipate.sim import _jit, _math, codes, lanes, rng, sensing, sensors, traces, world
+from anticipate.sim import _jit, _math, codes, fitted, lanes, rng, sensing, sensors, traces, world
 from anticipate.sim._math import PRECISIONS
 from anticipate.sim.rng import NORMAL_TABLES
 from anticipate.sim.sensing import (
@@ -186,9 +186,9 @@ def source_tag(controller: Controller, task: tasks.Task | None = None) -> str:
     """A hash of every source the kernel is built from, so a changed file recompiles."""
     task = task or tasks.get("target")
     h = hashlib.sha256()
-    mods = [_jit, _math, codes, lanes, rng, traces, world, sensors, sensing, controllers_base,
-            loop, sys.modules[__name__], sys.modules[controller.step.py_func.__module__],
-            sys.modules["anticipate.tasks.base"]]
+    mods = [_jit, _math, codes, lanes, rng, traces, world, fitted, sensors, sensing,
+            controllers_base, loop, sys.modules[__name__],
+            sys.modules[controller.step.py_func.__module__], sys.modules["anticipate.tasks.base"]]
     mods += [sys.modules[m] for m in task.modules]
     for mod in dict.fromkeys(mods):
         h.update(inspect.getsource(mod).encode())

@@ -68,7 +68,7 @@ from anticipate.kernel.loop import (
     LifeOutputs,
     TaskInputs,
 )
-from anticipate.sim import _jit, rng, sensing, sensors
+from anticipate.sim import _jit, fitted, rng, sensing, sensors
 from anticipate.sim._math import PRECISIONS
 from anticipate.sim.lanes import (
     LANES,
@@ -151,7 +151,7 @@ class KernelParams:
                              f"{sorted(sensing.MODELS)}")
         real = PRECISIONS[self.precision]
         curve = tuple(real(v) for v in (self.curve_params or sensors.CURVE_PARAMS))
-        if self.sensor_model == "curve" and not sensing.far_walls_out_of_range(
+        if self.sensor_model == "curve" and not fitted.far_walls_out_of_range(
                 self.arena_width, self.arena_height, curve[1]):
             raise ValueError(f"arena {self.arena_width} m x {self.arena_height} m is too small for "
                              "the IR curve: half its shorter side must be "

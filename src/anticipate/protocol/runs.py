@@ -41,9 +41,21 @@ from anticipate.files import (
 __all__ = [
     "CHAMPION_KEYS", "Champion", "RunError", "atomic_write_bytes", "atomic_write_text",
     "config_differences", "deferred_signals", "is_temp_file", "load_champion", "load_npz",
-    "prepare_out", "prepare_run_dir", "read_csv", "remove_temp_files", "save_champion",
-    "save_npz", "stored_config", "write_csv",
+    "prepare_out", "prepare_run_dir", "read_csv", "remove_temp_files", "same_settings",
+    "save_champion", "save_npz", "stored_config", "write_csv",
 ]
+
+
+def same_settings(a: str, b: str) -> bool:
+    """Whether two config.toml texts hold the same settings: equal texts, or equal canonical
+    (comment-free) TOML, the text :func:`anticipate.config.config_hash` hashes."""
+    if a == b:
+        return True
+    try:
+        return (config_mod.to_toml(config_mod.from_toml(a), comments=False)
+                == config_mod.to_toml(config_mod.from_toml(b), comments=False))
+    except config_mod.ConfigError:  # a damaged or foreign file is another run
+        return False
 
 
 def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool) -> Path:
@@ -51,7 +63,9 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
 
     - a new or empty directory: created, the config written;
     - the same config already there: allowed with ``resume`` (or ``force`` to start over);
-      otherwise an error saying to pass ``--resume``;
+      otherwise an error saying to pass ``--resume``.  The same config: the same settings
+      (:func:`same_settings`), whatever the comments say, so a run written before a
+      setting's description was reworded resumes (and gets the new comments);
     - another run's config there: refused unless ``force``.
     """
     out = Path(out)
@@ -67,7 +81,7 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
         raise RunError(f"output directory {out} is not writable; choose a writable --out")
     if cfg_path.exists():
         stored = cfg_path.read_text()
-        same = stored == config_toml
+        same = same_settings(stored, config_toml)
         if force:
             for name in ("checkpoint.npz", "champion.npz", "generations.csv", "timing.csv",
                          "reevaluation.csv"):

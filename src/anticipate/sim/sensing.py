@@ -96,13 +96,6 @@ def object_table_sensor(i, x, y, th, ox, oy, radius, object_radius, values, firs
     return values[max(row_, 0), col, i]
 
 
-def far_walls_out_of_range(width: float, height: float, d_max: float) -> bool:
-    """Whether the farther wall of each axis is beyond the curve's range from every sensor
-    (``curve_sensor`` relies on it): half the shorter arena side >= ``d_max``.  Dark walls
-    only look farther (distances are divided by a colour factor <= 1)."""
-    return 0.5 * min(width, height) >= d_max
-
-
 @plain
 def table_sensor(i, x, y, th, inv_rho, width, height, radius, values, first, step):
     """Reading of sensor i (before noise) from a sampled EvoRobot table (not vectorised)."""

@@ -94,6 +94,12 @@ import numpy as np
 
 from anticipate.sim._jit import helper, plain
 from anticipate.sim._math import exp_bounded, like
+from anticipate.sim.fitted import (  # noqa: F401 (the sensor model's parameters, read here)
+    CURVE_PARAM_NAMES,
+    CURVE_PARAMS,
+    CYLINDER_PARAMS,
+    CYLINDER_RADIUS,
+)
 
 #: Sensor angles on the rim, degrees counter-clockwise from the heading (Khepera I order).
 SENSOR_ANGLES_DEG: tuple[float, ...] = (90.0, 45.0, 10.0, -10.0, -45.0, -90.0, -165.0, 165.0)
@@ -105,19 +111,6 @@ N_SENSORS = 8
 N_INPUTS = 4
 #: Radius of the body rim on which the sensors sit (m); the Khepera I radius of SPEC §1.
 ROBOT_RADIUS = 0.0275  # m
-
-#: Names of the entries of ``CURVE_PARAMS`` (all in metres).
-CURVE_PARAM_NAMES: tuple[str, ...] = ("d_sat", "d_max", "decay", "k_angle")
-#: Fitted by scripts/fit_sensors.py (least squares over all entries of khepera-wall.sample).
-CURVE_PARAMS: np.ndarray = np.array(
-    [
-        0.0172803,  # d_sat (m): straight-on reading is 1.0 up to here
-        0.0400472,  # d_max (m): straight-on reading is exactly 0 from here on
-        0.0108239,  # decay (m): exponential decay length between the two
-        0.0179326,  # k_angle (m): extra distance per unit of (1 - cos a)
-    ],
-    dtype=np.float64,
-)
 
 _SENSOR_ANGLES = SENSOR_ANGLES  # module global, frozen into the compiled code
 
@@ -182,23 +175,6 @@ def robot_wall_curve(D: float, beta: float, p: np.ndarray, rho: float, out: np.n
         c = math.cos(a)
         d = D - ROBOT_RADIUS * c
         out[i] = min(max(ir_curve(d / rho, c, math.sin(a), p), 0.0), 1.0)
-
-
-#: Radius of evorobotpy2's small cylinder, the object of ``khepera-scylinder.sample`` (m).
-CYLINDER_RADIUS = 0.0125  # m
-#: Fitted by scripts/fit_cylinder.py (least squares over the gap > 0 rows of
-#: khepera-scylinder.sample, the geometry of ``cylinder_geometry``); the ``ir_curve`` of a
-#: sensor and a cylinder: d is the gap from the sensor to the cylinder's surface, a the angle
-#: between the sensor's axis and the direction to the cylinder's centre (docs/sensors.md).
-CYLINDER_PARAMS: np.ndarray = np.array(
-    [
-        0.0037526,  # d_sat (m): straight-on reading is 1.0 up to here
-        0.0202512,  # d_max (m): straight-on reading is exactly 0 from here on
-        0.0073310,  # decay (m)
-        0.0015014,  # k_angle (m)
-    ],
-    dtype=np.float64,
-)
 
 
 def cylinder_gap_rows(n_distances: int, first: float, step: float) -> np.ndarray:
