@@ -1,5 +1,5 @@
-"""Tests of anticipate.studies.summary: a study's statistics, tables and figures from its
-results.csv (+ cells.json) alone, checked against the statistics computed directly."""
+"""Tests of anticipate.studies.tables and .summary: a study's statistics, tables and figures
+from its results.csv (+ cells.json) alone, checked against the statistics computed directly."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import pytest
 
 from anticipate.protocol import stats
 from anticipate.protocol.runs import RunError
-from anticipate.studies import summary
+from anticipate.studies import tables
 from anticipate.studies.summary import summarize
 from anticipate.viz import plots
 
@@ -100,7 +100,7 @@ def test_summary_rows_match_stats_computed_directly(study):
     statistics computed here from the known counts."""
     d, _ = study
     rows = read_rows(d / "summary.csv")
-    assert list(rows[0]) == summary.summary_columns([KEY])
+    assert list(rows[0]) == tables.summary_columns([KEY])
     assert [(r["cell"], r["arch"]) for r in rows] == list(CRASHES)
     for r in rows:
         cell, arch = r["cell"], r["arch"]
@@ -109,7 +109,7 @@ def test_summary_rows_match_stats_computed_directly(study):
         assert r[KEY] == str(dict(CELLS)[cell][KEY])
         assert r["overrides"] == f"{KEY} = {dict(CELLS)[cell][KEY]}"
         assert int(r["n"]) == N
-        med = stats.bootstrap_median_ci(c, 0.95, 10_000, summary._seed(cell, arch, "crashes"))
+        med = stats.bootstrap_median_ci(c, 0.95, 10_000, tables._seed(cell, arch, "crashes"))
         got = (num(r["crashes_median"]), num(r["crashes_median_lo"]), num(r["crashes_median_hi"]))
         assert got == med and got[0] == np.median(c)
         assert got[1] <= got[0] <= got[2]
@@ -125,7 +125,7 @@ def test_summary_rows_match_stats_computed_directly(study):
         assert int(r["frozen_n"]) == N
         assert num(r["frozen_crashes_median"]) == np.median(f)
         diff = stats.paired_median_difference(c, f, 0.95, 10_000,
-                                              summary._seed(cell, arch, "learning-frozen"))
+                                              tables._seed(cell, arch, "learning-frozen"))
         assert (num(r["learning_minus_frozen_median"]), num(r["learning_minus_frozen_lo"]),
                 num(r["learning_minus_frozen_hi"])) == diff
         assert (num(r["wilcoxon_statistic"]), num(r["wilcoxon_p"])) == \
@@ -179,7 +179,7 @@ def test_comparisons_match_mann_whitney_and_double_loop(study):
             stats.mann_whitney(a, b)
         assert float(r["cliffs_delta"]) == pytest.approx(double_loop_delta(a, b), abs=1e-15)
         ci = stats.cliffs_delta_ci(a, b, 0.95, 10_000,
-                                   summary._seed(cell, "autoteaching", "aaa", "cliff"))
+                                   tables._seed(cell, "autoteaching", "aaa", "cliff"))
         assert (float(r["cliffs_delta"]), float(r["cliffs_delta_lo"]),
                 float(r["cliffs_delta_hi"])) == ci
         assert float(r["cliffs_delta_lo"]) > 0 and r["fewer_crashes"] == "aaa"
@@ -286,11 +286,11 @@ def test_one_architecture_and_quoted_values(tmp_path):
 
 def test_compared_pair():
     """auto-teaching vs AAA whenever both are there, else the study's two, else none."""
-    assert summary.compared_pair(("aaa", "autoteaching")) == ("autoteaching", "aaa")
-    assert summary.compared_pair(("reactive", "aaa", "autoteaching")) == ("autoteaching", "aaa")
-    assert summary.compared_pair(("reactive", "aaa")) == ("reactive", "aaa")
-    assert summary.compared_pair(("reactive", "aaa", "x")) is None
-    assert summary.compared_pair(("aaa",)) is None
+    assert tables.compared_pair(("aaa", "autoteaching")) == ("autoteaching", "aaa")
+    assert tables.compared_pair(("reactive", "aaa", "autoteaching")) == ("autoteaching", "aaa")
+    assert tables.compared_pair(("reactive", "aaa")) == ("reactive", "aaa")
+    assert tables.compared_pair(("reactive", "aaa", "x")) is None
+    assert tables.compared_pair(("aaa",)) is None
 
 
 # ---------------------------------------------------------------------------------- errors
@@ -379,3 +379,4 @@ def test_summary_imports_no_kernel():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          check=True)
     assert res.stdout.strip() == "[]", res.stdout + res.stderr
+

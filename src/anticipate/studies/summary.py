@@ -1,14 +1,7 @@
-"""The summary of a study: its statistics and figures, from its stored tables alone (issue 11).
+"""The summary of a study: its tables and figures, from its stored tables alone.
 
-``summarize(DIR)`` reads what ``anticipate study`` stored in ``DIR`` and nothing else (no
-champion, no config, no simulation, no numba kernel)::
-
-    results.csv      one row per job (cell, arch, seed): crashes, crash-free, frozen control...
-    cells.json       the study's name, grid keys, architectures, runs, long_epochs and cells
-                     (optional: without it the cells and architectures come from results.csv,
-                     and "at most 10 crashes" is not scaled to the life's length)
-
-and writes::
+``summarize(DIR)`` reads what ``anticipate study`` stored in ``DIR`` (results.csv and
+cells.json: :func:`anticipate.studies.tables.read_study`) and nothing else, and writes::
 
     summary.csv      one row per (cell, arch): n; median crashes, 95 % bootstrap CI; fraction
                      crash-free, 95 % Wilson CI; fraction with at most 10 crashes per 1000
@@ -20,423 +13,43 @@ and writes::
     figures/forest.{png,svg}   crash-free fraction and median crashes per cell and arch, CIs
     figures/crashes.{png,svg}  crashes per run per cell and arch (strip plot, symlog axis)
 
-Statistics (:mod:`anticipate.protocol.stats`, SPEC §4): percentile bootstrap with
-:data:`N_RESAMPLES` resamples at level :data:`LEVEL`; each bootstrap's generator is seeded from
-its coordinates (cell, arch, quantity), and each group of runs is taken in seed order, so the
-numbers depend on the rows of results.csv only, not on their order: summarizing the same
+The numbers are :mod:`anticipate.studies.tables`' (seeded bootstraps): summarizing the same
 results.csv twice writes byte-identical files (the figures too, as :mod:`anticipate.viz.plots`
-writes them). The ``crash_free`` column is used as the study wrote it. p-values and CIs are
-per cell, not corrected for the number of cells.
+writes them).
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import re
-import zlib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import rankdata
 
 from anticipate.protocol import runs, stats
-from anticipate.protocol.runs import RunError
+from anticipate.studies.tables import (
+    CELLS,
+    COMPARISON_COLUMNS,
+    FEW_CRASHES_PER_1000,
+    LEVEL,
+    N_RESAMPLES,
+    RESULTS,
+    Study,
+    cell_rows,
+    comparison_rows,
+    few_crashes_max,
+    overrides_in_words,
+    read_study,
+    summary_columns,
+)
 from anticipate.viz import plots
 
-__all__ = [
-    "COMPARISON_COLUMNS",
-    "LEVEL",
-    "N_RESAMPLES",
-    "RESULT_COLUMNS",
-    "Job",
-    "Study",
-    "cell_rows",
-    "compared_pair",
-    "comparison_rows",
-    "few_crashes_max",
-    "overrides_in_words",
-    "read_study",
-    "summarize",
-    "summary_columns",
-]
+__all__ = ["summarize"]
 
-RESULTS = "results.csv"
-CELLS = "cells.json"
-LEVEL = 0.95  # confidence level of every interval
-N_RESAMPLES = 10_000  # resamples of every bootstrap
-FEW_CRASHES_PER_1000 = 10  # "at most 10 crashes" in a 1000-epoch life, scaled to long_epochs
 SIGNIFICANCE = 0.05  # the p below which the reading calls a change clear (per cell)
-
-#: the columns of results.csv besides the grid keys (part A's interface, issue 11)
-RESULT_COLUMNS = (
-    "cell", "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
-    "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
-    "extended_epochs", "extended_crashes",
-)
-
-#: the columns of comparisons.csv after ``cell``, the grid keys and ``overrides``
-COMPARISON_COLUMNS = (
-    "arch_a", "arch_b", "n_a", "n_b", "crashes_median_a", "crashes_median_b",
-    "mann_whitney_u", "mann_whitney_p", "cliffs_delta", "cliffs_delta_lo", "cliffs_delta_hi",
-    "fewer_crashes",
-)
-
-_STATS_COLUMNS = (
-    "n",
-    "crashes_median", "crashes_median_lo", "crashes_median_hi",
-    "crash_free", "crash_free_fraction", "crash_free_lo", "crash_free_hi",
-    "few_crashes_max", "few_crashes", "few_crashes_fraction", "few_crashes_lo", "few_crashes_hi",
-    "frozen_n", "frozen_crashes_median",
-    "learning_minus_frozen_median", "learning_minus_frozen_lo", "learning_minus_frozen_hi",
-    "wilcoxon_statistic", "wilcoxon_p",
-    "first_crash_epoch_median",
-    "extended_epochs", "extended_n", "extended_crash_free",
-)
-
 PAPER_AAA_CRASH_FREE = (stats.PAPER["aaa_crash_free_runs"], stats.PAPER["n_runs"])  # 8 of 11
-
-
-def summary_columns(grid_keys: Sequence[str]) -> list[str]:
-    """The header of summary.csv for a study with these grid keys."""
-    return ["cell", *grid_keys, "overrides", "arch", *_STATS_COLUMNS]
-
-
-# ------------------------------------------------------------------------------ reading
-
-@dataclass(frozen=True)
-class Job:
-    """One row of results.csv: what the summary uses of it (None: the cell was empty)."""
-
-    cell: str
-    arch: str
-    seed: int
-    crashes: int
-    crash_free: bool
-    first_crash_epoch: int | None
-    frozen_crashes: int | None
-    extended_epochs: int | None
-    extended_crashes: int | None
-    grid: tuple[str, ...]  # the grid columns' values, as written
-
-
-@dataclass(frozen=True)
-class Study:
-    """A study as its stored tables describe it."""
-
-    name: str
-    grid_keys: tuple[str, ...]
-    archs: tuple[str, ...]
-    runs: int | None  # runs per (cell, arch) the study asked for (None: unknown)
-    long_epochs: int | None  # epochs of a long life (None: unknown, no cells.json)
-    cells: tuple[tuple[str, dict], ...]  # (cell id, its overrides), in the study's order
-    jobs: tuple[Job, ...]
-
-    def group(self, cell: str, arch: str) -> list[Job]:
-        """The jobs of one (cell, arch), in seed order."""
-        return sorted((j for j in self.jobs if j.cell == cell and j.arch == arch),
-                      key=lambda j: j.seed)
-
-
-def _natural(s: str) -> list:
-    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
-
-
-def _int(path: Path, line: int, column: str, text: str, optional: bool) -> int | None:
-    t = text.strip()
-    if t == "":
-        if optional:
-            return None
-        raise RunError(f"{path} line {line}: {column} is empty")
-    try:
-        v = float(t)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v == int(v)):
-        raise RunError(f"{path} line {line}: {column} = {t!r} is not a whole number")
-    if v < 0:
-        raise RunError(f"{path} line {line}: {column} = {t!r} is negative")
-    return int(v)
-
-
-def _read_results(path: Path) -> tuple[list[str], list[Job]]:
-    if not path.is_file():
-        what = "is not a file" if path.exists() else "does not exist"
-        raise RunError(f"{path} {what}: not a study directory, or no job of the study has "
-                       "finished yet")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise RunError(f"{path} is not a text CSV file") from None
-    except OSError as e:
-        raise RunError(f"cannot read {path} ({e.strerror})") from None
-    try:
-        table = list(csv.reader(io.StringIO(text)))
-    except csv.Error as e:
-        raise RunError(f"{path} is not a valid CSV file ({e})") from None
-    if not table or not any(c.strip() for c in table[0]):
-        raise RunError(f"{path} is empty: no header line")
-    header = [h.strip() for h in table[0]]
-    missing = [c for c in RESULT_COLUMNS if c not in header]
-    if missing:
-        raise RunError(f"{path} lacks the column{'s' * (len(missing) > 1)} "
-                       f"{', '.join(missing)}: not a results.csv of `anticipate study`")
-    dup = sorted({h for h in header if header.count(h) > 1})
-    if dup:
-        raise RunError(f"{path}: the column{'s' * (len(dup) > 1)} {', '.join(dup)} "
-                       "appear more than once")
-    grid_keys = [h for h in header if h not in RESULT_COLUMNS]
-    col = {h: i for i, h in enumerate(header)}
-    jobs: list[Job] = []
-    seen: dict[tuple[str, str, int], int] = {}
-    for line, row in enumerate(table[1:], start=2):
-        if not any(c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise RunError(f"{path} line {line}: {len(row)} values for {len(header)} columns")
-        get = {h: row[i] for h, i in col.items()}
-        cell, arch = get["cell"].strip(), get["arch"].strip()
-        for name, v in (("cell", cell), ("arch", arch)):
-            if not v:
-                raise RunError(f"{path} line {line}: {name} is empty")
-        free = get["crash_free"].strip().lower()
-        if free not in ("yes", "no"):
-            raise RunError(f"{path} line {line}: crash_free = {get['crash_free']!r} is neither "
-                           "yes nor no")
-        job = Job(
-            cell=cell, arch=arch,
-            seed=_int(path, line, "seed", get["seed"], False),
-            crashes=_int(path, line, "crashes", get["crashes"], False),
-            crash_free=free == "yes",
-            first_crash_epoch=_int(path, line, "first_crash_epoch", get["first_crash_epoch"],
-                                   True),
-            frozen_crashes=_int(path, line, "frozen_crashes", get["frozen_crashes"], True),
-            extended_epochs=_int(path, line, "extended_epochs", get["extended_epochs"], True),
-            extended_crashes=_int(path, line, "extended_crashes", get["extended_crashes"], True),
-            grid=tuple(get[k] for k in grid_keys),
-        )
-        key = (cell, arch, job.seed)
-        if key in seen:
-            raise RunError(f"{path} line {line}: cell {cell}, arch {arch}, seed {job.seed} "
-                           f"appears twice (first on line {seen[key]})")
-        seen[key] = line
-        jobs.append(job)
-    if not jobs:
-        raise RunError(f"{path} holds no job yet: nothing to summarize")
-    return grid_keys, jobs
-
-
-def _read_cells(path: Path) -> dict | None:
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as e:
-        raise RunError(f"{path} is not valid JSON ({e.msg} at line {e.lineno})") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise RunError(f"cannot read {path} ({getattr(e, 'strerror', None) or e})") from None
-
-    def bad(what: str) -> RunError:
-        return RunError(f"{path}: {what}: not a cells.json of `anticipate study`")
-
-    if not isinstance(data, dict):
-        raise bad("not a JSON object")
-    cells = data.get("cells")
-    if not isinstance(cells, list) or not all(
-            isinstance(c, dict) and isinstance(c.get("id"), str)
-            and isinstance(c.get("overrides", {}), dict) for c in cells):
-        raise bad('"cells" must be a list of {"id": ..., "overrides": {...}}')
-    archs = data.get("archs", [])
-    if not isinstance(archs, list) or not all(isinstance(a, str) for a in archs):
-        raise bad('"archs" must be a list of names')
-    for key in ("runs", "long_epochs"):
-        v = data.get(key)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-            raise bad(f'"{key}" must be a positive integer, got {v!r}')
-    return data
-
-
-def read_study(out_dir: str | Path) -> Study:
-    """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json when
-    there is one. A missing or malformed file is a one-line
-    :class:`~anticipate.protocol.runs.RunError`
-    naming the file (and line) and what is wrong."""
-    out = Path(out_dir)
-    results = out / RESULTS
-    grid_keys, jobs = _read_results(results)
-    meta = _read_cells(out / CELLS)
-    if meta is None:
-        cell_ids = sorted({j.cell for j in jobs}, key=_natural)
-        first = {j.cell: j for j in reversed(jobs)}
-        cells = tuple((c, {k: v for k, v in zip(grid_keys, first[c].grid, strict=True) if v})
-                      for c in cell_ids)
-        archs = tuple(sorted({j.arch for j in jobs}))
-        return Study(out.name, tuple(grid_keys), archs, None, None, cells, tuple(jobs))
-    cells = tuple((c["id"], dict(c.get("overrides", {}))) for c in meta["cells"])
-    ids = {c for c, _ in cells}
-    archs = tuple(meta.get("archs") or sorted({j.arch for j in jobs}))
-    for j in jobs:
-        if j.cell not in ids:
-            raise RunError(f"{results}: cell {j.cell!r} (seed {j.seed}) is not a cell of "
-                           f"{out / CELLS}")
-        if j.arch not in archs:
-            raise RunError(f"{results}: arch {j.arch!r} (cell {j.cell}, seed {j.seed}) is not "
-                           f"one of the study's archs ({', '.join(archs)}) in {out / CELLS}")
-    return Study(str(meta.get("name") or out.name), tuple(grid_keys), archs, meta.get("runs"),
-                 meta.get("long_epochs"), cells, tuple(jobs))
-
-
-# ------------------------------------------------------------------------------ statistics
-
-def _seed(*coords: str) -> int:
-    """A bootstrap's seed from its coordinates (cell, arch, quantity): fixed, and different
-    for every quantity, so no two intervals share their resamples."""
-    return zlib.crc32("/".join(coords).encode())
-
-
-def _value(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, dict)):
-        return json.dumps(v, sort_keys=True)
-    return str(v)
-
-
-def overrides_in_words(overrides: Mapping) -> str:
-    """``key = value, ...`` in the study's order; no override: ``defaults``."""
-    if not overrides:
-        return "defaults"
-    return ", ".join(f"{k} = {_value(v)}" for k, v in overrides.items())
-
-
-def few_crashes_max(long_epochs: int | None) -> int:
-    """The most crashes that count as "few": 10 per 1000 epochs of the long life, as
-    ``reproduce`` counts them (``10 * long_epochs // 1000``); 10 when the length is unknown."""
-    if long_epochs is None:
-        return FEW_CRASHES_PER_1000
-    return FEW_CRASHES_PER_1000 * long_epochs // 1000
-
-
-def _grid_values(study: Study, cell: str, overrides: Mapping) -> list[str]:
-    for j in study.jobs:
-        if j.cell == cell:
-            return list(j.grid)
-    return [_value(overrides[k]) if k in overrides else "" for k in study.grid_keys]
-
-
-def _direction(d: np.ndarray) -> float:
-    """The sign of W+ - W- of the paired differences ``d`` (the direction the Wilcoxon test
-    sees): negative when learning avoids crashes, 0 when all differences are zero."""
-    d = d[d != 0]
-    if d.size == 0:
-        return 0.0
-    r = rankdata(np.abs(d))
-    return float(np.sign(r[d > 0].sum() - r[d < 0].sum()))
-
-
-def _median(values: Sequence[float]) -> float:
-    return float(np.median(values)) if len(values) else math.nan
-
-
-def cell_rows(study: Study) -> list[dict]:
-    """One dict per (cell, arch), keyed by :func:`summary_columns` (NaN / None: no value),
-    plus ``_direction`` (not written): the sign of the learning - frozen rank sums."""
-    rows = []
-    few_max = few_crashes_max(study.long_epochs)
-    for cell, overrides in study.cells:
-        grid = dict(zip(study.grid_keys, _grid_values(study, cell, overrides), strict=True))
-        for arch in study.archs:
-            jobs = study.group(cell, arch)
-            c = np.array([j.crashes for j in jobs], dtype=float)
-            med = stats.bootstrap_median_ci(c, LEVEL, N_RESAMPLES, _seed(cell, arch, "crashes"))
-            k_free = sum(j.crash_free for j in jobs)
-            k_few = int((c <= few_max).sum())
-            free = stats.wilson_ci(k_free, len(jobs), LEVEL)
-            few = stats.wilson_ci(k_few, len(jobs), LEVEL)
-            paired = [(j.crashes, j.frozen_crashes) for j in jobs if j.frozen_crashes is not None]
-            diff = (math.nan,) * 3
-            w = (math.nan, math.nan)
-            direction = 0.0
-            if paired:
-                learn, frozen = np.array(paired, dtype=float).T
-                diff = stats.paired_median_difference(learn, frozen, LEVEL, N_RESAMPLES,
-                                                      _seed(cell, arch, "learning-frozen"))
-                w = stats.paired_wilcoxon(learn, frozen)
-                direction = _direction(learn - frozen)
-            firsts = [j.first_crash_epoch for j in jobs if j.first_crash_epoch is not None]
-            ext = [j for j in jobs if j.extended_crashes is not None]
-            ext_epochs = max((j.extended_epochs or 0 for j in ext), default=0)
-            rows.append({
-                "cell": cell, **grid, "overrides": overrides_in_words(overrides), "arch": arch,
-                "n": len(jobs),
-                "crashes_median": med[0], "crashes_median_lo": med[1],
-                "crashes_median_hi": med[2],
-                "crash_free": k_free, "crash_free_fraction": free[0], "crash_free_lo": free[1],
-                "crash_free_hi": free[2],
-                "few_crashes_max": few_max, "few_crashes": k_few, "few_crashes_fraction": few[0],
-                "few_crashes_lo": few[1], "few_crashes_hi": few[2],
-                "frozen_n": len(paired),
-                "frozen_crashes_median": _median([f for _, f in paired]),
-                "learning_minus_frozen_median": diff[0], "learning_minus_frozen_lo": diff[1],
-                "learning_minus_frozen_hi": diff[2],
-                "wilcoxon_statistic": w[0], "wilcoxon_p": w[1],
-                "first_crash_epoch_median": _median(firsts),
-                "extended_epochs": ext_epochs or None, "extended_n": len(ext),
-                "extended_crash_free": sum(j.extended_crashes == 0 for j in ext),
-                "_direction": direction,
-            })
-    return rows
-
-
-def compared_pair(archs: Sequence[str]) -> tuple[str, str] | None:
-    """The two architectures compared per cell: auto-teaching vs AAA when both are in the
-    study (in that order, as ``reproduce`` compares them), else the study's two, else none."""
-    if "autoteaching" in archs and "aaa" in archs:
-        return "autoteaching", "aaa"
-    if len(archs) == 2:
-        return archs[0], archs[1]
-    return None
-
-
-def comparison_rows(study: Study) -> list[dict]:
-    """One dict per cell comparing the crashes of :func:`compared_pair`'s ``a`` and ``b``:
-    Mann-Whitney U (of ``a``) and two-sided p; Cliff's delta of ``a`` against ``b`` with its
-    bootstrap CI (positive: ``a`` crashes more); ``fewer_crashes``: the architecture whose
-    crashes the delta CI puts lower, or ``unclear`` when it includes 0. Empty without a pair."""
-    pair = compared_pair(study.archs)
-    if pair is None:
-        return []
-    a, b = pair
-    rows = []
-    for cell, overrides in study.cells:
-        ca = np.array([j.crashes for j in study.group(cell, a)], dtype=float)
-        cb = np.array([j.crashes for j in study.group(cell, b)], dtype=float)
-        row = {"cell": cell,
-               **dict(zip(study.grid_keys, _grid_values(study, cell, overrides), strict=True)),
-               "overrides": overrides_in_words(overrides), "arch_a": a, "arch_b": b,
-               "n_a": ca.size, "n_b": cb.size, "crashes_median_a": _median(ca),
-               "crashes_median_b": _median(cb)}
-        u = p = math.nan
-        delta = (math.nan,) * 3
-        if ca.size and cb.size:
-            u, p = stats.mann_whitney(ca, cb)
-            delta = stats.cliffs_delta_ci(ca, cb, LEVEL, N_RESAMPLES, _seed(cell, a, b, "cliff"))
-        fewer = "unclear"
-        if delta[1] > 0:
-            fewer = b
-        elif delta[2] < 0:
-            fewer = a
-        row.update({"mann_whitney_u": u, "mann_whitney_p": p, "cliffs_delta": delta[0],
-                    "cliffs_delta_lo": delta[1], "cliffs_delta_hi": delta[2],
-                    "fewer_crashes": fewer})
-        rows.append(row)
-    return rows
 
 
 # ------------------------------------------------------------------------------ writing
