@@ -1,4 +1,4 @@
-"""Executors (issue 11): `anticipate study studies/smoke.toml` gives byte-identical results.csv
+"""Executors: `anticipate study smoke` (the packaged study) gives byte-identical results.csv
 on the local executor and on Ray; a worker killed in the middle of a job (Ray: the task is
 retried; local: a new pool takes the unfinished jobs) changes nothing; SIGKILL of the study
 process at a random moment, then the same command again, gives the uninterrupted study's
@@ -26,8 +26,7 @@ from anticipate.studies import executors, jobs
 
 ray = pytest.importorskip("ray")
 
-ROOT = Path(__file__).resolve().parents[1]
-SMOKE = str(ROOT / "studies" / "smoke.toml")
+SMOKE = "smoke"  # the packaged study (src/anticipate/studies/files/smoke.toml)
 
 # the random moments of the kills, as fractions of the reference study's time; drawn once from
 # a fixed seed, so that a failure can be replayed
@@ -56,7 +55,7 @@ def _tree(d: Path) -> dict[str, bytes]:
 
 @pytest.fixture(scope="module")
 def smoke_local(tmp_path_factory) -> Path:
-    """studies/smoke.toml on the local executor, 2 workers: the reference."""
+    """The packaged smoke study on the local executor, 2 workers: the reference."""
     out = tmp_path_factory.mktemp("smoke") / "local"
     assert _study([SMOKE, "--out", str(out), "--executor", "local", "--workers", "2"]) == 0
     return out

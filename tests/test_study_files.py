@@ -1,4 +1,4 @@
-"""Study files (issue 11): the shipped studies load; cells come from [grid] (cartesian) or
+"""Study files: the packaged studies load, by name too; cells come from [grid] (cartesian) or
 [[variant]] (one each); every key is checked like a config's, with a one-line error and exit 2
 before any work; DIR holds study.toml, cells.json and one run directory per distinct job;
 equal jobs run once; a rerun does nothing new; an extended life follows a crash-free long
@@ -18,8 +18,6 @@ import pytest
 from anticipate.cli import main
 from anticipate.protocol import runs
 from anticipate.studies import runner, spec
-
-ROOT = Path(__file__).resolve().parents[1]
 
 #: a tiny study: a few seconds on one worker
 TINY = """\
@@ -54,27 +52,61 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 # ------------------------------------------------------------------------ the shipped studies
 
-def test_the_shipped_studies_load_with_their_cells():
-    """paper-100: one cell, 100 seeds per architecture, 50,000 extended epochs;
-    assumptions: the defaults and 15 one-at-a-time changes at 30 runs, AAA-only and
-    auto-teaching-only learning rates shared by the other architecture; smoke: 2 x 2 x 3."""
-    paper = spec.load_study(ROOT / "studies" / "paper-100.toml")
+def check_shipped_studies() -> None:
+    """The packaged studies, by name: paper-100: one cell, 100 seeds per architecture, 50,000
+    extended epochs; assumptions: the defaults and 15 one-at-a-time changes at 30 runs,
+    AAA-only and auto-teaching-only learning rates shared by the other architecture, the
+    last cell the real wall table by name; smoke: 2 x 2 x 3."""
+    assert list(spec.packaged_studies()) == ["assumptions", "optimizers", "paper-100", "smoke"]
+    paper = spec.load_study("paper-100")
     assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
     assert (paper.long_epochs, paper.switch, paper.frozen_control, paper.extended_epochs) == \
         (1000, 10, True, 50_000)
     assert paper.cells[0].config.evolution.generations == 200
 
-    a = spec.load_study(ROOT / "studies" / "assumptions.toml")
+    a = spec.load_study("assumptions")
     assert a.runs == 30 and len(a.cells) == 16 and a.cells[0].overrides == {}
     assert all(len(c.overrides) == 1 for c in a.cells[1:15])
     assert a.cells[15].overrides == {"sensors.model": "table",
-                                     "sensors.table_file": "../shared/data/khepera-wall.sample"}
+                                     "sensors.table_file": "khepera-wall.sample"}
     rows, jobs = runner.plan(a, Path("/nowhere"))
     # 3 AAA learning rates run auto-teaching once, 2 auto-teaching ones run AAA once
     assert len(rows) == 16 * 2 * 30 and len(jobs) == (16 * 2 - 5) * 30
 
-    smoke = spec.load_study(ROOT / "studies" / "smoke.toml")
+    smoke = spec.load_study("smoke")
     assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
+    assert smoke.path == spec.packaged_studies()["smoke"]
+
+
+def test_the_shipped_studies_load_with_their_cells():
+    """The packaged studies load with the data folders as this machine has them."""
+    check_shipped_studies()
+
+
+def test_a_name_is_a_packaged_study_and_a_path_is_a_path(tmp_path, monkeypatch, capsys):
+    """A bare name (no '/', no .toml) that is no file here is the packaged study; a file of
+    that name here is that file; a path is used as given; an unknown name is one line with
+    the closest packaged name; --list prints each packaged study with its first comment
+    line."""
+    shipped = spec.packaged_studies()
+    assert spec.study_path("smoke") == shipped["smoke"]
+    monkeypatch.chdir(tmp_path)
+    _file(tmp_path, TINY, "smoke")
+    assert spec.study_path("smoke") == Path("smoke")
+    assert spec.load_study("smoke").name == "tiny"
+    assert spec.study_path("studies/smoke.toml") == Path("studies/smoke.toml")
+    assert spec.study_path("smoke.toml") == Path("smoke.toml")
+    assert _study(["paper-10", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "no study file or packaged study 'paper-10'" in err
+    assert "did you mean 'paper-100'?" in err and "assumptions, optimizers" in err
+    assert main(["study", "--list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in out] == list(shipped)
+    assert out[-1].split(None, 1)[1] == ("A tiny study for CI and for trying the command: 2 "
+                                         "cells x 2 architectures x 3 runs.")
+    assert all(len(line.split(None, 1)) == 2 for line in out)
+    assert main(["study", "--list", "smoke"]) == 2
 
 
 def test_grid_cells_are_the_cartesian_product_last_key_fastest(tmp_path):
@@ -317,3 +349,4 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
         else:
             assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
             assert not (job / "extended.npz").exists()
+

@@ -1,5 +1,6 @@
 """Many-run studies from the command line: ``anticipate study`` (a grid of settings, many
-seeds, on worker processes or a Ray cluster) and ``study --replot``.
+seeds, on worker processes or a Ray cluster), ``study --list`` (the packaged studies) and
+``study --replot``.
 """
 
 from __future__ import annotations
@@ -16,10 +17,13 @@ from anticipate.cli.common import (
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    if args.list:
+        return _list(args)
     if args.replot:
         return _replot(args)
     if not args.file or not args.out:
-        raise UserError("study needs FILE and --out DIR (or --replot DIR)")
+        raise UserError("study needs FILE (a study file or a packaged study's name) and "
+                        "--out DIR (or --list, or --replot DIR)")
     from anticipate.studies import executors, runner, spec
 
     check_count("--runs", args.runs, 1, spec.MAX_RUNS)
@@ -40,6 +44,20 @@ def cmd_study(args: argparse.Namespace) -> int:
     written = runner.summarize(run.out)
     for p in written or ():
         print(p)
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    """``study --list``: each packaged study's name and its one-line description."""
+    from anticipate.studies import spec
+
+    if args.file or args.out or args.replot:
+        raise UserError("--list shows the packaged studies; FILE, --out and --replot cannot go "
+                        "with it")
+    shipped = spec.packaged_studies()
+    width = max(map(len, shipped), default=0)
+    for name, path in shipped.items():
+        print(f"{name:<{width}}  {spec.describe(path)}".rstrip())
     return 0
 
 
@@ -66,8 +84,9 @@ def _replot(args: argparse.Namespace) -> int:
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Add study to the subcommands ``sub`` of the ``anticipate`` parser."""
     p = sub.add_parser("study", help="many runs over a grid of settings, on this machine or a "
-                                     "Ray cluster (issue 11)")
-    p.add_argument("file", nargs="?", help="a study file (TOML), e.g. studies/paper-100.toml")
+                                     "Ray cluster")
+    p.add_argument("file", nargs="?", help="a study file (TOML), or the name of a packaged one "
+                                           "(see --list), e.g. paper-100")
     p.add_argument("--out", help="study directory (rerunning the command resumes it)")
     p.add_argument("--executor", default="local",
                    help="local (worker processes) or ray (Ray tasks); default local")
@@ -79,6 +98,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every cell, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--list", action="store_true",
+                   help="list the packaged studies, each with its description, and exit")
     # part B (statistics, figures): redraw them from DIR/results.csv alone
     p.add_argument("--replot", metavar="DIR",
                    help="redraw summary and figures of a finished study from its results.csv")

@@ -1,15 +1,17 @@
-"""Studies: hundreds of runs and assumption sweeps, on one machine or a Ray cluster (issue 11).
+"""Studies: hundreds of runs and assumption sweeps, on one machine or a Ray cluster.
 
+    files/      the packaged study files (``anticipate study --list``; a name is one of them)
     spec        the study file: keys, cells ([grid] or [[variant]]), validation
     jobs        one job = (cell, arch, seed): evolve, long life, frozen control, extended life
     executors   the Executor seam: ``local`` worker processes, ``ray`` tasks
     runner      planning (dedupe), the study directory, results.csv
-    summary     statistics and figures from results.csv and cells.json alone (--replot)
+    tables      results.csv and cells.json read back, and the statistics of each cell
+    summary     the summary's tables, summary.md and figures from them alone (--replot)
 
 From Python::
 
     from anticipate.studies import run_study
-    run_study("studies/smoke.toml", "runs/smoke", executor="local", workers=2)
+    run_study("smoke", "runs/smoke", executor="local", workers=2)   # a packaged study
 
 The names are imported on first use: a local worker imports this package (for its
 initializer) before it may import numba.

@@ -1,6 +1,9 @@
-"""A study file: the paper's protocol over many seeds and a grid of settings (issue 11).
+"""A study file: the paper's protocol over many seeds and a grid of settings.
 
-A study file is TOML::
+A study is named by the path of its file, or by the name of one the package ships
+(``anticipate study --list``; ``files/*.toml`` beside this module): ``paper-100`` is
+:func:`packaged_studies`' ``paper-100.toml`` when no file ``paper-100`` is in the current
+directory (a name holds no ``/`` and does not end in ``.toml``).  A study file is TOML::
 
     name = "paper-100"          # what the study is called (default: the file's stem)
     base = "paper"              # a preset name, or the path of a config TOML file
@@ -33,9 +36,10 @@ read) before any work starts.  Each error is one :class:`~anticipate.config.Conf
 naming the file, the table and the key.
 
 Layers of a cell's config, lowest first: ``base``, ``[set]``, the command line's ``--set``,
-the cell's own values, then each job's ``controller.arch`` and ``run.seed``.  Paths (``base``,
-``sensors.table_file``) are read relative to the directory the study is run from, as
-``--config`` and ``--set`` paths are: run the shipped studies from the repository root.
+the cell's own values, then each job's ``controller.arch`` and ``run.seed``.  A ``base`` path
+is read relative to the directory the study is run from, as ``--config`` paths are.  A data
+file (``sensors.table_file``, ``task.object_table_file``) is that path when it exists there,
+else it is looked up by :mod:`anticipate.data` (``ANTICIPATE_DATA``).
 
 Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varies fastest).
 """
@@ -45,15 +49,18 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import itertools
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
 from anticipate.config import Config, ConfigError
 
-__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "load_study", "format_value"]
+__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "describe", "format_value", "load_study",
+           "packaged_studies", "study_path"]
 
 #: the most seeds of a study (a run directory is named seedNN)
 MAX_RUNS = 10_000
@@ -137,12 +144,49 @@ class Study:
         }
 
 
+# ------------------------------------------------------------------------- packaged studies
+
+def packaged_studies() -> dict[str, Path]:
+    """The study files the package ships, by name (file name without ``.toml``), sorted."""
+    root = resources.files("anticipate.studies").joinpath("files")
+    found = [Path(str(f)) for f in root.iterdir() if f.name.endswith(".toml")]
+    return {p.stem: p for p in sorted(found, key=lambda p: p.stem)}
+
+
+def study_path(name_or_path: str | Path) -> Path:
+    """The study file ``name_or_path`` means: a path as given (it exists, holds a ``/`` or
+    ends in ``.toml``), else the packaged study of that name; an unknown name is a one-line
+    :class:`~anticipate.config.ConfigError` listing the packaged ones."""
+    text = str(name_or_path)
+    p = Path(name_or_path)
+    if p.exists() or "/" in text or os.sep in text or text.endswith(".toml"):
+        return p
+    shipped = packaged_studies()
+    if text in shipped:
+        return shipped[text]
+    close = difflib.get_close_matches(text, list(shipped), n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ConfigError(f"no study file or packaged study {text!r}", f"{hint}allowed: the path "
+                      f"of a study TOML file, or a packaged study ({', '.join(shipped)})")
+
+
+def describe(path: str | Path) -> str:
+    """A study file's one-line description: its first comment line (empty without one)."""
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        if line.strip().startswith("#"):
+            return line.strip().lstrip("#").strip()
+        if line.strip():
+            break
+    return ""
+
+
 # ---------------------------------------------------------------------------------- loading
 
 def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[str] = ()) -> Study:
-    """Read and validate the study file ``path``; ``runs`` replaces its ``runs``,
-    ``overrides`` (``section.key=value`` items, as ``--set``) add to its ``[set]``."""
-    path = Path(path)
+    """Read and validate the study file ``path`` (or the packaged study of that name:
+    :func:`study_path`); ``runs`` replaces its ``runs``, ``overrides`` (``section.key=value``
+    items, as ``--set``) add to its ``[set]``."""
+    path = study_path(path)
     src = str(path)
     try:
         text = path.read_text(encoding="utf-8")
