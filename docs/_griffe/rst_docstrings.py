@@ -1,0 +1,191 @@
+"""A griffe extension for the API pages: the package's docstrings are written in reST
+(``code``, :func:`name`, ``text::`` literal blocks, simple tables), the site in Markdown.
+
+It rewrites each docstring before mkdocstrings renders it:
+
+- ``:role:`~pkg.mod.Name``` -> ``Name`` as code (``pkg.mod.Name`` without the ``~``);
+- a paragraph ending in ``::`` ends in ``:`` (its indented block stays a code block);
+- a simple table (``====  ====`` borders) becomes a Markdown table;
+- doctests and literal blocks become fenced code blocks;
+- "(issue 12)" and the like are dropped: the site's readers have no issue tracker.
+
+It only changes what the site shows; the docstrings in ``src/`` stay as they are.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+import textwrap
+
+import griffe
+
+_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|data|attr|obj|exc|const):`([^`]+)`")
+_BORDER = re.compile(r"^(\s*)(=+)((?:\s+=+)+)\s*$")
+
+
+_ISSUE = r"issues? \d+(?:,? items? [\d, -]+\d)?"
+
+
+def _drop_issue_numbers(text: str) -> str:
+    """The docstrings cite the project's issue numbers; the site's readers have no tracker."""
+    text = re.sub(rf"\s*\({_ISSUE}\)", "", text)
+    text = re.sub(rf"\({_ISSUE}[;,]\s*", "(", text)
+    text = re.sub(rf"[;,]\s*{_ISSUE}\)", ")", text)
+    return text
+
+
+def _role(m: re.Match) -> str:
+    target = m.group(1).strip()
+    titled = re.fullmatch(r"(.+?)\s*<(.+)>", target)
+    if titled:
+        return f"`{titled.group(1)}`"
+    target = re.sub(r"\s+", "", target)
+    if target.startswith("~"):
+        target = target[1:].rsplit(".", 1)[-1]
+    return f"`{target}`"
+
+
+def _columns(border: str) -> list[tuple[int, int]]:
+    """(start, end) of each column of a border line; the last column runs to the line's end."""
+    spans = [(m.start(), m.end()) for m in re.finditer(r"=+", border)]
+    return [(a, spans[i + 1][0] if i + 1 < len(spans) else 10**6) for i, (a, _) in enumerate(spans)]
+
+
+def _cells(line: str, cols: list[tuple[int, int]]) -> list[str]:
+    return [line[a:b].strip() for a, b in cols]
+
+
+def _md_row(cells: list[str]) -> str:
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
+def _table(lines: list[str], start: int) -> tuple[list[str], int] | None:
+    """The simple table whose top border is ``lines[start]``: (Markdown lines, next index)."""
+    m = _BORDER.match(lines[start])
+    if not m:
+        return None
+    indent = len(m.group(1))
+    cols = _columns(lines[start][indent:])
+    borders, rows, i = [start], [], start + 1
+    sections: list[list[list[str]]] = [[]]
+    while i < len(lines):
+        line = lines[i]
+        if _BORDER.match(line):
+            borders.append(i)
+            i += 1
+            # a table ends at a border followed by a blank line or the end
+            if len(borders) >= 2 and (i >= len(lines) or not lines[i].strip()):
+                break
+            sections.append([])
+            continue
+        if not line.strip():
+            return None  # not a simple table after all
+        cells = _cells(line[indent:], cols)
+        if sections[-1] and not cells[0]:  # a continuation line: append to the row above
+            prev = sections[-1][-1]
+            for j, c in enumerate(cells):
+                if c:
+                    prev[j] = f"{prev[j]} {c}".strip()
+        else:
+            sections[-1].append(cells)
+        i += 1
+    sections = [s for s in sections if s]
+    if not sections:
+        return None
+    if len(sections) >= 2:
+        header, body = sections[0], [r for s in sections[1:] for r in s]
+        head = [" ".join(h[j] for h in header).strip() for j in range(len(cols))]
+    else:
+        head, body = [""] * len(cols), sections[0]
+    rows = [_md_row(head), "|" + "|".join("---" for _ in cols) + "|"]
+    rows += [_md_row(r) for r in body]
+    return [" " * indent + r for r in rows], i
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip())
+
+
+def _language(block: list[str]) -> str:
+    """``pycon`` for a doctest, ``python`` for code that parses, else ``text``."""
+    code = "\n".join(block)
+    if block and block[0].lstrip().startswith(">>>"):
+        return "pycon"
+    try:
+        ast.parse(code)
+    except SyntaxError:
+        return "text"
+    return "python"
+
+
+def _fence(block: list[str], indent: int) -> list[str]:
+    block = textwrap.dedent("\n".join(block)).splitlines()
+    while block and not block[-1].strip():
+        block.pop()
+    while block and not block[0].strip():
+        block.pop(0)
+    pad = " " * indent
+    return [pad + "```" + _language(block), *(pad + b if b else b for b in block), pad + "```"]
+
+
+def _literal_block(lines: list[str], i: int, base: int) -> tuple[list[str], int]:
+    """The lines indented deeper than ``base`` from ``lines[i]`` on (blank lines inside)."""
+    block: list[str] = []
+    while i < len(lines) and (not lines[i].strip() or _indent(lines[i]) > base):
+        block.append(lines[i])
+        i += 1
+    return block, i
+
+
+def to_markdown(text: str) -> str:
+    """The docstring ``text`` (reST as this package writes it) as Markdown."""
+    lines = text.splitlines()
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.lstrip().startswith(">>>") and (i == 0 or not lines[i - 1].strip()):
+            block = []  # a doctest: up to the next blank line
+            while i < len(lines) and lines[i].strip():
+                block.append(lines[i])
+                i += 1
+            out.extend(_fence(block, _indent(block[0])))
+            out.append("")
+            continue
+        if _BORDER.match(line):
+            t = _table(lines, i)
+            if t is not None:
+                if out and out[-1].strip():
+                    out.append("")
+                out.extend(t[0])
+                out.append("")
+                i = t[1]
+                continue
+        stripped = line.rstrip()
+        if stripped.endswith("::") and (i + 1 >= len(lines) or not lines[i + 1].strip()):
+            stripped = stripped[:-2].rstrip()
+            out.append(stripped + ":" if stripped else "")
+            # the paragraph's indentation is its first line's
+            j = len(out) - 1
+            while j > 0 and out[j - 1].strip():
+                j -= 1
+            base = _indent(out[j]) if stripped else _indent(line)
+            block, i = _literal_block(lines, i + 1, base)
+            if any(b.strip() for b in block):
+                out.append("")
+                out.extend(_fence(block, base))
+                out.append("")
+            continue
+        out.append(line)
+        i += 1
+    # after the tables: a role or a dropped issue number changes a line's width
+    return _drop_issue_numbers(_ROLE.sub(_role, "\n".join(out)))
+
+
+class RstDocstrings(griffe.Extension):
+    """Rewrite every docstring to Markdown when griffe loads it (see the module docstring)."""
+
+    def on_instance(self, *, node, obj, agent, **kwargs) -> None:
+        if obj.docstring is not None:
+            obj.docstring.value = to_markdown(obj.docstring.value)

@@ -1,0 +1,112 @@
+site_name: anticipate
+site_description: >-
+  Auto-teaching vs anticipatory (AAA) neural controllers on a simulated Khepera:
+  the PPSN 2004 study, reproduced in full and fast.
+docs_dir: docs
+site_dir: site
+strict: true
+exclude_docs: |
+  _griffe/
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - navigation.indexes
+    - content.code.copy
+    - search.highlight
+  palette:
+    - scheme: default
+      primary: indigo
+      accent: indigo
+
+extra_css:
+  - stylesheets/extra.css
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - User guide:
+      - The protocol as run: protocol.md
+      - Assumptions: assumptions.md
+      - Studies, locally and on a cluster: studies.md
+      - From Python and Gymnasium: python.md
+      - Commands: commands.md
+  - Results:
+      - results/index.md
+      - Paper scale (11 runs): results/paper.md
+      - paper-100 (100 runs): results/paper-100.md
+      - One assumption at a time: results/assumptions.md
+      - AAA variants and a recurrent net: results/variants.md
+      - Other tasks: results/tasks.md
+      - Other optimizers: results/optimizers.md
+  - How it is fast: speed.md
+  - Determinism and resume: determinism.md
+  - Extending:
+      - extending/index.md
+      - A controller: extending/controller.md
+      - A task: extending/task.md
+      - An optimizer: extending/optimizer.md
+      - An executor: extending/executor.md
+      - A preset: extending/preset.md
+  - Reference:
+      - IR sensors: sensors.md
+      - Watching a life (monitor, animate): monitor.md
+      - Reliability: hardening.md
+  - API:
+      - api/index.md
+      - anticipate.sim: api/sim.md
+      - anticipate.config: api/config.md
+      - anticipate.controllers: api/controllers.md
+      - anticipate.tasks: api/tasks.md
+      - anticipate.kernel: api/kernel.md
+      - anticipate.evolution: api/evolution.md
+      - anticipate.protocol: api/protocol.md
+      - anticipate.studies: api/studies.md
+      - anticipate.viz: api/viz.md
+      - anticipate.envs: api/envs.md
+      - anticipate.files: api/files.md
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            extensions:
+              - docs/_griffe/rst_docstrings.py:RstDocstrings
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            heading_level: 2
+            members_order: source
+            filters: ["!^_"]
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: false
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
+            merge_init_into_class: true
+            show_if_no_docstring: false
+            show_submodules: false
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - md_in_html
+  - tables
+  - footnotes
+  - toc:
+      permalink: true
+  - pymdownx.details
+  - pymdownx.highlight:
+      anchor_linenums: true
+  - pymdownx.inlinehilite
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
