@@ -84,3 +84,34 @@ def no_data(tmp_path, monkeypatch) -> Path:
     monkeypatch.setenv(data.ENV_VAR, str(empty))
     monkeypatch.setattr(data, "fallback_dirs", lambda: [])
     return empty
+
+
+def _write_made_up_table(path: Path, seed: int) -> Path:
+    """A valid .sample file of the real tables' shape (8 sensors, 180 angles, 20 distances,
+    from 5 mm every 2 mm) holding made-up values: never the real table."""
+    import numpy as np
+
+    vals = np.random.default_rng(seed).uniform(0, 1, (20, 180, 8))
+    lines = ["8 180 20 5 2 "]
+    for t in range(20):
+        lines.append(f"TURN {t}")
+        lines += [" ".join(f"{v:.4f}" for v in vals[t, k]) for k in range(180)]
+    lines.append("END")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture
+def made_up_data(tmp_path, monkeypatch) -> Path:
+    """A data folder (returned) holding made-up tables named ``khepera-wall.sample`` and
+    ``khepera-scylinder.sample``, as the only data folder (``ANTICIPATE_DATA``, no fallback):
+    for tests of how a named table is found and read, not of what the real one holds."""
+    from anticipate import data
+
+    folder = tmp_path / "made-up-data"
+    folder.mkdir()
+    _write_made_up_table(folder / "khepera-wall.sample", 0)
+    _write_made_up_table(folder / "khepera-scylinder.sample", 1)
+    monkeypatch.setenv(data.ENV_VAR, str(folder))
+    monkeypatch.setattr(data, "fallback_dirs", lambda: [])
+    return folder

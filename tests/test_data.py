@@ -8,7 +8,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from anticipate import data
@@ -18,20 +17,6 @@ from anticipate.files import RunError
 from anticipate.protocol import experiments
 
 WALL = "khepera-wall.sample"
-
-
-def write_table(path: Path, seed: int = 0) -> Path:
-    """A valid .sample file of the real tables' shape (8 sensors, 180 angles, 20 distances)
-    with made-up values: not the real table, which is never copied here."""
-    vals = np.random.default_rng(seed).uniform(0, 1, (20, 180, 8))
-    lines = ["8 180 20 5 2 "]
-    for t in range(20):
-        lines.append(f"TURN {t}")
-        lines += [" ".join(f"{v:.4f}" for v in vals[t, k]) for k in range(180)]
-    lines.append("END")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 @pytest.fixture
@@ -130,12 +115,10 @@ def test_a_missing_file_is_one_line_saying_where_it_looked_and_where_it_comes_fr
 
 # ------------------------------------------------------------------------ settings use it
 
-def test_a_table_setting_may_name_the_file_alone(dirs, monkeypatch):
+def test_a_table_setting_may_name_the_file_alone(made_up_data):
     """sensors.table_file = "khepera-wall.sample" (and task.object_table_file) read the file
-    the data folders hold."""
-    monkeypatch.setenv(data.ENV_VAR, str(dirs["a"]))
-    wall = write_table(dirs["a"] / WALL)
-    cyl = write_table(dirs["a"] / "khepera-scylinder.sample", seed=1)
+    the data folder holds."""
+    wall, cyl = made_up_data / WALL, made_up_data / "khepera-scylinder.sample"
     cfg = load_config("quick", overrides=["sensors.model=table", f"sensors.table_file={WALL}",
                                           "task.kind=tracking",
                                           "task.object_table_file=khepera-scylinder.sample"])
@@ -154,3 +137,24 @@ def test_a_missing_table_is_one_line_and_exit_2_before_any_work(no_data, tmp_pat
     assert err.startswith(f"error: data file {WALL} not found") and str(no_data) in err
     assert "evorobotpy2, folder xdiscrim/" in err and "ANTICIPATE_DATA" in err
     assert not out.exists()
+
+
+# ------------------------------------------------------------------ a fresh clone, no data
+
+def test_the_shipped_studies_load_without_any_data_folder(no_data, tmp_path, monkeypatch):
+    """As in a fresh clone (no ANTICIPATE_DATA folder with the tables, no ./data, no
+    ../shared/data): the shipped-study checks of test_study_files pass, the assumption
+    study's table cell being the one skipped; the study starts (its directory says which cell
+    it leaves out) instead of refusing."""
+    from anticipate.studies import executors, runner, spec
+    from test_study_files import check_shipped_studies
+
+    monkeypatch.chdir(tmp_path)
+    assert data.find(WALL) is None
+    check_shipped_studies()
+    a = spec.load_study("assumptions")
+    assert [c.id for c in a.skipped] == ["c15"]
+    run = runner.StudyRun(a, tmp_path / "out", executors.get_executor("local", 1), False)
+    assert len(run.rows) == 15 * 2 * 30
+    skipped = (tmp_path / "out" / runner.SKIPPED).read_text()
+    assert '"id": "c15"' in skipped and str(no_data) in skipped

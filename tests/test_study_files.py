@@ -2,7 +2,7 @@
 [[variant]] (one each); every key is checked like a config's, with a one-line error and exit 2
 before any work; DIR holds study.toml, cells.json and one run directory per distinct job;
 equal jobs run once; a rerun does nothing new; an extended life follows a crash-free long
-life.
+life; a cell whose data file is absent is skipped, and says so.
 
 The studies run here are tiny (the quick preset, a few generations) on the local executor."""
 
@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from anticipate import data
 from anticipate.cli import main
 from anticipate.protocol import runs
 from anticipate.studies import runner, spec
@@ -56,7 +57,9 @@ def check_shipped_studies() -> None:
     """The packaged studies, by name: paper-100: one cell, 100 seeds per architecture, 50,000
     extended epochs; assumptions: the defaults and 15 one-at-a-time changes at 30 runs,
     AAA-only and auto-teaching-only learning rates shared by the other architecture, the
-    last cell the real wall table by name; smoke: 2 x 2 x 3."""
+    last cell the real wall table by name (skipped, and its jobs not planned, when
+    anticipate.data does not find it); smoke: 2 x 2 x 3.  (tests/test_data.py runs this with
+    no data folder at all.)"""
     assert list(spec.packaged_studies()) == ["assumptions", "optimizers", "paper-100", "smoke"]
     paper = spec.load_study("paper-100")
     assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
@@ -69,9 +72,14 @@ def check_shipped_studies() -> None:
     assert all(len(c.overrides) == 1 for c in a.cells[1:15])
     assert a.cells[15].overrides == {"sensors.model": "table",
                                      "sensors.table_file": "khepera-wall.sample"}
+    here = data.locate("khepera-wall.sample") is not None
+    assert [c.id for c in a.skipped] == ([] if here else ["c15"])
+    assert a.cells[15].missing == (() if here else (("sensors.table_file",
+                                                      "khepera-wall.sample"),))
     rows, jobs = runner.plan(a, Path("/nowhere"))
     # 3 AAA learning rates run auto-teaching once, 2 auto-teaching ones run AAA once
-    assert len(rows) == 16 * 2 * 30 and len(jobs) == (16 * 2 - 5) * 30
+    n = 16 if here else 15
+    assert len(rows) == n * 2 * 30 and len(jobs) == (n * 2 - 5) * 30
 
     smoke = spec.load_study("smoke")
     assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
@@ -350,3 +358,72 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
             assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
             assert not (job / "extended.npz").exists()
 
+
+# ----------------------------------------------------------------- cells whose data is absent
+
+#: TINY (auto-teaching, one run): the defaults, and the wall table named by its file name
+WITH_TABLE = (TINY.replace('archs = ["aaa", "autoteaching"]', 'archs = ["autoteaching"]')
+              .replace("runs = 2", "runs = 1")
+              + '[[variant]]\n[[variant]]\n"sensors.model" = "table"\n'
+                '"sensors.table_file" = "khepera-wall.sample"\n')
+SKIP_LINE = ("skipping cell c01 (sensors.table_file = khepera-wall.sample): not found; it comes "
+             "from evorobotpy2, folder xdiscrim/ — set ANTICIPATE_DATA")
+
+
+def test_a_cell_whose_table_is_absent_is_skipped_and_the_others_are_unchanged(
+        made_up_data, tmp_path, monkeypatch, capsys):
+    """With the table (a made-up one) the study runs both cells.  Without it: one line on
+    stderr for the cell left out, which has no job and no row; the other cell's rows are the
+    full study's, byte for byte; skipped.json and summary.md list the cell left out.  The
+    same command once the table is there runs the cell left out: the full study's results."""
+    f = _file(tmp_path, WITH_TABLE)
+    full = tmp_path / "full"
+    assert _study([str(f), "--out", str(full), "--workers", "1"]) == 0
+    assert not (full / runner.SKIPPED).exists()
+    assert "skipping" not in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    monkeypatch.setenv(data.ENV_VAR, str(empty))
+    out = tmp_path / "out"
+    assert _study([str(f), "--out", str(out), "--workers", "1"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert [line for line in err if "skipping" in line] == [SKIP_LINE]
+    full_rows = (full / "results.csv").read_text().splitlines()
+    assert len(full_rows) == 3
+    assert (out / "results.csv").read_text().splitlines() == [
+        r for r in full_rows if not r.startswith("c01,")]
+    assert not (out / "jobs" / "c01").exists()
+    assert (out / "cells.json").read_bytes() == (full / "cells.json").read_bytes()
+    skipped = json.loads((out / runner.SKIPPED).read_text())
+    assert [(c["id"], c["missing"]) for c in skipped["cells"]] == [
+        ("c01", [{"key": "sensors.table_file", "value": "khepera-wall.sample",
+                  "comes_from": "evorobotpy2, folder xdiscrim/, file khepera-wall.sample"}])]
+    assert skipped["searched"] == [str(empty)]
+    assert {r["cell"] for r in _rows(out / "summary.csv")} == {"c00"}
+    md = (out / "summary.md").read_text()
+    assert "## Skipped cells" in md and "| c01 |" in md.split("## Skipped cells", 1)[1]
+    monkeypatch.setenv(data.ENV_VAR, str(made_up_data))
+    assert _study([str(f), "--out", str(out), "--workers", "1"]) == 0
+    assert "skipping" not in capsys.readouterr().err
+    assert not (out / runner.SKIPPED).exists()
+    assert (out / "results.csv").read_bytes() == (full / "results.csv").read_bytes()
+    assert "Skipped cells" not in (out / "summary.md").read_text()
+
+
+def test_a_study_whose_every_cell_lacks_its_table_is_refused_in_one_line(no_data, tmp_path,
+                                                                          capsys):
+    """Every cell reads the absent table: exit 2 and one line before anything is written,
+    naming the cells, the file, where it was looked for and where it comes from."""
+    text = (TINY + '"sensors.model" = "table"\n"sensors.table_file" = "khepera-wall.sample"\n'
+            '[grid]\n"sensors.noise_sigma" = [0.0, 0.1]\n')
+    out = tmp_path / "out"
+    assert _study([str(_file(tmp_path, text)), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err, err
+    assert err.startswith("error: no cell of study tiny can run: cells c00, c01 need "
+                          "sensors.table_file = khepera-wall.sample: data file "
+                          "khepera-wall.sample not found (looked in "), err
+    assert str(no_data) in err
+    assert err.endswith("it comes from evorobotpy2, folder xdiscrim/, file khepera-wall.sample; "
+                        "put it in a folder named by ANTICIPATE_DATA")
+    assert not out.exists()

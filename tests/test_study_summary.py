@@ -380,3 +380,28 @@ def test_summary_imports_no_kernel():
                          check=True)
     assert res.stdout.strip() == "[]", res.stdout + res.stderr
 
+
+def test_skipped_cells_are_listed_not_summarized(tmp_path):
+    """A cell skipped for want of a data file (skipped.json; it has no row in results.csv):
+    no row of summary.csv or comparisons.csv, not counted as unfinished, listed under its own
+    heading with the file it lacks and where that comes from; a listed cell that has rows
+    (a later run found the file) is summarized as any other."""
+    table = {"sensors.model": "table", "sensors.table_file": "khepera-wall.sample"}
+    d = write_study(tmp_path / "s", cells=[*CELLS, ("c02", table)])
+    missing = [{"key": "sensors.table_file", "value": "khepera-wall.sample"}]
+    (d / "skipped.json").write_text(json.dumps({"cells": [
+        {"id": "c02", "overrides": table, "missing": missing},
+        {"id": "c01", "overrides": {KEY: 0.3}, "missing": missing}]}))
+    summarize(d)
+    assert {r["cell"] for r in read_rows(d / "summary.csv")} == {"c00", "c01"}
+    assert [r["cell"] for r in read_rows(d / "comparisons.csv")] == ["c00", "c01"]
+    md = (d / "summary.md").read_text()
+    assert "2 cells (1 more skipped) × 2 architectures" in md and "Not finished" not in md
+    section = md.split("## Skipped cells\n", 1)[1].split("\n## ", 1)[0]
+    assert "ANTICIPATE_DATA" in section and "c01" not in section
+    assert ("| c02 | sensors.model = table, sensors.table_file = khepera-wall.sample | "
+            "sensors.table_file = khepera-wall.sample (evorobotpy2, folder xdiscrim/, file "
+            "khepera-wall.sample) |") in section
+    (d / "skipped.json").write_text('{"cells": [{"id": 3}]}')
+    with pytest.raises(RunError, match="skipped.json"):
+        summarize(d)

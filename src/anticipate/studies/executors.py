@@ -30,7 +30,8 @@ On a cluster, ``DIR`` should be on a file system every node mounts at the same p
 writes its run directory where it runs (the driver also writes each ``result.json`` it
 receives, so results.csv is complete either way, but champions stay on the nodes).  Relative
 paths in the config (``sensors.table_file``) are read from the driver's working directory,
-which a worker enters when it exists there.  Each node's numba cache is its own
+which a worker enters when it exists there; a data file named alone is looked up in the
+driver's ``ANTICIPATE_DATA``, which Ray workers are given.  Each node's numba cache is its own
 (``NUMBA_CACHE_DIR`` in the environment of ``ray start``, or the package's ``__pycache__``):
 share one only between machines whose CPU model and features match exactly.
 
@@ -64,8 +65,9 @@ __all__ = ["EXECUTORS", "Executor", "ExecutorError", "JobFailed", "LocalExecutor
 
 #: the environment of every worker: one kernel thread
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
-#: environment variables passed on to Ray workers when the driver has them (test hooks)
-FORWARDED_ENV = ("ANTICIPATE_TEST_KILL_WORKER_ONCE",)
+#: environment variables passed on to Ray workers when the driver has them: the data folders
+#: (anticipate.data), a test hook
+FORWARDED_ENV = ("ANTICIPATE_DATA", "ANTICIPATE_TEST_KILL_WORKER_ONCE")
 
 
 class ExecutorError(RuntimeError):

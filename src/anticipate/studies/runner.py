@@ -5,6 +5,8 @@
     study.toml      the study file as given
     cells.json      the study's settings and resolved cells (:meth:`Study.identity`); a rerun
                     must find the same (only ``runs`` may change: the seeds done are kept)
+    skipped.json    the cells left out because a data file they read is not here (only when
+                    there are such cells; a rerun that finds the files runs them)
     jobs/<cell>/<arch>/seedNN/
                     one job's run directory (:mod:`anticipate.studies.jobs`)
     results.csv     one row per (cell, arch, seed), sorted so (:func:`results_header`),
@@ -15,6 +17,11 @@
 Two jobs of equal identity, (config hash, seed), run once: auto-teaching under a grid of an
 AAA-only setting, say.  The job runs in the directory of its first (cell, arch, seed) and its
 result fills the row of each.
+
+A cell whose data file (``sensors.table_file``, ...) is nowhere (:mod:`anticipate.data`) has no
+rows and no jobs; the other cells' rows are what they would be with it.  Each such cell is one
+line on stderr, it is listed in ``skipped.json`` and in summary.md; when every cell is such a
+cell the study is refused before anything is written.
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
+from anticipate import data
 from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import RESULT_KEYS, Job, read_result, result_text, run_job_safely
@@ -43,7 +51,9 @@ __all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study"
 #: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
 #: figures/)
 OWN_FILES = ("cells.json", "study.toml", "jobs", "results.csv", "summary.md", "summary.csv",
-             "comparisons.csv", "figures")
+             "comparisons.csv", "figures", "skipped.json")
+#: the cells left out for want of a data file
+SKIPPED = "skipped.json"
 
 
 @dataclass(frozen=True)
@@ -62,12 +72,13 @@ def results_header(study: Study) -> list[str]:
 
 
 def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]]:
-    """Every row of the study in results.csv order, sorted by (cell, arch, seed), and the
-    distinct jobs behind them, each in the run directory of its first row."""
+    """Every row of the study's runnable cells (those whose data files are here) in
+    results.csv order, sorted by (cell, arch, seed), and the distinct jobs behind them, each
+    in the run directory of its first row."""
     rows: list[Row] = []
     jobs: dict[tuple[str, int], Job] = {}
     workdir = os.getcwd()
-    for cell in study.cells:
+    for cell in study.runnable:
         for arch in sorted(study.archs):
             for seed in range(1, study.runs + 1):
                 cfg = study.job_config(cell, arch, seed)
@@ -107,6 +118,55 @@ def _prepare_out(study: Study, out: Path) -> Path:
     runs.atomic_write_text(out / "study.toml", study.text)
     runs.atomic_write_text(stored_path, json.dumps(ident, indent=1) + "\n")
     return out
+
+
+def _comes_from(values: Iterable[str]) -> list[str]:
+    """Where the known data files among ``values`` come from (``evorobotpy2, folder
+    xdiscrim/``), each once."""
+    out = []
+    for v in values:
+        src = data.SOURCES.get(Path(v).name)
+        if src and f"{src[0]}, folder {src[1]}" not in out:
+            out.append(f"{src[0]}, folder {src[1]}")
+    return out
+
+
+def skip_line(cell: Cell) -> str:
+    """The line that says a cell is skipped, and why."""
+    settings = ", ".join(f"{k} = {v}" for k, v in cell.missing)
+    where = _comes_from(v for _, v in cell.missing)
+    origin = f"; it comes from {' and '.join(where)}" if where else ""
+    return f"skipping cell {cell.id} ({settings}): not found{origin} — set {data.ENV_VAR}"
+
+
+def _check_cells(study: Study) -> None:
+    """Refuse, in one line, a study none of whose cells can run for want of data files."""
+    if study.runnable:
+        return
+    needs: dict[tuple[str, str], list[str]] = {}
+    for cell in study.skipped:
+        for kv in cell.missing:
+            needs.setdefault(kv, []).append(cell.id)
+    parts = []
+    for (key, value), ids in needs.items():
+        who = f"cell {ids[0]} needs" if len(ids) == 1 else f"cells {', '.join(ids)} need"
+        parts.append(f"{who} {key} = {value}: {data.missing_message(value)}")
+    raise runs.RunError(f"no cell of study {study.name} can run: " + "; ".join(parts))
+
+
+def _write_skipped(study: Study, out: Path) -> None:
+    """``DIR/skipped.json``: the cells left out and the data files they lack (removed when
+    there are none)."""
+    path = out / SKIPPED
+    if not study.skipped:
+        path.unlink(missing_ok=True)
+        return
+    doc = {"cells": [{"id": c.id, "overrides": {k: list(v) if isinstance(v, tuple) else v
+                                                for k, v in c.overrides.items()},
+                      "missing": [{"key": k, "value": v, "comes_from": data.origin(v)}
+                                  for k, v in c.missing]} for c in study.skipped],
+           "searched": [str(d) for d in data.search_dirs()]}
+    runs.atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
 
 
 def _variants(jobs: Iterable[Job]) -> list:
@@ -152,7 +212,9 @@ class StudyRun:
     def __init__(self, study: Study, out: str | Path, executor: Executor,
                  progress: bool = True) -> None:
         self.study, self.executor, self.progress = study, executor, progress
+        _check_cells(study)
         self.out = _prepare_out(study, Path(out))
+        _write_skipped(study, self.out)
         self.rows, self.jobs = plan(study, self.out)
         self.results: dict[tuple[str, int], dict[str, Any]] = {}
         for key, job in self.jobs.items():
@@ -168,8 +230,13 @@ class StudyRun:
 
     def run(self) -> Path:
         todo = [j for k, j in self.jobs.items() if k not in self.results]
+        for cell in self.study.skipped:
+            print(skip_line(cell), file=sys.stderr, flush=True)
         say = print if self.progress else (lambda *a, **k: None)
-        say(f"study {self.study.name}: {len(self.study.cells)} cells x {len(self.study.archs)} "
+        n_skipped = len(self.study.skipped)
+        cells = f"{len(self.study.runnable)} cells" + (f" ({n_skipped} skipped)"
+                                                        if n_skipped else "")
+        say(f"study {self.study.name}: {cells} x {len(self.study.archs)} "
             f"archs x {self.study.runs} runs = {len(self.rows)} rows, {self.total} distinct "
             f"jobs, {self.total - len(todo)} done already -> {self.out}", file=sys.stderr,
             flush=True)

@@ -39,7 +39,10 @@ Layers of a cell's config, lowest first: ``base``, ``[set]``, the command line's
 the cell's own values, then each job's ``controller.arch`` and ``run.seed``.  A ``base`` path
 is read relative to the directory the study is run from, as ``--config`` paths are.  A data
 file (``sensors.table_file``, ``task.object_table_file``) is that path when it exists there,
-else it is looked up by :mod:`anticipate.data` (``ANTICIPATE_DATA``).
+else it is looked up by :mod:`anticipate.data` (``ANTICIPATE_DATA``): a shipped study names
+the real-robot tables by file name alone.  A cell whose data file is nowhere is kept, with the
+settings it lacks in :attr:`Cell.missing`: the runner leaves it out and says so
+(:mod:`anticipate.studies.runner`).
 
 Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varies fastest).
 """
@@ -57,10 +60,11 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
+from anticipate import data
 from anticipate.config import Config, ConfigError
 
-__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "describe", "format_value", "load_study",
-           "packaged_studies", "study_path"]
+__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "data_files", "describe", "format_value",
+           "load_study", "packaged_studies", "study_path"]
 
 #: the most seeds of a study (a run directory is named seedNN)
 MAX_RUNS = 10_000
@@ -87,11 +91,13 @@ OWN_KEYS = {"controller.arch": "archs", "run.seed": "runs"}
 @dataclass(frozen=True)
 class Cell:
     """One cell of a study: its id, the settings it changes (canonical values, in the order
-    given) and its config (``base`` + ``[set]`` + ``--set`` + these)."""
+    given), its config (``base`` + ``[set]`` + ``--set`` + these), and the data-file settings
+    ``(key, value)`` whose file is nowhere (:mod:`anticipate.data`): such a cell is skipped."""
 
     id: str
     overrides: dict[str, Any]
     config: Config = field(repr=False, compare=False)
+    missing: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
 
 @dataclass(frozen=True)
@@ -112,6 +118,16 @@ class Study:
     cells: tuple[Cell, ...] = ()
     path: Path = Path()
     text: str = field(default="", repr=False)  # the file as read
+
+    @property
+    def runnable(self) -> tuple[Cell, ...]:
+        """The cells whose data files are all here (in file order)."""
+        return tuple(c for c in self.cells if not c.missing)
+
+    @property
+    def skipped(self) -> tuple[Cell, ...]:
+        """The cells that lack a data file (in file order)."""
+        return tuple(c for c in self.cells if c.missing)
 
     @property
     def schedule(self) -> str:
@@ -249,8 +265,10 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
             raise ConfigError(f"cells {seen[frozen_canon]} and {cid} are the same", f"in {at}: "
                               "allowed: cells that differ in at least one setting", source=src)
         seen[frozen_canon] = cid
-        _check_readable(cell_cfg, cid, at)
-        cells.append(Cell(cid, canon, cell_cfg))
+        missing = tuple((k, v) for k, v in data_files(cell_cfg) if data.locate(v) is None)
+        if not missing:
+            _check_readable(cell_cfg, cid, at)
+        cells.append(Cell(cid, canon, cell_cfg, missing))
     return Study(name=name, base=base_name, archs=archs, runs=n_runs, long_epochs=long_epochs,
                  switch=switch, frozen_control=frozen, extended_epochs=extended,
                  settings=settings, config=cfg, grid_keys=tuple(grid_keys), cells=tuple(cells),
@@ -410,8 +428,22 @@ def _variants(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict],
     return list(keys), cells, where
 
 
+def data_files(cfg: Config) -> list[tuple[str, str]]:
+    """The data-file settings ``(key, value)`` a config reads (as
+    :func:`anticipate.protocol.experiments.kernel_params` reads them): the sensor table of
+    ``sensors.model = "table"``, and the tracking task's object table when it names one."""
+    s, t = cfg.sensors, cfg.task
+    if s.model != "table":
+        return []
+    files = [("sensors.table_file", s.table_file)]
+    if t.kind == "tracking" and t.object_table_file:
+        files.append(("task.object_table_file", t.object_table_file))
+    return files
+
+
 def _check_readable(cfg: Config, cid: str, where: str) -> None:
-    """A cell's sensor table must be readable before any work starts."""
+    """A cell's sensor table, when it is there, must be a readable table before any work
+    starts."""
     from anticipate.protocol import experiments, runs
 
     try:

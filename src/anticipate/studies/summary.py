@@ -1,7 +1,7 @@
 """The summary of a study: its tables and figures, from its stored tables alone.
 
-``summarize(DIR)`` reads what ``anticipate study`` stored in ``DIR`` (results.csv and
-cells.json: :func:`anticipate.studies.tables.read_study`) and nothing else, and writes::
+``summarize(DIR)`` reads what ``anticipate study`` stored in ``DIR`` (results.csv, cells.json,
+skipped.json: :func:`anticipate.studies.tables.read_study`) and nothing else, and writes::
 
     summary.csv      one row per (cell, arch): n; median crashes, 95 % bootstrap CI; fraction
                      crash-free, 95 % Wilson CI; fraction with at most 10 crashes per 1000
@@ -9,7 +9,8 @@ cells.json: :func:`anticipate.studies.tables.read_study`) and nothing else, and 
                      paired Wilcoxon p); median first crash epoch; the extended lives
     comparisons.csv  one row per cell: auto-teaching vs AAA (or the study's two architectures):
                      Mann-Whitney U and p, Cliff's delta with a 95 % bootstrap CI
-    summary.md       both tables, a plain reading generated from the numbers, the figures
+    summary.md       both tables, a plain reading generated from the numbers, the cells skipped
+                     for want of a data file, the figures
     figures/forest.{png,svg}   crash-free fraction and median crashes per cell and arch, CIs
     figures/crashes.{png,svg}  crashes per run per cell and arch (strip plot, symlog axis)
 
@@ -28,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from anticipate import data
 from anticipate.protocol import runs, stats
 from anticipate.studies.tables import (
     CELLS,
@@ -36,6 +38,7 @@ from anticipate.studies.tables import (
     LEVEL,
     N_RESAMPLES,
     RESULTS,
+    SKIPPED,
     Study,
     cell_rows,
     comparison_rows,
@@ -199,6 +202,22 @@ def _reading(study: Study, rows: list[dict], comp: list[dict]) -> list[str]:
     return out
 
 
+def _skipped_section(study: Study) -> list[str]:
+    """The cells left out for want of a data file, and where each file comes from."""
+    if not study.skipped:
+        return []
+
+    def missing(pairs: Sequence[tuple[str, str]]) -> str:
+        return ", ".join(f"{k} = {v}" + (f" ({src})" if (src := data.origin(v)) else "")
+                         for k, v in pairs)
+
+    return ["", "## Skipped cells", "",
+            f"Not run: a data file they read was not found (listed in {SKIPPED}). Put it in a "
+            f"folder named by {data.ENV_VAR} and run the study again to add them.", "",
+            "| cell | overrides | missing |", "|---|---|---|",
+            *(f"| {c} | {overrides_in_words(o)} | {missing(m)} |" for c, o, m in study.skipped)]
+
+
 def _markdown(study: Study, rows: list[dict], comp: list[dict],
               figures: Sequence[tuple[str, str]]) -> str:
     few_max = few_crashes_max(study.long_epochs)
@@ -206,9 +225,10 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
             else f"long lives of unknown length (no {CELLS})")
     runs_text = f"{study.runs} runs (seeds) per cell and architecture" if study.runs else \
         "runs per cell and architecture as in results.csv"
+    skipped = f" ({len(study.skipped)} more skipped)" if study.skipped else ""
     lines = [
         f"# Study {study.name}: summary", "",
-        f"{len(study.cells)} cell{'s' * (len(study.cells) != 1)} × "
+        f"{len(study.cells)} cell{'s' * (len(study.cells) != 1)}{skipped} × "
         f"{len(study.archs)} architecture{'s' * (len(study.archs) != 1)} "
         f"({', '.join(study.archs)}), {runs_text}; {life}; {len(study.jobs)} jobs in "
         f"{RESULTS}. Everything below is computed from {RESULTS} alone: percentile bootstrap "
@@ -219,6 +239,7 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
         "| cell | overrides |", "|---|---|",
     ]
     lines += [f"| {c} | {overrides_in_words(o)} |" for c, o in study.cells]
+    lines += _skipped_section(study)
     lines += [
         "", "## Crashes per run, per cell and architecture", "",
         f"Median crashes per run in the long life, with its 95 % CI; runs crash-free, and runs "

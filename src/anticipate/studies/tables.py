@@ -7,6 +7,8 @@ champion, no config, no simulation, no numba kernel)::
     cells.json       the study's name, grid keys, architectures, runs, long_epochs and cells
                      (optional: without it the cells and architectures come from results.csv,
                      and "at most 10 crashes" is not scaled to the life's length)
+    skipped.json     the cells left out for want of a data file (optional; a listed cell with
+                     rows in results.csv is not skipped)
 
 :func:`cell_rows` gives one row per (cell, arch) of the cells that ran, :func:`comparison_rows`
 one per cell comparing two architectures; :mod:`anticipate.studies.summary` writes them.
@@ -55,6 +57,7 @@ __all__ = [
 
 RESULTS = "results.csv"
 CELLS = "cells.json"
+SKIPPED = "skipped.json"
 LEVEL = 0.95  # confidence level of every interval
 N_RESAMPLES = 10_000  # resamples of every bootstrap
 FEW_CRASHES_PER_1000 = 10  # "at most 10 crashes" in a 1000-epoch life, scaled to long_epochs
@@ -120,6 +123,8 @@ class Study:
     long_epochs: int | None  # epochs of a long life (None: unknown, no cells.json)
     cells: tuple[tuple[str, dict], ...]  # (cell id, its overrides), in the study's order
     jobs: tuple[Job, ...]
+    #: the cells left out for want of a data file: (cell id, overrides, ((key, value), ...))
+    skipped: tuple[tuple[str, dict, tuple[tuple[str, str], ...]], ...] = ()
 
     def group(self, cell: str, arch: str) -> list[Job]:
         """The jobs of one (cell, arch), in seed order."""
@@ -245,22 +250,54 @@ def _read_cells(path: Path) -> dict | None:
     return data
 
 
+def _read_skipped(path: Path, jobs: Sequence[Job]) -> tuple:
+    """The cells ``skipped.json`` lists that have no row in results.csv (a rerun that found
+    their data files ran them), as :attr:`Study.skipped`; none without the file."""
+    if not path.exists():
+        return ()
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise RunError(f"{path} is not valid JSON ({e.msg} at line {e.lineno})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise RunError(f"cannot read {path} ({getattr(e, 'strerror', None) or e})") from None
+    cells = doc.get("cells") if isinstance(doc, dict) else None
+    ok = isinstance(cells, list) and all(
+        isinstance(c, dict) and isinstance(c.get("id"), str)
+        and isinstance(c.get("overrides", {}), dict) and isinstance(c.get("missing", []), list)
+        and all(isinstance(m, dict) and {"key", "value"} <= set(m) for m in c.get("missing", []))
+        for c in cells)
+    if not ok:
+        raise RunError(f'{path}: "cells" must be a list of {{"id": ..., "overrides": {{...}}, '
+                       '"missing": [{"key": ..., "value": ...}]}: not a skipped.json of '
+                       "`anticipate study`")
+    ran = {j.cell for j in jobs}
+    return tuple((c["id"], dict(c.get("overrides", {})),
+                  tuple((str(m["key"]), str(m["value"])) for m in c.get("missing", [])))
+                 for c in cells if c["id"] not in ran)
+
+
 def read_study(out_dir: str | Path) -> Study:
-    """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json when
-    there is one.  A missing or malformed file is a one-line
-    :class:`~anticipate.protocol.runs.RunError` naming the file (and line) and what is wrong."""
+    """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json and
+    skipped.json when they are there (the cells skipped are not among :attr:`Study.cells`).
+    A missing or malformed file is a one-line :class:`~anticipate.protocol.runs.RunError`
+    naming the file (and line) and what is wrong."""
     out = Path(out_dir)
     results = out / RESULTS
     grid_keys, jobs = _read_results(results)
     meta = _read_cells(out / CELLS)
+    skipped = _read_skipped(out / SKIPPED, jobs)
     if meta is None:
         cell_ids = sorted({j.cell for j in jobs}, key=_natural)
         first = {j.cell: j for j in reversed(jobs)}
         cells = tuple((c, {k: v for k, v in zip(grid_keys, first[c].grid, strict=True) if v})
                       for c in cell_ids)
         archs = tuple(sorted({j.arch for j in jobs}))
-        return Study(out.name, tuple(grid_keys), archs, None, None, cells, tuple(jobs))
-    cells = tuple((c["id"], dict(c.get("overrides", {}))) for c in meta["cells"])
+        return Study(out.name, tuple(grid_keys), archs, None, None, cells, tuple(jobs),
+                     skipped)
+    left_out = {c for c, _, _ in skipped}
+    cells = tuple((c["id"], dict(c.get("overrides", {}))) for c in meta["cells"]
+                  if c["id"] not in left_out)
     ids = {c for c, _ in cells}
     archs = tuple(meta.get("archs") or sorted({j.arch for j in jobs}))
     for j in jobs:
@@ -271,7 +308,7 @@ def read_study(out_dir: str | Path) -> Study:
             raise RunError(f"{results}: arch {j.arch!r} (cell {j.cell}, seed {j.seed}) is not "
                            f"one of the study's archs ({', '.join(archs)}) in {out / CELLS}")
     return Study(str(meta.get("name") or out.name), tuple(grid_keys), archs, meta.get("runs"),
-                 meta.get("long_epochs"), cells, tuple(jobs))
+                 meta.get("long_epochs"), cells, tuple(jobs), skipped)
 
 
 # ------------------------------------------------------------------------------ statistics
