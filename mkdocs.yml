@@ -66,7 +66,7 @@ nav:
       - anticipate.studies: api/studies.md
       - anticipate.viz: api/viz.md
       - anticipate.envs: api/envs.md
-      - anticipate.files: api/files.md
+      - anticipate.files, anticipate.data: api/files.md
 
 plugins:
   - search

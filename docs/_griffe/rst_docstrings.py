@@ -183,9 +183,41 @@ def to_markdown(text: str) -> str:
     return _drop_issue_numbers(_ROLE.sub(_role, "\n".join(out)))
 
 
+def _setting_call(node) -> ast.Call | None:
+    """The ``_setting(default, doc, unit, ...)`` call a config field is assigned, if any."""
+    value = getattr(node, "value", None)
+    if isinstance(value, ast.Call) and getattr(value.func, "id", None) == "_setting":
+        return value
+    return None
+
+
+def _setting_doc(call: ast.Call) -> str:
+    """The setting's one-line doc, its unit and its constraints, from the call's arguments."""
+    args = [a.value if isinstance(a, ast.Constant) else None for a in call.args]
+    doc = args[1] if len(args) > 1 and isinstance(args[1], str) else ""
+    unit = args[2] if len(args) > 2 and isinstance(args[2], str) else ""
+    words = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
+    limits = [f"{words[k.arg]} {ast.unparse(k.value)}" for k in call.keywords if k.arg in words]
+    notes = [f"unit: {unit}"] if unit and unit != "1" else []
+    notes += [f"allowed: {', '.join(limits)}"] if limits else []
+    # code spans: a doc's "[-a, a]" next to a "[...]" would read as a Markdown link
+    doc = re.sub(r"(\[[^\]]*\])", r"`\1`", doc)
+    return doc + (f" ({'; '.join(notes)})" if notes else "")
+
+
 class RstDocstrings(griffe.Extension):
-    """Rewrite every docstring to Markdown when griffe loads it (see the module docstring)."""
+    """Rewrite every docstring to Markdown when griffe loads it (see the module docstring),
+    and show a config setting (``x: float = _setting(0.1, "doc", "unit", ge=0)``) as
+    ``x: float = 0.1`` with its doc, unit and range as the attribute's docstring."""
 
     def on_instance(self, *, node, obj, agent, **kwargs) -> None:
         if obj.docstring is not None:
             obj.docstring.value = to_markdown(obj.docstring.value)
+
+    def on_attribute_instance(self, *, node, attr, agent, **kwargs) -> None:
+        call = _setting_call(node)
+        if call is None or not call.args:
+            return
+        attr.value = ast.unparse(call.args[0])
+        if attr.docstring is None:
+            attr.docstring = griffe.Docstring(_setting_doc(call), parent=attr)
