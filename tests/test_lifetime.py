@@ -9,7 +9,7 @@ import pytest
 
 from anticipate import controllers, kernel
 from anticipate.kernel import CRASH, TARGET, TIMEOUT, KernelParams, run_lives
-from anticipate.sim import world
+from anticipate.sim import traces, world
 from anticipate.sim.codes import DARK, WHITE
 from anticipate.sim.rng import life_keys
 
@@ -184,7 +184,7 @@ def test_float64_precision_follows_the_float32_kernel():
                        KernelParams(noise_sigma=0.0), trace=trace)
     double = run_lives(REACTIVE, g, np.array([WHITE], np.int8), sk, sk,
                        KernelParams(noise_sigma=0.0, precision="float64"), trace=trace)
-    xy = slice(kernel.TR_X, kernel.TR_X + 2)
+    xy = slice(traces.TR_X, traces.TR_X + 2)
     steps = 20
     a, b = single.traces[:, :steps, xy], double.traces[:, :steps, xy]
     ok = np.isfinite(a) & np.isfinite(b)

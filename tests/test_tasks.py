@@ -11,7 +11,7 @@ import pytest
 from anticipate import config, controllers, kernel, tasks
 from anticipate.kernel import KernelParams, run_lives
 from anticipate.protocol import experiments
-from anticipate.sim import lanes, sensing, sensors
+from anticipate.sim import lanes, sensing, sensors, traces
 from anticipate.sim.codes import CRASH, DARK, EV_CRASH, TIMEOUT
 from anticipate.sim.rng import life_keys
 from anticipate.tasks import area, tracking
@@ -235,7 +235,7 @@ def test_tracking_epochs_score_near_steps_and_crash_on_the_cylinder():
         assert res.score.max() > 0 and np.all(res.score <= res.step)
         want = tracking.object_path(0.6, 0.2, path, 0.02, 0.1, 300)
         t = int(res.step[0, 0])
-        got = res.traces[0, :t, [kernel.TR_TX, kernel.TR_TY]].T
+        got = res.traces[0, :t, [traces.TR_TX, traces.TR_TY]].T
         assert np.allclose(got, want[1:t + 1], atol=1e-6)
         keep = run_lives(AAA, g, np.zeros((n, 2), np.int8), life_keys(5, n), life_keys(6, n),
                          replace(p, crash_scores_zero=False))
@@ -419,10 +419,10 @@ def test_table_model_sums_the_wall_and_cylinder_tables(data_file, cylinder_table
                        + sensing.object_table_sensor(s, x, y, th, tx, ty, f32(0.0275),
                                                      np.float64(f32(0.0125)), cv,
                                                      cyl.first_distance, cyl.distance_step), 1.0)
-            assert res.traces[i, 0, kernel.TR_R0 + s] == pytest.approx(want, abs=1e-6)
+            assert res.traces[i, 0, traces.TR_R0 + s] == pytest.approx(want, abs=1e-6)
     curve = run_lives(REACTIVE, g, np.zeros((4, 1), np.int8), keys, keys,
                       replace(p, object_table=None), trace=[(i, 0) for i in range(4)])
-    assert np.isfinite(curve.traces[:, 0, kernel.TR_R0:kernel.TR_R0 + 8]).all()
+    assert np.isfinite(curve.traces[:, 0, traces.TR_R0:traces.TR_R0 + 8]).all()
 
 
 def test_config_knows_the_package_tasks_without_importing_them():

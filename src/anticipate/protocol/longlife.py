@@ -29,6 +29,7 @@ from anticipate.protocol.experiments import (
     batch_key,
     kernel_params,
 )
+from anticipate.sim import traces
 from anticipate.sim.rng import life_keys
 from anticipate.sim.schedule import COLOURS, DARK, WHITE, parse_schedule
 from anticipate.sim.streams import TRAJECTORY_STARTS
@@ -284,7 +285,7 @@ def trajectory_panels(t: dict[str, np.ndarray], adapt: str,
     ``moving_object``: the traces' ``target_x, target_y`` are a moving object's centre (the
     tracking task), drawn with each trajectory."""
     ix, iy = kernel.TRACE_FIELDS.index("x"), kernel.TRACE_FIELDS.index("y")
-    ox, oy = kernel.TR_TX, kernel.TR_TY
+    ox, oy = traces.TR_TX, traces.TR_TY
     panels = {}
     for when, title in (("initial", "first epoch (genome's weights)"),
                         ("adapted", f"after {adapt} of adaptation")):
