@@ -6,7 +6,7 @@ It rewrites each docstring before mkdocstrings renders it:
 - ``:role:`~pkg.mod.Name``` -> ``Name`` as code (``pkg.mod.Name`` without the ``~``);
 - a paragraph ending in ``::`` ends in ``:`` (its indented block stays a code block);
 - a simple table (``====  ====`` borders) becomes a Markdown table;
-- doctests and literal blocks become fenced code blocks;
+- doctests and literal blocks become fenced code blocks, definition lists Markdown ones;
 - "(issue 12)" and the like are dropped: the site's readers have no issue tracker.
 
 It only changes what the site shows; the docstrings in ``src/`` stay as they are.
@@ -138,13 +138,36 @@ def _literal_block(lines: list[str], i: int, base: int) -> tuple[list[str], int]
     return block, i
 
 
+_LIST_ITEM = re.compile(r"\s*(?:[-*+]|\d+[.)])\s")
+
+
+def _is_term(lines: list[str], i: int, after_item: bool) -> bool:
+    """Whether ``lines[i]`` is the term of a reST definition list: after a blank line or
+    another item, not a list item, not a literal block's intro, and followed by a line
+    indented deeper."""
+    line = lines[i]
+    return (bool(line.strip()) and (i == 0 or after_item or not lines[i - 1].strip())
+            and i + 1 < len(lines) and bool(lines[i + 1].strip())
+            and _indent(lines[i + 1]) > _indent(line)
+            and not _LIST_ITEM.match(line) and not line.rstrip().endswith("::")
+            and not _BORDER.match(line))
+
+
 def to_markdown(text: str) -> str:
     """The docstring ``text`` (reST as this package writes it) as Markdown."""
-    lines = text.splitlines()
+    # after the tables: a role or a dropped issue number changes a line's width
+    return _drop_issue_numbers(_ROLE.sub(_role, "\n".join(_convert(text.splitlines()))))
+
+
+def _convert(lines: list[str]) -> list[str]:
+    """The block structure: tables, doctests, literal blocks, definition lists."""
     out: list[str] = []
     i = 0
+    after_item = False  # the line before ended a definition list item
     while i < len(lines):
         line = lines[i]
+        if line.strip() and not _is_term(lines, i, after_item):
+            after_item = False
         if line.lstrip().startswith(">>>") and (i == 0 or not lines[i - 1].strip()):
             block = []  # a doctest: up to the next blank line
             while i < len(lines) and lines[i].strip():
@@ -162,6 +185,21 @@ def to_markdown(text: str) -> str:
                 out.append("")
                 i = t[1]
                 continue
+        if _is_term(lines, i, after_item):  # a definition list item: term, indented body
+            body, i = _literal_block(lines, i + 1, _indent(line))
+            after_item = True
+            aligned = re.match(r"(\s*)(\S+)(\s{2,})(\S.*)$", line)
+            if aligned and body and _indent(body[0]) == aligned.end(3):
+                # "name   text" with the text's next lines aligned under it: the term is name
+                line = aligned.group(1) + aligned.group(2)
+                body = [" " * aligned.end(3) + aligned.group(4), *body]
+            body = _convert(textwrap.dedent("\n".join(body)).strip("\n").splitlines())
+            while body and not body[-1].strip():
+                body.pop()
+            pad = " " * _indent(line)
+            out.extend([line, *(pad + (":   " if k == 0 else "    ") + b if b else b
+                                for k, b in enumerate(body)), ""])
+            continue
         stripped = line.rstrip()
         if stripped.endswith("::") and (i + 1 >= len(lines) or not lines[i + 1].strip()):
             stripped = stripped[:-2].rstrip()
@@ -179,8 +217,7 @@ def to_markdown(text: str) -> str:
             continue
         out.append(line)
         i += 1
-    # after the tables: a role or a dropped issue number changes a line's width
-    return _drop_issue_numbers(_ROLE.sub(_role, "\n".join(out)))
+    return out
 
 
 def _setting_call(node) -> ast.Call | None:
