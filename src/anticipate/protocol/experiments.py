@@ -18,8 +18,7 @@ variation (mutation, ...)   inside :mod:`anticipate.evolution` (seed, ES stream,
 ==========================  =============================================================
 
 Every optimizer (``evolution.algorithm``) is evaluated by these same lives: one life per
-genome asked, in the generation's wall colour, with the generation's starts and noise.
-
+genome asked, in the generation's wall colour, with the generation's starts and noise;
 so a run, interrupted and resumed or not, on any number of threads, gives the same bits.
 """
 

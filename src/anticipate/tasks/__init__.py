@@ -1,7 +1,7 @@
 """The tasks, by name: what an epoch asks of the robot and how it is scored.
 
 A task is data plus small compiled functions, bound into the lifetime kernel the way a
-controller's step is (:func:`anticipate.kernel.lives.compiled_kernel`); the kernel's loop calls
+controller's step is (:func:`anticipate.kernel.build.compiled_kernel`); the kernel's loop calls
 them and never names a task.  Three come with the package:
 
 ==============  ==========================================================================
