@@ -22,10 +22,13 @@ reproduce: $(STAMP)
 quick: $(STAMP)
 	$(BIN)/anticipate reproduce --scale quick --out runs/quick
 
-# the variants the suite runs, compiled up front in parallel (the others compile on first use)
+# the variants the suite runs most, compiled up front in parallel: every architecture's target
+# kernels, and AAA's and the reactive baseline's area and tracking kernels (the few others,
+# float64 and the sampled-table model, compile on first use)
 test: $(STAMP)
 	$(BIN)/ruff check src tests scripts examples
 	$(BIN)/anticipate compile
+	$(BIN)/anticipate compile --archs aaa,reactive --tasks area,tracking
 	$(BIN)/python -m pytest -q
 
 # the documentation site from docs/ (mkdocs.yml); --strict: a broken link or reference fails
