@@ -33,7 +33,7 @@ test: $(STAMP)
 
 # the documentation site from docs/ (mkdocs.yml); --strict: a broken link or reference fails
 docs: $(STAMP)
-	$(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 bench: $(STAMP)
 	$(BIN)/python scripts/bench.py
