@@ -383,9 +383,9 @@ def test_reproduce_with_set_algorithm(tmp_path, algorithm):
 
 
 def test_the_optimizers_study_file_loads():
-    """studies/optimizers.toml: the paper base, AAA and auto-teaching, 11 runs, one cell per
-    algorithm (66 jobs), no extended lives."""
-    s = spec.load_study(Path(__file__).resolve().parents[1] / "studies" / "optimizers.toml")
+    """The packaged study optimizers: the paper base, AAA and auto-teaching, 11 runs, one cell
+    per algorithm (66 jobs), no extended lives."""
+    s = spec.load_study("optimizers")
     assert (s.base, s.archs, s.runs, s.extended_epochs) == ("paper", ("aaa", "autoteaching"),
                                                              11, 0)
     assert [c.overrides for c in s.cells] == [{"evolution.algorithm": a} for a in ALGORITHMS]

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from anticipate import tasks
+from anticipate import data, tasks
 from anticipate.config import Config, preset
 from anticipate.sim import codes, lanes, sensing, sensors, world
 from anticipate.sim._jit import kernel
@@ -239,7 +239,9 @@ class KheperaArenaEnv(gym.Env):
         # the kernel's floating-point type: every physical computation runs in it
         self.real = PRECISIONS[cfg.run.precision]
         self._curve = tuple(self.real(v) for v in self.curve_params)
-        self._table = sensors.load_sample(sc.table_file) if sc.model == "table" else None
+        # a file name alone is looked up as a run's is (ANTICIPATE_DATA, ...)
+        self._table = (sensors.load_sample(data.resolve(sc.table_file)) if sc.model == "table"
+                       else None)
         self._init_task(cfg)
 
         n_obs = 4 if observation == "pairs" else 8

@@ -62,7 +62,10 @@ def _load_table(path: str) -> sensors.SampleTable:
 
     from anticipate import data
 
-    path = str(data.resolve(path))
+    given = Path(path).expanduser()
+    # a path that names its file exactly (absolute) is read as given: the loader says what is
+    # wrong with it; a bare name or relative path is looked up (ANTICIPATE_DATA, ...)
+    path = str(given if given.is_absolute() else data.resolve(path))
     try:
         st = os.stat(path)
         key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
@@ -101,6 +104,9 @@ def _table_setting(key: str, path: str) -> sensors.SampleTable:
     """The sample table a setting names, or a RunError naming the setting and the file."""
     try:
         return _load_table(path)
+    except runs.RunError as e:  # not found in any data folder
+        raise runs.RunError(f"{key} {e}; allowed: the path of a readable EvoRobot .sample file, "
+                            "or its name in a data folder") from None
     except sensors.SampleFileError as e:
         if e.line == 0:  # not readable at all
             why = str(e).split(": line 0: ", 1)[-1]
