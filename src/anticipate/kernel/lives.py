@@ -1,40 +1,15 @@
 """The Python face of the kernel: its parameters, :func:`run_lives` and what is built on it.
 
-
 :func:`run_lives` is the one evaluation seam of the project.  It takes genomes, a wall colour
 for every (life, epoch), a start key and a noise key per life, and returns for every
 (life, epoch) the outcome (target / crash / timeout, :mod:`anticipate.sim.codes`), the step it
 happened, the epoch fitness, the mean learning error and the weight norm at the epoch's end,
 and per life the final weights (learning carries over from epoch to epoch of a life: a life
-is many epochs).
-
-Step order (SPEC §1): sense s_t -> the controller learns from its previous step (AAA: not on
-an epoch's first step) and acts -> move -> crash test, then the task's own test (the target;
-:mod:`anticipate.tasks`).
-
-How it is fast: lives are cut into *units*; a unit runs ``LANES`` robots side by side on one
-lane buffer (:mod:`anticipate.sim.lanes`), robot index innermost, so every operation of a step is
-one short SIMD loop over the lanes (no libm calls inside, see :mod:`anticipate.sim._math`).  Units
-run on Python threads (the kernel releases the GIL).  The loops compute in float32 by default
-(``KernelParams.precision``, config ``run.precision``): 8 lanes a 256-bit instruction and a
-lane buffer that fits the L1 cache.  When a unit holds enough lives, every loop runs over all
-LANES lanes, a trip count known at compile time, so it is straight SIMD code without
-remainder loops or run-time overlap checks (2x faster than a run-time count, measured); a
-unit of a few lives (the long lives of 11 champions) uses a second variant whose loops stop
-at the active lanes.  When a lane's life ends it takes the unit's next life, so short lives
-(early crashes) waste no lanes.
-
-Why it is deterministic: every random number is a hash of (life key, epoch, step, stream)
-(:mod:`anticipate.sim.rng`), and a life's arithmetic does not depend on its lane, unit or thread.
-The same inputs give bit-identical outputs for any batch size, chunking, thread count or lane
-mode.
-
-The kernel is built per controller and task: :func:`compiled_kernel` binds the controller's
-step and the task's functions (and the sensor model, precision and lane mode) into the
-templates below as globals, compiles them
-with the flags of :mod:`anticipate.sim._jit`, and caches the result on disk.  The helpers it calls
-(world, sensing, rng, _math, the step) are compiled once each and inlined by LLVM, so a kernel
-variant compiles in seconds and the variants share the helpers' cache.
+is many epochs).  How the loop runs, why it is fast and why it is deterministic:
+:mod:`anticipate.kernel.loop`.  Also here: :func:`throughput` (``anticipate bench``),
+:func:`start_state` (the start draws, for the Gymnasium env), :func:`warm` (a variant
+compiled in a child process) and :func:`compiled_step` (a controller's step outside the
+kernel, compiled as the kernel compiles it).
 """
 
 from __future__ import annotations

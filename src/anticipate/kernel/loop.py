@@ -1,12 +1,7 @@
 """The kernel's loop templates: one unit of lanes lives its lives, step after step.
 
-
-:func:`run_lives` is the one evaluation seam of the project.  It takes genomes, a wall colour
-for every (life, epoch), a start key and a noise key per life, and returns for every
-(life, epoch) the outcome (target / crash / timeout, :mod:`anticipate.sim.codes`), the step it
-happened, the epoch fitness, the mean learning error and the weight norm at the epoch's end,
-and per life the final weights (learning carries over from epoch to epoch of a life: a life
-is many epochs).
+What :func:`~anticipate.kernel.lives.run_lives` (the one evaluation seam) runs, compiled per
+kernel variant by :mod:`anticipate.kernel.build`.
 
 Step order (SPEC §1): sense s_t -> the controller learns from its previous step (AAA: not on
 an epoch's first step) and acts -> move -> crash test, then the task's own test (the target;
