@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 
 import numpy as np
@@ -104,12 +105,17 @@ def test_bad_schedule_and_champion_are_one_line_errors(champion, tmp_path, capsy
     assert "truncated or corrupted" in capsys.readouterr().err
 
 
-def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path):
+def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path, capsys):
     """`reproduce --scale quick` writes every table, figure and the summary; `plot` redraws
-    all figures from the stored tables alone (the evolution runs' champions removed)."""
+    all figures from the stored tables alone (the evolution runs' champions removed).  Its
+    progress lines count their steps and seconds from the protocol's start, never back."""
     out = tmp_path / "q"
     assert main(["reproduce", "--scale", "quick", "--out", str(out), "--runs", "2",
-                 "--archs", "autoteaching,aaa", "--quiet"]) == 0
+                 "--archs", "autoteaching,aaa"]) == 0
+    said = re.findall(r"^\[(\d+)/(\d+) \|\s+([\d.]+) s\]", capsys.readouterr().err, re.M)
+    assert len(said) > 10 and len({total for _, total, _ in said}) == 1
+    steps, seconds = [int(s) for s, _, _ in said], [float(x) for _, _, x in said]
+    assert steps == sorted(steps) and seconds == sorted(seconds), said
     for f in ("summary.md", "summary.csv", "reproduce.json", "longlife/aaa.npz",
               "longlife/autoteaching.npz", "frozen/aaa.npz", "trajectories/aaa.npz",
               "scenarios/aaa__white_then_dark.npz",

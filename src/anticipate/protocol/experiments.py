@@ -105,8 +105,8 @@ def _table_setting(key: str, path: str) -> sensors.SampleTable:
     try:
         return _load_table(path)
     except runs.RunError as e:  # not found in any data folder
-        raise runs.RunError(f"{key} {e}; allowed: the path of a readable EvoRobot .sample file, "
-                            "or its name in a data folder") from None
+        raise runs.RunError(f"{e} (the file of {key}; allowed: the path of a readable "
+                            "EvoRobot .sample file, or its name in a data folder)") from None
     except sensors.SampleFileError as e:
         if e.line == 0:  # not readable at all
             why = str(e).split(": line 0: ", 1)[-1]
