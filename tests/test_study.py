@@ -70,6 +70,52 @@ def test_a_long_life_killed_after_its_last_segment_finishes_on_rerun(champion, t
         assert np.array_equal(whole[k], again[k]), k
 
 
+def test_an_extended_life_is_the_long_life_continued(champion, tmp_path, monkeypatch):
+    """An extended life goes on from the end of the long life, with its weights, its own keys
+    and the same schedule (paper §4.2: "the 8 crash-free best individuals ... up to 50000
+    epochs"): its first epochs are the long life bit for bit, and the whole is one life of
+    that length lived in one go; also for a subset of the lives (life 2 of 3 keeps life 2's
+    keys, not the first position's), and it resumes after a kill mid-way."""
+    champ = runs.load_champion(champion)
+    three = [champ] * 3  # one genome, three lives: their keys alone tell them apart
+    sched = "alternate:10"
+    long = longlife.long_lives(three, 30, sched, tmp_path / "long.npz", progress=False)
+    ext = longlife.long_lives([champ], 75, sched, tmp_path / "ext.npz", progress=False,
+                              segment=20, lived=longlife.continued(long, [2]))
+    whole = longlife.long_lives(three, 75, sched, tmp_path / "whole.npz", progress=False)
+    fields = ("outcome", "step", "fitness", "error", "weight_norm")
+    for k in fields:
+        assert np.array_equal(ext[k][0, :30], long[k][2]), k
+        assert np.array_equal(ext[k][0], whole[k][2]), k
+        assert not np.array_equal(ext[k][0], whole[k][0]) or k == "outcome", k
+    assert np.array_equal(ext["final_weights"][0], whole["final_weights"][2])
+    assert np.array_equal(ext["colour"], whole["colour"])
+    # the same continuation interrupted after its first segment resumes from its partial file
+    real, calls = kernel.run_lives, []
+
+    def stop_second(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    again = tmp_path / "again.npz"
+    monkeypatch.setattr(kernel, "run_lives", stop_second)
+    with pytest.raises(KeyboardInterrupt):
+        longlife.long_lives([champ], 75, sched, again, progress=False, segment=20,
+                            lived=longlife.continued(long, [2]))
+    monkeypatch.setattr(kernel, "run_lives", real)
+    assert again.with_name(again.name + ".partial.npz").exists() and not again.exists()
+    resumed = longlife.long_lives([champ], 75, sched, again, progress=False, segment=20,
+                                  lived=longlife.continued(long, [2]))
+    for k in (*fields, "final_weights"):
+        assert np.array_equal(resumed[k], ext[k]), k
+    # a table of lives started afresh is not taken for the continued one
+    with pytest.raises(runs.RunError, match="holds other lives"):
+        longlife.long_lives([champ], 75, sched, tmp_path / "whole.npz", progress=False,
+                            lived=longlife.continued(long, [2]))
+
+
 @pytest.mark.parametrize("arch", LEARNERS)
 def test_frozen_control_keeps_the_genome(champion_of, arch, tmp_path):
     """With learning frozen the weights stay the genome's for the whole life (the genome as

@@ -39,10 +39,48 @@ LIFE_COLUMNS = ["epoch", "colour", "outcome", "step", "fitness", "prediction_err
 
 # ------------------------------------------------------------------------------ long lives
 
+def long_life_keys(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The start and noise keys of a table of ``n`` long lives: life i's are the i-th of
+    (seed, LONG_STARTS) and (seed, LONG_NOISE), so a learning life and its frozen control
+    meet the same starts and the same noise."""
+    return life_keys((seed, LONG_STARTS), n), life_keys((seed, LONG_NOISE), n)
+
+
+@dataclass
+class Lived:
+    """The first epochs of some long lives, as lived: their rows (``outcome``, ``step``,
+    ``fitness``, ``error``, ``weight_norm`` [life, epoch]), the weights at their end and the
+    keys they were lived with.  A :class:`LongLife` given one goes on from there: the same
+    lives, continued (:func:`continued`)."""
+
+    rows: dict[str, np.ndarray]
+    weights: np.ndarray
+    start_keys: np.ndarray
+    noise_keys: np.ndarray
+
+    @property
+    def epochs(self) -> int:
+        return int(self.rows["outcome"].shape[1])
+
+
+def continued(table: dict[str, np.ndarray], lives: list[int], seed: int = 0) -> Lived:
+    """Lives ``lives`` of a finished long-life ``table`` (of :func:`long_lives` with ``seed``)
+    as lived so far: their rows, final weights and their own keys, to go on with (paper §4.2:
+    "the 8 crash-free best individuals were run up to 50000 epochs": the same individuals,
+    living on)."""
+    n = table["outcome"].shape[0]
+    sk, nk = long_life_keys(seed, n)
+    idx = np.asarray(lives, dtype=np.intp)
+    return Lived({k: np.asarray(table[k])[idx] for k in _FIELDS},
+                 np.asarray(table["final_weights"])[idx], sk[idx], nk[idx])
+
+
 @dataclass
 class LongLife:
     """One table of long lives: ``champions`` (one architecture) live ``epochs`` epochs with
-    the wall colour following ``schedule``, learning on or frozen, stored in ``out_npz``."""
+    the wall colour following ``schedule``, learning on or frozen, stored in ``out_npz``.
+    With ``lived``, the lives go on from where they are (their first epochs, weights and
+    keys): the table holds the whole lives, its first epochs those rows, bit for bit."""
 
     champions: list[runs.Champion]
     epochs: int
@@ -52,12 +90,13 @@ class LongLife:
     learning: bool = True
     label: str = "long life"
     robot_steps: int = 0  # filled in by long_lives_batch: the steps it simulated for this table
+    lived: Lived | None = None
 
 
 def long_lives(
     champions: list[runs.Champion], epochs: int, schedule: str, out_npz: str | Path, *,
     seed: int = 0, learning: bool = True, segment: int = 1000, progress: bool = True,
-    label: str = "long life",
+    label: str = "long life", lived: Lived | None = None,
 ) -> dict[str, np.ndarray]:
     """Live every champion ``epochs`` epochs; returns and stores (atomically, in ``out_npz``)
     ``outcome``, ``step``, ``fitness``, ``error``, ``weight_norm`` [life, epoch], ``colour``
@@ -66,9 +105,10 @@ def long_lives(
     Work goes in segments of ``segment`` epochs; after each, ``out_npz + '.partial.npz'``
     holds what is done, so an interrupted call resumes where it stopped and gives the same
     bits.  All champions must share an architecture and world/sensor settings (the first
-    champion's config is used).
+    champion's config is used).  ``lived``: the lives go on from there (:class:`LongLife`).
     """
-    job = LongLife(champions, epochs, schedule, Path(out_npz), seed, learning, label)
+    job = LongLife(champions, epochs, schedule, Path(out_npz), seed, learning, label,
+                   lived=lived)
     return long_lives_batch([job], segment=segment, progress=progress)[0]
 
 
@@ -135,6 +175,10 @@ class _LongLifeState:
         if out_npz.exists():
             self.partial.unlink(missing_ok=True)  # left by a kill between the two last writes
             self.table = runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
+            if job.lived is not None and str(self.table.get("ident", "")) != self._ident(job):
+                raise runs.RunError(f"{out_npz} holds other lives than these, continued (an "
+                                    "extended life of an earlier build started afresh); delete "
+                                    "it to live them on")
             return
         out_npz.parent.mkdir(parents=True, exist_ok=True)
         champions = job.champions
@@ -148,13 +192,17 @@ class _LongLifeState:
         self.colours = parse_schedule(job.schedule).colours(job.epochs)
         kernel_params(self.cfg, learning=job.learning)  # a bad table file fails here
         self.n = n = len(champions)
-        self.start_keys = life_keys((job.seed, LONG_STARTS), n)
-        self.noise_keys = life_keys((job.seed, LONG_NOISE), n)
+        lived = job.lived
+        if lived is None:
+            self.start_keys, self.noise_keys = long_life_keys(job.seed, n)
+        else:
+            if len(lived.weights) != n or not 0 < lived.epochs <= job.epochs:
+                raise runs.RunError(f"{job.label}: {len(lived.weights)} lives of "
+                                    f"{lived.epochs} epochs cannot go on as {n} lives of "
+                                    f"{job.epochs}")
+            self.start_keys, self.noise_keys = lived.start_keys, lived.noise_keys
         # what this long life is: a partial file of another one must not be continued
-        self.ident = hashlib.sha256(
-            np.stack([c.genome for c in champions]).tobytes()
-            + repr((job.epochs, job.schedule, job.seed, job.learning,
-                    [c.config_hash for c in champions])).encode()).hexdigest()[:16]
+        self.ident = self._ident(job)
         if self.partial.exists():
             d = runs.load_npz(self.partial, (*_FIELDS, "weights", "done", "schedule", "ident"),
                               "partial long life")
@@ -164,10 +212,28 @@ class _LongLifeState:
             self.done = int(d["done"])
             self.merged = {k: d[k] for k in _FIELDS}
             self.weights = d["weights"]
+        elif lived is not None:  # the lives as lived so far: go on from their last epoch
+            self.done = lived.epochs
+            self.merged = {k: np.asarray(lived.rows[k]) for k in _FIELDS}
+            self.weights = np.asarray(lived.weights)
         else:
             self.done = 0
             self.merged: dict[str, np.ndarray] = {}  # the rows so far, [life, epoch]
             self.weights = np.stack([c.genome for c in champions])
+
+    @staticmethod
+    def _ident(job: LongLife) -> str:
+        """What this long life is (genomes, length, schedule, seed, learning, configs and,
+        for lives continued, where they went on from)."""
+        h = hashlib.sha256(
+            np.stack([c.genome for c in job.champions]).tobytes()
+            + repr((job.epochs, job.schedule, job.seed, job.learning,
+                    [c.config_hash for c in job.champions])).encode())
+        if job.lived is not None:
+            lv = job.lived
+            for a in (lv.weights, lv.start_keys, lv.noise_keys, *(lv.rows[k] for k in _FIELDS)):
+                h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()[:16]
 
     def advance(self, rows: dict[str, np.ndarray], weights: np.ndarray, span: int) -> None:
         """Append a segment of ``span`` epochs and write the partial file."""
@@ -186,7 +252,8 @@ class _LongLifeState:
         """The table from the rows and weights in hand (what the partial file holds)."""
         table = dict(self.merged)
         table.update(colour=self.colours, final_weights=self.weights,
-                     schedule=np.array(self.job.schedule), learning=np.array(self.job.learning))
+                     schedule=np.array(self.job.schedule), learning=np.array(self.job.learning),
+                     ident=np.array(self.ident))
         runs.save_npz(self.job.out_npz, table)
         self.partial.unlink(missing_ok=True)
         self.table = table

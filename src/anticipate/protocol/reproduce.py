@@ -25,6 +25,7 @@ from anticipate.protocol.experiments import (
 )
 from anticipate.protocol.longlife import (
     LongLife,
+    continued,
     life_summary,
     long_lives,
     long_lives_batch,
@@ -157,10 +158,11 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
                 if not (table["outcome"][i] == kernel.CRASH).any()]
         ext = out / "extended" / f"{a}.npz"
         say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
-        if free:
+        if free:  # the same lives, continued from epoch long_epochs: weights, keys, schedule
             with meter.phase("extended"):
                 long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule,
-                           ext, progress=progress, label=f"extended {a}")
+                           ext, progress=progress, label=f"extended {a}",
+                           lived=continued(table, free))
             runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
     # 5. trajectories of each architecture's best champion (by re-evaluation score)
     meter.start("trajectories")
