@@ -350,9 +350,11 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
         job = out / "jobs" / r["cell"] / r["arch"] / f"seed{int(r['seed']):02d}"
         if r["crash_free"] == "yes":
             assert r["extended_epochs"] == "80" and r["extended_crashes"] != ""
-            ext = runs.load_npz(job / "extended.npz", ("outcome",), "extended")
-            long = runs.load_npz(job / "long.npz", ("outcome",), "long")
-            assert np.array_equal(ext["outcome"][:, :50], long["outcome"])
+            fields = ("outcome", "step", "fitness", "error", "weight_norm")
+            ext = runs.load_npz(job / "extended.npz", fields, "extended")
+            long = runs.load_npz(job / "long.npz", fields, "long")
+            for k in fields:  # the same life: its first long_epochs epochs bit for bit
+                assert np.array_equal(ext[k][:, :50], long[k]), k
             assert int(r["extended_crashes"]) == int((ext["outcome"] == 2).sum())
         else:
             assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
