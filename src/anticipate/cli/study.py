@@ -62,7 +62,7 @@ def _list(args: argparse.Namespace) -> int:
 
 
 def _replot(args: argparse.Namespace) -> int:
-    """``study --replot DIR``: part B's statistics and figures from DIR/results.csv alone."""
+    """``study --replot DIR``: the statistics and figures from DIR/results.csv alone."""
     from anticipate.protocol import runs
     from anticipate.studies import runner
 
@@ -100,7 +100,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--list", action="store_true",
                    help="list the packaged studies, each with its description, and exit")
-    # part B (statistics, figures): redraw them from DIR/results.csv alone
+    # the statistics and figures: redraw them from DIR/results.csv alone
     p.add_argument("--replot", metavar="DIR",
                    help="redraw summary and figures of a finished study from its results.csv")
     p.set_defaults(func=cmd_study)

@@ -1,4 +1,4 @@
-"""One job of a study: one (config, seed) evolved, re-evaluated and lived long (issue 11).
+"""One job of a study: one (config, seed) evolved, re-evaluated and lived long.
 
 A job is a pure function of its identity, the resolved config (which holds the architecture
 and the seed): :func:`run_job` gives the same result wherever and however often it runs.

@@ -292,7 +292,7 @@ def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], 
 
 
 def summarize(out: str | Path) -> Any:
-    """Part B's statistics and figures of ``out`` (``anticipate.studies.summary.summarize``),
+    """The statistics and figures of ``out`` (``anticipate.studies.summary.summarize``),
     when that module is there; else None."""
     if importlib.util.find_spec("anticipate.studies.summary") is None:
         return None

@@ -62,7 +62,7 @@ LEVEL = 0.95  # confidence level of every interval
 N_RESAMPLES = 10_000  # resamples of every bootstrap
 FEW_CRASHES_PER_1000 = 10  # "at most 10 crashes" in a 1000-epoch life, scaled to long_epochs
 
-#: the columns of results.csv besides the grid keys (part A's interface, issue 11)
+#: the columns of results.csv besides the grid keys (what a job returns, read by the summary)
 RESULT_COLUMNS = (
     "cell", "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
     "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
