@@ -39,9 +39,7 @@ from anticipate.protocol import runs
 from anticipate.sim import sensors
 from anticipate.sim.codes import COLOURS, DARK, WHITE
 from anticipate.sim.rng import life_keys
-from anticipate.sim.streams import (  # noqa: F401 (LONG_*: the protocol's long lives read them here)
-    LONG_NOISE,
-    LONG_STARTS,
+from anticipate.sim.streams import (
     NOISE,
     REEVAL_NOISE,
     REEVAL_STARTS,

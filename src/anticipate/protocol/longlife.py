@@ -23,8 +23,6 @@ import numpy as np
 from anticipate import controllers, kernel
 from anticipate.protocol import runs, stats
 from anticipate.protocol.experiments import (
-    LONG_NOISE,
-    LONG_STARTS,
     Progress,
     batch_key,
     kernel_params,
@@ -32,7 +30,7 @@ from anticipate.protocol.experiments import (
 from anticipate.sim import traces
 from anticipate.sim.rng import life_keys
 from anticipate.sim.schedule import COLOURS, DARK, WHITE, parse_schedule
-from anticipate.sim.streams import TRAJECTORY_STARTS
+from anticipate.sim.streams import LONG_NOISE, LONG_STARTS, TRAJECTORY_STARTS
 
 LIFE_COLUMNS = ["epoch", "colour", "outcome", "step", "fitness", "prediction_error", "weight_norm"]
 

@@ -37,9 +37,9 @@ import numpy as np
 from anticipate import controllers, kernel
 from anticipate.controllers import Controller
 from anticipate.protocol import runs
-from anticipate.protocol.experiments import LONG_NOISE, LONG_STARTS, Progress, kernel_params
+from anticipate.protocol.experiments import Progress, kernel_params
+from anticipate.protocol.longlife import long_life_keys
 from anticipate.sim.codes import COLOURS, OUTCOMES
-from anticipate.sim.rng import life_keys
 from anticipate.sim.schedule import parse_schedule
 
 __all__ = [
@@ -163,7 +163,7 @@ def monitored_life(champion: runs.Champion, epochs: int, schedule: str, *, seed:
     params = kernel_params(cfg)
     # the rates longrun's lives learn at: the config's (None), or every rate 0 when frozen
     rates = None if learning else np.zeros(1)
-    sk, nk = life_keys((seed, LONG_STARTS), 1), life_keys((seed, LONG_NOISE), 1)
+    sk, nk = long_life_keys(seed, 1)  # longrun's keys: the monitored life is longrun's
     rec = record_epochs(epochs, every)
     cuts = np.unique(np.concatenate([[0, epochs], rec + 1, trace_epochs]))
     cuts = cuts[cuts <= epochs]
