@@ -45,7 +45,7 @@ CELLS = [("c00", {KEY: 0.03}), ("c01", {KEY: 0.3})]
 
 def job_row(cell, arch, seed, crashes, frozen, value):
     free = crashes == 0
-    return [cell, value, arch, seed, "h" + cell, 2400.5, 2300.25, crashes, 0, 500,
+    return [cell, value, arch, seed, "h" + cell, 2400.5 + seed, 2300.25, crashes, 0, 500,
             "yes" if free else "no", "" if free else 10 * seed, frozen,
             50_000 if free else "", (seed % 7 == 0) * 2 if free else ""]
 
@@ -113,6 +113,12 @@ def test_summary_rows_match_stats_computed_directly(study):
         got = (num(r["crashes_median"]), num(r["crashes_median_lo"]), num(r["crashes_median_hi"]))
         assert got == med and got[0] == np.median(c)
         assert got[1] <= got[0] <= got[2]
+        mean = stats.bootstrap_mean_ci(c, 0.95, 10_000, tables._seed(cell, arch, "crashes-mean"))
+        got = (num(r["crashes_mean"]), num(r["crashes_mean_lo"]), num(r["crashes_mean_hi"]))
+        assert got == mean and got[0] == pytest.approx(c.mean())
+        best = 2400.5 + np.arange(1, N + 1)  # the on-line best of the last generation
+        got = (num(r["online_best_mean"]), num(r["online_best_lo"]), num(r["online_best_hi"]))
+        assert got[0] == pytest.approx(best.mean()) and got[1] < got[0] < got[2]
         k = int((c == 0).sum())
         assert int(r["crash_free"]) == k
         assert (num(r["crash_free_fraction"]), num(r["crash_free_lo"]),

@@ -38,6 +38,7 @@ __all__ = [
     "TARGET",
     "TIMEOUT",
     "architecture_table",
+    "bootstrap_mean_ci",
     "bootstrap_median_ci",
     "cliffs_delta",
     "cliffs_delta_ci",
@@ -316,6 +317,29 @@ def bootstrap_median_ci(x, level: float = 0.95, n_resamples: int = 10_000,
         return median, median, median
     lo, hi = _percentile_bootstrap((v,), np.median, level, n_resamples, seed)
     return median, lo, hi
+
+
+def bootstrap_mean_ci(x, level: float = 0.95, n_resamples: int = 10_000,
+                      seed=0) -> tuple[float, float, float]:
+    """The mean of ``x`` and its percentile bootstrap CI: ``(mean, lo, hi)``, drawn as
+    :func:`bootstrap_median_ci` draws its resamples (and with its edge cases: no sample
+    ``nan`` thrice, one value ``(x, nan, nan)``, all equal ``(v, v, v)``).  The paper reports
+    means (auto-teaching's "about 400 crashes", the on-line best fitness).
+
+    >>> bootstrap_mean_ci([2, 2])
+    (2.0, 2.0, 2.0)
+    """
+    _check_level(level, n_resamples)
+    v = _sample("x", x)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(np.mean(v))
+    if v.size == 1:
+        return mean, math.nan, math.nan
+    if (v == v[0]).all():
+        return mean, mean, mean
+    lo, hi = _percentile_bootstrap((v,), np.mean, level, n_resamples, seed)
+    return mean, lo, hi
 
 
 def wilson_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]:

@@ -79,6 +79,7 @@ COMPARISON_COLUMNS = (
 _STATS_COLUMNS = (
     "n",
     "crashes_median", "crashes_median_lo", "crashes_median_hi",
+    "crashes_mean", "crashes_mean_lo", "crashes_mean_hi",
     "crash_free", "crash_free_fraction", "crash_free_lo", "crash_free_hi",
     "few_crashes_max", "few_crashes", "few_crashes_fraction", "few_crashes_lo", "few_crashes_hi",
     "frozen_n", "frozen_crashes_median",
@@ -86,6 +87,7 @@ _STATS_COLUMNS = (
     "wilcoxon_statistic", "wilcoxon_p",
     "first_crash_epoch_median",
     "extended_epochs", "extended_n", "extended_crash_free",
+    "online_best_mean", "online_best_lo", "online_best_hi",
 )
 
 
@@ -110,6 +112,7 @@ class Job:
     extended_epochs: int | None
     extended_crashes: int | None
     grid: tuple[str, ...]  # the grid columns' values, as written
+    online_best: float | None = None  # the on-line best fitness of the last generation
 
 
 @dataclass(frozen=True)
@@ -151,6 +154,19 @@ def _int(path: Path, line: int, column: str, text: str, optional: bool) -> int |
     if v < 0:
         raise RunError(f"{path} line {line}: {column} = {t!r} is negative")
     return int(v)
+
+
+def _float(path: Path, line: int, column: str, text: str) -> float | None:
+    t = text.strip()
+    if t == "":
+        return None
+    try:
+        v = float(t)
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise RunError(f"{path} line {line}: {column} = {t!r} is not a finite number")
+    return v
 
 
 def _read_results(path: Path) -> tuple[list[str], list[Job]]:
@@ -208,6 +224,7 @@ def _read_results(path: Path) -> tuple[list[str], list[Job]]:
             extended_epochs=_int(path, line, "extended_epochs", get["extended_epochs"], True),
             extended_crashes=_int(path, line, "extended_crashes", get["extended_crashes"], True),
             grid=tuple(get[k] for k in grid_keys),
+            online_best=_float(path, line, "online_best", get["online_best"]),
         )
         key = (cell, arch, job.seed)
         if key in seen:
@@ -376,6 +393,11 @@ def cell_rows(study: Study) -> list[dict]:
             jobs = study.group(cell, arch)
             c = np.array([j.crashes for j in jobs], dtype=float)
             med = stats.bootstrap_median_ci(c, LEVEL, N_RESAMPLES, _seed(cell, arch, "crashes"))
+            mean = stats.bootstrap_mean_ci(c, LEVEL, N_RESAMPLES,
+                                           _seed(cell, arch, "crashes-mean"))
+            best = stats.bootstrap_mean_ci([j.online_best for j in jobs
+                                            if j.online_best is not None], LEVEL, N_RESAMPLES,
+                                           _seed(cell, arch, "online-best"))
             k_free = sum(j.crash_free for j in jobs)
             k_few = int((c <= few_max).sum())
             free = stats.wilson_ci(k_free, len(jobs), LEVEL)
@@ -398,6 +420,7 @@ def cell_rows(study: Study) -> list[dict]:
                 "n": len(jobs),
                 "crashes_median": med[0], "crashes_median_lo": med[1],
                 "crashes_median_hi": med[2],
+                "crashes_mean": mean[0], "crashes_mean_lo": mean[1], "crashes_mean_hi": mean[2],
                 "crash_free": k_free, "crash_free_fraction": free[0], "crash_free_lo": free[1],
                 "crash_free_hi": free[2],
                 "few_crashes_max": few_max, "few_crashes": k_few, "few_crashes_fraction": few[0],
@@ -410,6 +433,8 @@ def cell_rows(study: Study) -> list[dict]:
                 "first_crash_epoch_median": _median(firsts),
                 "extended_epochs": ext_epochs or None, "extended_n": len(ext),
                 "extended_crash_free": sum(j.extended_crashes == 0 for j in ext),
+                "online_best_mean": best[0], "online_best_lo": best[1],
+                "online_best_hi": best[2],
                 "_direction": direction,
             })
     return rows
