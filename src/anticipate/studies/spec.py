@@ -198,10 +198,13 @@ def describe(path: str | Path) -> str:
 
 # ---------------------------------------------------------------------------------- loading
 
-def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[str] = ()) -> Study:
+def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[str] = (),
+               extra_keys: Mapping[str, str] | None = None) -> Study:
     """Read and validate the study file ``path`` (or the packaged study of that name:
     :func:`study_path`); ``runs`` replaces its ``runs``, ``overrides`` (``section.key=value``
-    items, as ``--set``) add to its ``[set]``."""
+    items, as ``--set``) add to its ``[set]``.  ``extra_keys`` are top-level keys (with what
+    each holds) that a file built on the study format may hold besides :data:`STUDY_KEYS`
+    (a calibration file's ``trials``, ``[space]``...): the caller reads and checks them."""
     path = study_path(path)
     src = str(path)
     try:
@@ -212,11 +215,12 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     from anticipate.config import _toml
 
     d = _toml.parse(text, src)
+    allowed_keys = {**STUDY_KEYS, **(extra_keys or {})}
     for key in d:
-        if key not in STUDY_KEYS:
-            close = difflib.get_close_matches(key, list(STUDY_KEYS), n=1)
+        if key not in allowed_keys:
+            close = difflib.get_close_matches(key, list(allowed_keys), n=1)
             hint = (f"did you mean {close[0]!r}?" if close
-                    else "allowed: " + ", ".join(STUDY_KEYS))
+                    else "allowed: " + ", ".join(allowed_keys))
             raise ConfigError(f"unknown key {key!r}", hint, key=key, source=src)
     for key in ("archs", "runs"):
         if key not in d:
