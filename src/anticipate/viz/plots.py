@@ -289,13 +289,15 @@ def plot_crash_rate(
     n_epochs: int | None = None,
     title: str = "Crash rate over a long life",
     figsize: tuple[float, float] = (7.0, 3.5),
+    bands: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    switch: int | None = None,
 ) -> list[Path]:
     """Fig. 5: crash rate per window of ``window`` epochs, one step line per scenario.
 
     ``rates[scenario]`` is :func:`anticipate.protocol.stats.crash_rate` output (fraction of the
-    epochs of
-    each window that ended in a crash, mean over runs). ``n_epochs`` clips the last window
-    when it is shorter than ``window``.
+    epochs of each window that ended in a crash, mean over runs). ``n_epochs`` clips the last
+    window when it is shorter than ``window``. ``bands[scenario]``: ``(lo, hi)`` per window,
+    shaded in the line's colour (a confidence band); ``switch``: a dashed line at that epoch.
     """
     if not rates:
         raise ValueError("rates is empty")
@@ -310,7 +312,13 @@ def plot_crash_rate(
         if n_epochs is not None:
             edges[-1] = min(edges[-1], n_epochs)
         right = max(right, edges[-1])
-        ax.stairs(r, edges, label=str(name), lw=1.6, baseline=None)
+        line = ax.stairs(r, edges, label=str(name), lw=1.6, baseline=None)
+        if bands and name in bands:
+            lo, hi = (np.asarray(b, dtype=float).ravel() for b in bands[name])
+            ax.stairs(hi, edges, baseline=lo, fill=True, alpha=0.2, lw=0,
+                      color=line.get_edgecolor())
+    if switch is not None:
+        ax.axvline(switch, color="0.3", ls="--", lw=1.0)
     ax.set_xlim(0, right)
     ax.set_ylim(bottom=0)
     ax.set_xlabel("epoch")
