@@ -9,12 +9,19 @@ Its run directory ``DIR/jobs/<cell>/<arch>/seedNN/`` holds::
     long.npz            the champion's long life: ``long_epochs`` epochs, ``alternate:switch``
     frozen.npz          the same life with learning frozen (``frozen_control``)
     extended.npz        a crash-free champion's extended life (``extended_epochs`` > 0)
-    result.json         the job's row of results.csv (:data:`RESULT_KEYS`), written last
+    scenario_<name>.npz the champion's life in each adaptation scenario of Fig. 5, learning on
+                        (``scenarios``: :func:`scenario_schedules`)
+    result.json         the job's row of results.csv (:data:`RESULT_KEYS`), and with the
+                        scenarios their crashes per window of :data:`SCENARIO_WINDOW` epochs
+                        (``scenarios``: :func:`scenario_entry`), written last
 
 Every file is written atomically; a job that is stopped (a killed worker, Ctrl-C) and run
 again resumes from its evolution checkpoint and its lives' ``.partial.npz`` files, and a job
-whose ``result.json`` exists returns it without work.  The long life of the job with seed S
-meets the start draws of ``anticipate longrun champion.npz --seed S`` (the same life).
+whose ``result.json`` exists returns it without work (:func:`finished`: one that lacks the
+scenarios a job asks for is not finished, and the job lives them).  The long life of the job
+with seed S meets the start draws of ``anticipate longrun champion.npz --seed S`` (the same
+life); its scenario lives are lived with the same keys (``seed=S``), in the same kernel calls
+as the long life and its frozen control.
 
 The first step of a job makes sure the kernels it needs are compiled on its machine, once per
 machine: :func:`ensure_compiled` holds an exclusive lock in numba's cache directory while
@@ -34,13 +41,25 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RESULT_KEYS", "Job", "compile_once", "ensure_compiled", "lock_path", "run_job",
-           "run_job_safely", "read_result"]
+__all__ = ["RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once", "ensure_compiled",
+           "finished", "lock_path", "run_job", "run_job_safely", "read_result",
+           "scenario_schedules"]
 
 #: a job's result (``result.json``), in the order of its columns in results.csv
 RESULT_KEYS = ("arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
                "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
                "extended_epochs", "extended_crashes")
+#: the keys of a result that results.csv leaves out (in result.json when the job has them)
+OPTIONAL_KEYS = ("scenarios",)
+
+#: the adaptation scenarios (paper §4.3, Fig. 5) as ``reproduce`` lives them at its paper scale
+#: (:func:`scenario_schedules`): lives of 1000 epochs, the walls switching after the first 100,
+#: crashes counted per window of 50 epochs.  Whatever a study's ``long_epochs``: the paper's
+#: figure is of 1000-epoch lives.
+SCENARIO_EPOCHS, SCENARIO_SWITCH, SCENARIO_WINDOW = 1000, 100, 50
+#: the columns of ``DIR/scenarios.csv``: one row per (cell, arch, seed, scenario, window)
+SCENARIO_COLUMNS = ("cell", "arch", "seed", "scenario", "window_start", "window_epochs",
+                    "crashes")
 
 #: test hook (tests/test_executors.py): while this names a file that does not exist, the
 #: first job to start creates it, evolves one generation, and kills its own worker process
@@ -65,6 +84,8 @@ class Job:
     workdir: str            # where relative paths (sensors.table_file) are read from
     label: str = ""         # "c00/aaa/seed01", for messages
     task: str = "target"    # task.kind: which kernel variants to compile
+    #: the adaptation scenarios the champion lives, (name, schedule), each SCENARIO_EPOCHS long
+    scenarios: tuple[tuple[str, str], ...] = ()
 
     @property
     def key(self) -> tuple[str, int]:
@@ -84,13 +105,54 @@ def read_result(run_dir: str | Path) -> dict[str, Any] | None:
 
 
 def result_text(result: dict[str, Any]) -> str:
-    return json.dumps({k: result[k] for k in RESULT_KEYS}, indent=1) + "\n"
+    """``result.json``: :data:`RESULT_KEYS`, then the :data:`OPTIONAL_KEYS` it has."""
+    keys = (*RESULT_KEYS, *(k for k in OPTIONAL_KEYS if k in result))
+    return json.dumps({k: result[k] for k in keys}, indent=1) + "\n"
+
+
+def finished(job: Job, result: dict[str, Any] | None) -> bool:
+    """Whether ``result`` (a ``result.json`` read back, or None) is ``job``'s, whole: its
+    identity, and the crashes of every scenario the job asks for."""
+    if result is None or (result.get("config_hash"), result.get("seed")) != job.key:
+        return False
+    have = result.get("scenarios")
+    return not job.scenarios or (isinstance(have, dict)
+                                 and all(name in have for name, _ in job.scenarios))
+
+
+def scenario_schedules() -> tuple[tuple[str, str], ...]:
+    """The adaptation scenarios of a study's jobs, (name, schedule): ``reproduce``'s at its
+    paper scale (:func:`anticipate.protocol.reproduce.scenarios`), whose lengths are
+    :data:`SCENARIO_EPOCHS` and :data:`SCENARIO_SWITCH`."""
+    from anticipate.protocol import reproduce
+
+    scale = reproduce.SCALES["paper"]
+    if (scale.scenario_epochs, scale.phase, scale.window) != (SCENARIO_EPOCHS, SCENARIO_SWITCH,
+                                                              SCENARIO_WINDOW):
+        raise RuntimeError("reproduce's paper scale and the studies' scenarios disagree")
+    return tuple(reproduce.scenarios(scale).items())
+
+
+def scenario_entry(table: dict, schedule: str) -> dict[str, Any]:
+    """What ``result.json`` keeps of one scenario life (a :func:`longlife.long_lives` table of
+    one life): its schedule, length, window and crashes per window of :data:`SCENARIO_WINDOW`
+    epochs (the last one shorter when the length is not a multiple)."""
+    import numpy as np
+
+    from anticipate import kernel
+
+    crash = np.asarray(table["outcome"])[0] == kernel.CRASH
+    starts = np.arange(0, crash.size, SCENARIO_WINDOW)
+    counts = np.add.reduceat(crash.astype(np.int64), starts) if crash.size else []
+    return {"schedule": schedule, "epochs": int(crash.size), "window": SCENARIO_WINDOW,
+            "crashes": [int(c) for c in counts]}
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """Run ``job`` (or resume it) and return its result (:data:`RESULT_KEYS`)."""
+    """Run ``job`` (or resume it) and return its result (:data:`RESULT_KEYS`, and
+    ``scenarios`` when the job has them)."""
     done = read_result(job.run_dir)
-    if done is not None and (done.get("config_hash"), done.get("seed")) == job.key:
+    if finished(job, done):
         return done
     if job.workdir and os.path.isdir(job.workdir) and os.getcwd() != job.workdir:
         os.chdir(job.workdir)  # a Ray worker starts elsewhere; relative paths are the driver's
@@ -121,6 +183,11 @@ def run_job(job: Job) -> dict[str, Any]:
         lives.append(longlife.LongLife([champ], job.long_epochs, job.schedule,
                                         d / "frozen.npz", seed=job.seed, learning=False,
                                         label=f"frozen control {job.label}"))
+    first_scenario = len(lives)
+    for name, schedule in job.scenarios:  # in the same kernel calls: more lanes busy
+        lives.append(longlife.LongLife([champ], SCENARIO_EPOCHS, schedule,
+                                        d / f"scenario_{name}.npz", seed=job.seed,
+                                        label=f"scenario {name} {job.label}"))
     tables = longlife.long_lives_batch(lives, progress=False)
     long = tables[0]
     s = stats.crash_summary(long["outcome"], long["colour"], cfg.world.start_crash_steps,
@@ -146,6 +213,10 @@ def run_job(job: Job) -> dict[str, Any]:
         "frozen_crashes": frozen, "extended_epochs": ext_epochs,
         "extended_crashes": ext_crashes,
     }
+    if job.scenarios:
+        result["scenarios"] = {
+            name: scenario_entry(t, schedule)
+            for (name, schedule), t in zip(job.scenarios, tables[first_scenario:], strict=True)}
     runs.atomic_write_text(d / "result.json", result_text(result))
     return result
 

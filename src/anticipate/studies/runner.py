@@ -4,15 +4,20 @@
 
     study.toml      the study file as given
     cells.json      the study's settings and resolved cells (:meth:`Study.identity`); a rerun
-                    must find the same (only ``runs`` may change: the seeds done are kept)
+                    must find the same (only ``runs`` and ``scenarios`` may change: the seeds
+                    done are kept, and scenarios turned on are added to them)
     skipped.json    the cells left out because a data file they read is not here (only when
                     there are such cells; a rerun that finds the files runs them)
     jobs/<cell>/<arch>/seedNN/
                     one job's run directory (:mod:`anticipate.studies.jobs`)
     results.csv     one row per (cell, arch, seed), sorted so (:func:`results_header`),
                     written when every job is done
-    summary.md, summary.csv, comparisons.csv, figures/
-                    statistics and figures from results.csv (:mod:`anticipate.studies.summary`)
+    scenarios.csv   with ``scenarios = true``: one row per (cell, arch, seed, scenario, window of
+                    50 epochs) and its crashes (:data:`~anticipate.studies.jobs.SCENARIO_COLUMNS`),
+                    in results.csv's row order, written with it
+    summary.md, summary.csv, comparisons.csv, scenario_summary.csv, figures/
+                    statistics and figures from results.csv and scenarios.csv
+                    (:mod:`anticipate.studies.summary`)
 
 Two jobs of equal identity, (config hash, seed), run once: auto-teaching under a grid of an
 AAA-only setting, say.  The job runs in the directory of its first (cell, arch, seed) and its
@@ -43,15 +48,30 @@ from anticipate import config as config_mod
 from anticipate import data
 from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
-from anticipate.studies.jobs import RESULT_KEYS, Job, read_result, result_text, run_job_safely
+from anticipate.studies.jobs import (
+    RESULT_KEYS,
+    SCENARIO_COLUMNS,
+    Job,
+    finished,
+    read_result,
+    result_text,
+    run_job_safely,
+    scenario_schedules,
+)
 from anticipate.studies.spec import Cell, Study, format_value
 
-__all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study", "summarize"]
+__all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study", "summarize",
+           "write_results", "write_scenarios"]
 
 #: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
-#: figures/)
+#: scenario_summary.csv, figures/)
 OWN_FILES = ("cells.json", "study.toml", "jobs", "results.csv", "summary.md", "summary.csv",
-             "comparisons.csv", "figures", "skipped.json")
+             "comparisons.csv", "figures", "skipped.json", "scenarios.csv",
+             "scenario_summary.csv")
+#: the crashes per window of the adaptation scenarios (``scenarios = true``)
+SCENARIOS = "scenarios.csv"
+#: the cell settings a rerun may change: more seeds, the scenarios added
+MAY_CHANGE = ("runs", "scenarios")
 #: the cells left out for want of a data file
 SKIPPED = "skipped.json"
 
@@ -78,6 +98,7 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
     rows: list[Row] = []
     jobs: dict[tuple[str, int], Job] = {}
     workdir = os.getcwd()
+    scenarios = scenario_schedules() if study.scenarios else ()
     for cell in study.runnable:
         for arch in sorted(study.archs):
             for seed in range(1, study.runs + 1):
@@ -93,7 +114,7 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
                         frozen_control=study.frozen_control,
                         extended_epochs=study.extended_epochs, model=cfg.sensors.model,
                         precision=cfg.run.precision, workdir=workdir, label=label,
-                        task=cfg.task.kind)
+                        task=cfg.task.kind, scenarios=scenarios)
     return rows, jobs
 
 
@@ -109,7 +130,7 @@ def _prepare_out(study: Study, out: Path) -> Path:
             stored = json.loads(stored_path.read_text())
         except ValueError:
             stored = {}
-        differ = [k for k in ident if k != "runs" and stored.get(k) != ident[k]]
+        differ = [k for k in ident if k not in MAY_CHANGE and stored.get(k) != ident[k]]
         if differ:
             raise runs.RunError(f"--out {out} holds another study ({stored_path} differs in "
                                 f"{', '.join(differ)}); choose another --out")
@@ -219,7 +240,7 @@ class StudyRun:
         self.results: dict[tuple[str, int], dict[str, Any]] = {}
         for key, job in self.jobs.items():
             r = read_result(job.run_dir)
-            if r is not None and (r.get("config_hash"), r.get("seed")) == key:
+            if finished(job, r):
                 self.results[key] = r
         self.total = len(self.jobs)
         self.errors: list[dict[str, Any]] = []
@@ -259,7 +280,8 @@ class StudyRun:
                     else:
                         self.results[key] = r
                         p = Path(self.jobs[key].run_dir) / "result.json"
-                        if not p.exists():  # a worker on a machine that does not share DIR
+                        # a worker on a machine that does not share DIR
+                        if not finished(self.jobs[key], read_result(p.parent)):
                             p.parent.mkdir(parents=True, exist_ok=True)
                             runs.atomic_write_text(p, result_text(r))
                     bar.update(self.done, self.executor.running, len(self.errors))
@@ -273,6 +295,11 @@ class StudyRun:
                                 f"{self.out / 'jobs'}; fix it and rerun the command")
         path = self.out / "results.csv"
         write_results(self.study, self.rows, self.results, path)
+        scenarios = self.out / SCENARIOS
+        if self.study.scenarios:
+            write_scenarios(self.rows, self.results, scenarios)
+        else:  # a study that turned them off: no table of lives it no longer asks for
+            scenarios.unlink(missing_ok=True)
         return path
 
 
@@ -288,6 +315,25 @@ def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], 
                                    for k in study.grid_keys),
                     row.arch, row.seed,
                     *(format_value(r[k]) for k in RESULT_KEYS[2:])])
+    runs.atomic_write_text(path, buf.getvalue())
+
+
+def write_scenarios(rows: list[Row], results: dict[tuple[str, int], dict], path: Path) -> None:
+    """scenarios.csv, atomically: for each row of results.csv (in its order), each scenario
+    (in :func:`~anticipate.studies.jobs.scenario_schedules`' order) and each window of its
+    life, the crashes in that window (:data:`~anticipate.studies.jobs.SCENARIO_COLUMNS`)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(SCENARIO_COLUMNS)
+    order = [name for name, _ in scenario_schedules()]
+    for row in rows:
+        got = results[row.key]["scenarios"]
+        for name in order:
+            s = got[name]
+            for i, c in enumerate(s["crashes"]):
+                start = i * s["window"]
+                w.writerow([row.cell.id, row.arch, row.seed, name, start,
+                            min(s["window"], s["epochs"] - start), c])
     runs.atomic_write_text(path, buf.getvalue())
 
 

@@ -13,6 +13,7 @@ directory (a name holds no ``/`` and does not end in ``.toml``).  A study file i
     switch = 10
     frozen_control = true       # the same life with learning off
     extended_epochs = 50000     # a crash-free champion lives on this long (0: no extended life)
+    scenarios = true            # the adaptation scenarios of Fig. 5 (default false)
     [set]                       # settings of every cell
     "evolution.generations" = 200
     [grid]                      # the cells: the cartesian product of these lists
@@ -43,6 +44,13 @@ else it is looked up by :mod:`anticipate.data` (``ANTICIPATE_DATA``): a shipped 
 the real-robot tables by file name alone.  A cell whose data file is nowhere is kept, with the
 settings it lacks in :attr:`Cell.missing`: the runner leaves it out and says so
 (:mod:`anticipate.studies.runner`).
+
+``scenarios = true``: each job's champion also lives the three adaptation scenarios of paper
+§4.3 (Fig. 5), learning on, as ``reproduce`` lives them at its paper scale: 1000 epochs, the
+walls switching after the first 100 (``white:100,dark:900``, ``white:100,alternate:100``,
+``dark:100,alternate:100``), whatever ``long_epochs`` is: the paper's figure is of 1000-epoch
+lives (:mod:`anticipate.studies.scenarios`).  Turning it on for a study directory that ran
+without it adds the scenarios to the jobs done; nothing else of theirs changes.
 
 Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varies fastest).
 """
@@ -80,6 +88,7 @@ STUDY_KEYS: dict[str, str] = {
     "switch": "an integer >= 1",
     "frozen_control": "a boolean (true/false)",
     "extended_epochs": f"an integer in [0, {MAX_EPOCHS}]",
+    "scenarios": "a boolean (true/false)",
     "set": "a table of settings",
     "grid": "a table of settings, each a list of values",
     "variant": "an array of tables of settings ([[variant]])",
@@ -112,6 +121,7 @@ class Study:
     switch: int
     frozen_control: bool
     extended_epochs: int
+    scenarios: bool                # each champion also lives the adaptation scenarios (Fig. 5)
     settings: dict[str, Any]       # [set] and --set, canonical values
     config: Config = field(repr=False, compare=False)  # base + [set] + --set
     grid_keys: tuple[str, ...]     # the keys the cells vary, in file order
@@ -154,7 +164,8 @@ class Study:
             "name": self.name, "base": self.base, "grid_keys": list(self.grid_keys),
             "archs": list(self.archs), "runs": self.runs, "long_epochs": self.long_epochs,
             "switch": self.switch, "frozen_control": self.frozen_control,
-            "extended_epochs": self.extended_epochs, "set": _jsonable(self.settings),
+            "extended_epochs": self.extended_epochs, "scenarios": self.scenarios,
+            "set": _jsonable(self.settings),
             "cells": [{"id": c.id, "overrides": _jsonable(c.overrides),
                        "config_hash": config_mod.config_hash(c.config)} for c in self.cells],
         }
@@ -236,6 +247,7 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     switch = _int(d, "switch", 1, None, 10, src)
     frozen = _get(d, "frozen_control", bool, True, src)
     extended = _int(d, "extended_epochs", 0, MAX_EPOCHS, 0, src)
+    scenarios = _get(d, "scenarios", bool, False, src)
 
     base = _base_config(base_name, src)
     # [set], then --set
@@ -275,8 +287,8 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
         cells.append(Cell(cid, canon, cell_cfg, missing))
     return Study(name=name, base=base_name, archs=archs, runs=n_runs, long_epochs=long_epochs,
                  switch=switch, frozen_control=frozen, extended_epochs=extended,
-                 settings=settings, config=cfg, grid_keys=tuple(grid_keys), cells=tuple(cells),
-                 path=path, text=text)
+                 scenarios=scenarios, settings=settings, config=cfg,
+                 grid_keys=tuple(grid_keys), cells=tuple(cells), path=path, text=text)
 
 
 def _learning_rate_keys() -> list[str]:
