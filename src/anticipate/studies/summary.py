@@ -1,7 +1,8 @@
 """The summary of a study: its tables and figures, from its stored tables alone.
 
 ``summarize(DIR)`` reads what ``anticipate study`` stored in ``DIR`` (results.csv, cells.json,
-skipped.json: :func:`anticipate.studies.tables.read_study`) and nothing else, and writes::
+skipped.json: :func:`anticipate.studies.tables.read_study`; scenarios.csv when the study lived
+the adaptation scenarios: :mod:`anticipate.studies.scenarios`) and nothing else, and writes::
 
     summary.csv      one row per (cell, arch): n; median crashes, 95 % bootstrap CI; fraction
                      crash-free, 95 % Wilson CI; fraction with at most 10 crashes per 1000
@@ -9,10 +10,15 @@ skipped.json: :func:`anticipate.studies.tables.read_study`) and nothing else, an
                      paired Wilcoxon p); median first crash epoch; the extended lives
     comparisons.csv  one row per cell: auto-teaching vs AAA (or the study's two architectures):
                      Mann-Whitney U and p, Cliff's delta with a 95 % bootstrap CI
-    summary.md       both tables, a plain reading generated from the numbers, the cells skipped
+    scenario_summary.csv  with scenarios.csv: one row per (cell, arch, scenario): crashes
+                     per run right after the switch and in the last 100 epochs, the median
+                     paired difference with a 95 % bootstrap CI, Wilcoxon p, falls or not
+    summary.md       the tables, a plain reading generated from the numbers, the cells skipped
                      for want of a data file, the figures
     figures/forest.{png,svg}   crash-free fraction and median crashes per cell and arch, CIs
     figures/crashes.{png,svg}  crashes per run per cell and arch (strip plot, symlog axis)
+    figures/scenarios_<cell>_<arch>.{png,svg}  with scenarios.csv: crash rate per 50 epochs
+                     in each scenario, mean over runs with a bootstrap band (paper Fig. 5)
 
 The numbers are :mod:`anticipate.studies.tables`' (seeded bootstraps): summarizing the same
 results.csv twice writes byte-identical files (the figures too, as :mod:`anticipate.viz.plots`
@@ -31,6 +37,7 @@ import numpy as np
 
 from anticipate import data
 from anticipate.protocol import runs, stats
+from anticipate.studies import scenarios
 from anticipate.studies.tables import (
     CELLS,
     COMPARISON_COLUMNS,
@@ -102,6 +109,10 @@ def _p(p: float) -> str:
     if p is None or math.isnan(p):
         return "—"
     return f"{p:.3g}" if p >= 1e-4 else f"{p:.1e}"
+
+
+def _two(x: float) -> str:
+    return "—" if x is None or math.isnan(x) else f"{x:.2f}"
 
 
 def _signed(x: float) -> str:
@@ -202,6 +213,57 @@ def _reading(study: Study, rows: list[dict], comp: list[dict]) -> list[str]:
     return out
 
 
+def _scenario_section(study: Study, srows: list[dict]) -> list[str]:
+    """The adaptation scenarios: the table of the paired tests, and per (arch, scenario) one
+    sentence: does the crash rate fall after the switch."""
+    if not srows:
+        return []
+    s, k = scenarios.SCENARIO_SWITCH, scenarios.COMPARE
+    names = list(dict.fromkeys(r["scenario"] for r in srows))
+    lines = ["", "## Adaptation scenarios (paper §4.3, Fig. 5)", "",
+             f"Each champion also lived these scenarios, learning on, for 1000 epochs whatever "
+             f"the long life's length (the paper's figure), the walls switching at epoch {s}:",
+             "", *(f"- `{n}`: {scenarios.DESCRIPTIONS.get(n, 'a scenario of another build')}"
+                   for n in names), "",
+             f"Per run: crashes in the {k} epochs after the switch (epochs {s}–{s + k - 1}) "
+             f"and in the last {k}; the median over runs of (after − last) with its 95 % "
+             f"bootstrap CI and the paired Wilcoxon signed-rank p.  The crash rate *falls* when "
+             f"that CI lies above 0, *rises* when below; else *no fall*.  Crash rates per "
+             f"window: {scenarios.SCENARIOS}, the figures.", "",
+             f"| cell | arch | scenario | n | after the switch: mean | last {k}: mean | "
+             "after − last: median | Wilcoxon p | crash rate |",
+             "|---|---|---|---:|---:|---:|---:|---:|---|"]
+    for r in srows:
+        lines.append(
+            f"| {r['cell']} | {r['arch']} | {r['scenario']} | {r['n']} | "
+            f"{_two(r['after_switch_mean'])} | {_two(r['last_mean'])} | "
+            f"{_ci(r['difference_median'], r['difference_lo'], r['difference_hi'])} | "
+            f"{_p(r['wilcoxon_p'])} | {r['crash_rate'] or '—'} |")
+    lines += [""]
+    for arch in study.archs:
+        for n in names:
+            got = [r for r in srows if (r["arch"], r["scenario"]) == (arch, n) and r["crash_rate"]]
+            if not got:
+                continue
+            if len(got) == 1:
+                r = got[0]
+                verb = {"falls": "falls", "rises": "rises",
+                        "no fall": "does not clearly fall"}[r["crash_rate"]]
+                text = (f"the crash rate {verb} after the switch: "
+                        f"{_two(r['after_switch_mean'])} crashes per run in epochs "
+                        f"{s}–{s + k - 1}, {_two(r['last_mean'])} in the last {k} (median "
+                        f"difference {_ci(r['difference_median'], r['difference_lo'], r['difference_hi'])}, "  # noqa: E501
+                        f"Wilcoxon p = {_p(r['wilcoxon_p'])}, {r['n']} runs)")
+            else:
+                of = {w: [r["cell"] for r in got if r["crash_rate"] == w]
+                      for w in ("falls", "rises", "no fall")}
+                text = (f"the crash rate falls after the switch (CI above 0) in "
+                        f"{_of(of['falls'], len(got))}; rises in {_some(of['rises'])}; no "
+                        f"clear fall in {_some(of['no fall'])}")
+            lines.append(f"- **{arch}, {n}:** {text}.")
+    return lines
+
+
 def _skipped_section(study: Study) -> list[str]:
     """The cells left out for want of a data file, and where each file comes from."""
     if not study.skipped:
@@ -219,7 +281,7 @@ def _skipped_section(study: Study) -> list[str]:
 
 
 def _markdown(study: Study, rows: list[dict], comp: list[dict],
-              figures: Sequence[tuple[str, str]]) -> str:
+              figures: Sequence[tuple[str, str]], srows: Sequence[dict] = ()) -> str:
     few_max = few_crashes_max(study.long_epochs)
     life = (f"long lives of {study.long_epochs} epochs" if study.long_epochs
             else f"long lives of unknown length (no {CELLS})")
@@ -231,7 +293,8 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
         f"{len(study.cells)} cell{'s' * (len(study.cells) != 1)}{skipped} × "
         f"{len(study.archs)} architecture{'s' * (len(study.archs) != 1)} "
         f"({', '.join(study.archs)}), {runs_text}; {life}; {len(study.jobs)} jobs in "
-        f"{RESULTS}. Everything below is computed from {RESULTS} alone: percentile bootstrap "
+        f"{RESULTS}. Everything below is computed from {RESULTS}"
+        f"{f' and {scenarios.SCENARIOS}' if srows else ''} alone: percentile bootstrap "
         f"CIs ({N_RESAMPLES} resamples, seeded: the same table gives the same numbers), "
         f"Wilson score CIs for fractions, all at {LEVEL:.0%}.",
         "",
@@ -286,6 +349,7 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
                 f"{_p(r['mann_whitney_p'])} | "
                 f"{_ci(r['cliffs_delta'], r['cliffs_delta_lo'], r['cliffs_delta_hi'], fmt=_signed)} | "  # noqa: E501
                 f"{r['fewer_crashes']} |")
+    lines += _scenario_section(study, list(srows))
     lines += ["", "## Reading", "", *_reading(study, rows, comp), ""]
     if figures:
         lines += ["## Figures", ""]
@@ -342,13 +406,26 @@ def summarize(out_dir: str | Path) -> list[Path]:
     """
     out = Path(out_dir)
     study = read_study(out)
+    scen_in = out / scenarios.SCENARIOS  # read (and checked) before anything is written
+    lives = scenarios.read_scenarios(scen_in, study) if scen_in.exists() else []
+    srows, curves = scenarios.scenario_rows(study, lives, str(scen_in)) if lives else ([], {})
     rows = cell_rows(study)
     comp = comparison_rows(study)
+    for old in (out / "figures").glob("scenarios_*"):  # drawn anew below, or no longer
+        old.unlink()
     figures, captions = _figures(study, rows, out / "figures")
+    more, more_captions = scenarios.plot_scenarios(study, curves, out / "figures")
+    figures, captions = figures + more, captions + more_captions
     summary_csv, comparisons_csv, summary_md = (out / "summary.csv", out / "comparisons.csv",
                                                 out / "summary.md")
+    scen_csv = out / scenarios.SCENARIO_SUMMARY
+    if srows:
+        runs.atomic_write_text(scen_csv, _csv_text(scenarios.summary_header(study.grid_keys),
+                                                   srows))
+    else:
+        scen_csv.unlink(missing_ok=True)
     runs.atomic_write_text(summary_csv, _csv_text(summary_columns(study.grid_keys), rows))
     comp_header = ["cell", *study.grid_keys, "overrides", *COMPARISON_COLUMNS]
     runs.atomic_write_text(comparisons_csv, _csv_text(comp_header, comp))
-    runs.atomic_write_text(summary_md, _markdown(study, rows, comp, captions))
-    return [summary_csv, comparisons_csv, summary_md, *figures]
+    runs.atomic_write_text(summary_md, _markdown(study, rows, comp, captions, srows))
+    return [summary_csv, comparisons_csv, summary_md, *([scen_csv] if srows else []), *figures]
