@@ -18,7 +18,7 @@ from anticipate.cli import build_parser, main
 from anticipate.cli import common as cli_common
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "anticipate" / "cli"
-GROUPS = ("run.py", "watch.py", "study.py", "kernel.py")
+GROUPS = ("run.py", "watch.py", "study.py", "calibrate.py", "kernel.py")
 
 
 def _commands(parser: argparse.ArgumentParser,
@@ -37,10 +37,10 @@ COMMANDS = _commands(build_parser())
 
 
 def test_the_parser_defines_the_documented_commands():
-    """The command groups together define all eleven commands."""
+    """The command groups together define all twelve commands."""
     top = {c[0] for c in COMMANDS}
     assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce",
-                   "plot", "study", "monitor", "animate"}
+                   "plot", "study", "calibrate", "monitor", "animate"}
     assert ("config", "show") in COMMANDS
 
 

@@ -13,7 +13,7 @@ rank       packages
 6          ``viz``: figures take arrays; they import neither the kernel nor the protocol
 7          ``protocol``
 8          ``studies``: they import nothing from the command line
-9          ``envs``
+9          ``calibration`` (searches over studies), ``envs``
 10         ``cli``
 11         ``anticipate`` itself: the lazy public API
 =========  ================================================================================
@@ -39,7 +39,7 @@ RANKS = {
     "anticipate.viz": 6,
     "anticipate.protocol": 7,
     "anticipate.studies": 8,
-    "anticipate.envs": 9,
+    "anticipate.calibration": 9, "anticipate.envs": 9,
     "anticipate.cli": 10,
 }
 MAX_LINES = 600

@@ -12,6 +12,7 @@
     anticipate plot DIR
     anticipate study FILE --out DIR [--executor local|ray] [--workers N] [--runs N]
     anticipate study --replot DIR
+    anticipate calibrate FILE --out DIR [--trials N] [--executor local|ray] [--workers N]
     anticipate compile [--archs A,B] [--precision P] [--models M] [--json]
     anticipate bench [--arch A] [--task K,...] [--robots N] [--steps T] [--json]
 
@@ -21,7 +22,8 @@ after saying how to resume.
 
 One parser (:func:`build_parser`), one module per command group: :mod:`~anticipate.cli.run`
 (config, evolve, longrun, trajectories, reproduce, plot), :mod:`~anticipate.cli.watch`
-(monitor, animate), :mod:`~anticipate.cli.study` (study), :mod:`~anticipate.cli.kernel`
+(monitor, animate), :mod:`~anticipate.cli.study` (study), :mod:`~anticipate.cli.calibrate`
+(calibrate), :mod:`~anticipate.cli.kernel`
 (compile, bench); the errors, exit codes and checks they share are in
 :mod:`anticipate.cli.common`.
 """
@@ -34,7 +36,7 @@ import signal
 import sys
 import threading
 
-from anticipate.cli import kernel, run, study, watch
+from anticipate.cli import calibrate, kernel, run, study, watch
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_TERMINATED,
@@ -66,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="anticipate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = ap.add_subparsers(dest="command", required=True)
-    for group in (run, watch, study, kernel):
+    for group in (run, watch, study, calibrate, kernel):
         group.add_commands(sub)
     return ap
 

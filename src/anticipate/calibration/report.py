@@ -1,0 +1,206 @@
+"""What a calibration writes from its trials: trials.csv, best.toml, summary.md, figures.
+
+``trials.csv``  one row a finished trial, in trial order: ``trial``, each setting of
+                ``[space]``, each statistic recorded (the targets first), ``distance``.
+                Nothing in it depends on time or on the executor: a resumed or a Ray
+                calibration writes the same bytes.
+``best.toml``   the best trial's settings and the file's ``[set]`` as a config layer:
+                ``anticipate evolve --config best.toml`` (over the ``paper`` preset; a
+                calibration on another ``base`` names it in the file's first line).
+``summary.md``  the targets, the best trials, the confirmation study's statistics with their
+                CIs beside the targets, and the figures.
+``figures/``    Optuna's optimisation history and parameter importances (PED-ANOVA: no
+                scikit-learn, no randomness).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from anticipate.config import SECTIONS
+from anticipate.config._toml import _toml_value
+from anticipate.protocol import runs
+from anticipate.studies.spec import format_value
+
+if TYPE_CHECKING:
+    from anticipate.calibration.search import CalibrationRun
+
+__all__ = ["best_toml", "trials_rows", "write"]
+
+TOP = 10  # trials listed in summary.md
+
+
+def _stat_names(run: CalibrationRun, finished: dict) -> list[str]:
+    targets = [t.name for t in run.cal.targets]
+    others = sorted({s for t in finished.values() for s in t.user_attrs["statistics"]}
+                    - set(targets))
+    return targets + others
+
+
+def trials_rows(run: CalibrationRun) -> tuple[list[str], list[list[str]]]:
+    """trials.csv's header and rows (text), in trial order."""
+    finished = run.finished()
+    keys = [p.key for p in run.cal.space]
+    stats = _stat_names(run, finished)
+    header = ["trial", *keys, *stats, "distance"]
+    rows = []
+    for k, t in finished.items():
+        st = t.user_attrs["statistics"]
+        rows.append([str(k), *(format_value(t.params[p]) for p in keys),
+                     *(format_value(st.get(s)) for s in stats), format_value(float(t.value))])
+    return header, rows
+
+
+def best_toml(run: CalibrationRun, k: int, trial: Any) -> str:
+    """The best settings, with the file's fixed ones, as a config TOML layer."""
+    cal = run.cal
+    settings = {**cal.study.settings, **{p.key: trial.params[p.key] for p in cal.space}}
+    lines = [f"# The best reading found by `anticipate calibrate` of {cal.path.name}: trial {k},",
+             f"# distance {trial.value:.6g} to its targets; over the {cal.study.base!r} base."]
+    by_section: dict[str, list[str]] = {}
+    for key, v in settings.items():
+        section, _, name = key.partition(".")
+        by_section.setdefault(section, []).append(f"{name} = {_toml_value(_plain(v))}")
+    for section in SECTIONS:
+        if section in by_section:
+            lines += ["", f"[{section}]", *by_section[section]]
+    return "\n".join(lines) + "\n"
+
+
+def _plain(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _num(x: Any, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.{digits}g}"
+
+
+def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
+              confirmed: list[dict] | None, figures: list[Path]) -> str:
+    cal = run.cal
+    finished = run.finished()
+    best = run.best()
+    out = [f"# Calibration {cal.name}", "",
+           f"{len(finished)} of {cal.trials} trials finished; each trial is a study of "
+           f"{', '.join(cal.study.archs)} at {cal.study.runs} runs (seeds 1–{cal.study.runs}), "
+           f"{cal.study.long_epochs}-epoch lives. Optuna's TPE sampler, seeded per trial from "
+           f"seed {cal.seed}, {cal.startup_trials} random trials first.", "",
+           "Browse the trials (live while it runs) from this directory: "
+           "`optuna-dashboard sqlite:///optuna.db`.", "",
+           "## Space", "", "| setting | values |", "|---|---|"]
+    out += [f"| `{p.key}` | {p.describe()} |" for p in cal.space]
+    out += ["", "## Targets", "", "| statistic | target | weight | scale |", "|---|---:|---:|---:|"]
+    out += [f"| `{t.name}` | {_num(t.value, 4)} | {_num(t.weight)} | {_num(t.scale)} |"
+            for t in cal.targets]
+    if best is not None:
+        k, t = best
+        out += ["", "## The best trials", "",
+                "The distance is the weighted root mean square of the scaled errors (0: every "
+                "target met).", ""]
+        ranked = sorted(rows, key=lambda r: (float(r[-1]), int(r[0])))[:TOP]
+        out += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        out += ["| " + " | ".join(r) + " |" for r in ranked]
+        out += ["", f"Best: trial {k}, distance {_num(t.value, 4)}; its settings are in "
+                    "`best.toml`."]
+    if confirmed:
+        out += ["", "## Confirmation", "",
+                f"The best settings again at {cal.confirm_runs} fresh seeds "
+                f"({cal.study.runs + 1}–{cal.study.runs + cal.confirm_runs}), with 95 % CIs "
+                "(bootstrap for medians and means, Wilson for fractions); the whole study is in "
+                "`confirm/summary.md`.", "",
+                "| statistic | target | trial | confirmed [CI] |", "|---|---:|---:|---:|"]
+        by_arch = {r["arch"]: r for r in confirmed}
+        st = t.user_attrs["statistics"]
+        for tg in cal.targets:
+            r = by_arch[tg.arch]
+            lo, hi = _ci_columns(tg.stat)
+            ci = f" [{_num(r.get(lo))}, {_num(r.get(hi))}]" if lo else ""
+            out.append(f"| `{tg.name}` | {_num(tg.value, 4)} | {_num(st.get(tg.name))} | "
+                       f"{_num(r[tg.stat])}{ci} |")
+        stats = {tg.name: by_arch[tg.arch][tg.stat] for tg in cal.targets}
+        out += ["", f"Distance at confirmation: {_num(cal.distance(_floats(stats)), 4)}."]
+    if figures:
+        out += ["", "## Figures", ""]
+        out += [f"![{p.stem}](figures/{p.name})" for p in figures]
+    return "\n".join(out) + "\n"
+
+
+def _floats(stats: dict) -> dict[str, float]:
+    return {k: math.nan if v is None else float(v) for k, v in stats.items()}
+
+
+def _ci_columns(stat: str) -> tuple[str | None, str | None]:
+    """The columns of ``stat``'s CI in the study summary, if it has one."""
+    for stem in ("crashes_median", "crashes_mean", "online_best", "few_crashes",
+                 "learning_minus_frozen"):
+        if stat in (stem, f"{stem}_mean", f"{stem}_fraction", f"{stem}_median"):
+            return f"{stem}_lo", f"{stem}_hi"
+    if stat in ("crash_free", "crash_free_fraction"):
+        return "crash_free_lo", "crash_free_hi"
+    return None, None
+
+
+def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
+    """Optuna's optimisation history and (two or more settings, three or more trials)
+    parameter importances, with its matplotlib backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from optuna import importance
+    from optuna.visualization import matplotlib as ovm
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ax = ovm.plot_optimization_history(run.study, target_name="distance")
+        ax.set_title(f"calibration {run.cal.name}: distance to the targets per trial")
+        p = fig_dir / "optimization_history.png"
+        ax.figure.savefig(p, dpi=110, bbox_inches="tight")
+        plt.close(ax.figure)
+        written.append(p)
+        n = len(run.finished())
+        if len(run.cal.space) >= 2 and n >= 3:
+            ax = ovm.plot_param_importances(
+                run.study, target_name="distance",
+                evaluator=importance.PedAnovaImportanceEvaluator())
+            ax.set_title(f"calibration {run.cal.name}: which settings move the distance")
+            p = fig_dir / "param_importances.png"
+            ax.figure.savefig(p, dpi=110, bbox_inches="tight")
+            plt.close(ax.figure)
+            written.append(p)
+    return written
+
+
+def write(run: CalibrationRun) -> list[Path]:
+    """trials.csv, best.toml, figures and summary.md in the calibration's directory."""
+    out = run.out
+    header, rows = trials_rows(run)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    runs.atomic_write_text(out / "trials.csv", buf.getvalue())
+    written = [out / "trials.csv"]
+    best = run.best()
+    if best is not None:
+        runs.atomic_write_text(out / "best.toml", best_toml(run, *best))
+        written.append(out / "best.toml")
+    figures = _figures(run, out / "figures") if rows else []
+    confirmed = None
+    if (out / "confirm" / "results.csv").exists() and best is not None:
+        from anticipate.studies import tables
+
+        st = tables.read_study(out / "confirm")
+        if st.cells and st.cells[0][1] == {p.key: best[1].params[p.key] for p in run.cal.space}:
+            confirmed = tables.cell_rows(st)
+    runs.atomic_write_text(out / "summary.md", _markdown(run, header, rows, confirmed, figures))
+    return [*written, *figures, out / "summary.md"]

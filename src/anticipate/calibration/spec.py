@@ -1,0 +1,331 @@
+"""A calibration file: a study file, plus the search's space, targets and budget.
+
+The file is a study file (:mod:`anticipate.studies.spec`: ``name``, ``base``, ``archs``,
+``runs`` per trial, ``long_epochs``, ``switch``, ``frozen_control``, ``extended_epochs``,
+``[set]``) without ``[grid]`` or ``[[variant]]`` (a trial is one cell), plus::
+
+    trials = 60                 # trials of the search (--trials replaces it)
+    seed = 1                    # seeds the sampler of every trial
+    startup_trials = 10         # random proposals before TPE models the trials (Optuna's default)
+    confirm_runs = 30           # the best settings again at this many fresh seeds (0: none)
+    [space]                     # the settings the search proposes
+    "controller.aaa_learning_rate" = {low = 0.03, high = 0.3, log = true}
+    "evolution.generations" = {low = 100, high = 300, int = true}
+    "world.max_speed" = {choices = [0.08, 0.144]}
+    [target]                    # the statistics to come close to: ARCH.STAT
+    "aaa.crash_free_fraction" = 0.727
+    "autoteaching.crashes_mean" = {value = 400, weight = 0.5, scale = 400}
+
+A statistic is ``ARCH.STAT``: ARCH one of ``archs``, STAT a numeric column of the study
+summary (:data:`STATISTICS`).  The distance of a trial is the weighted root mean square of
+the scaled errors, ``sqrt(sum_i w_i ((s_i - t_i) / scale_i)^2 / sum_i w_i)``; a target's
+``weight`` is 1 and its ``scale`` ``|value|`` (1 for a target of 0) unless given, so by
+default each error is relative.  A statistic a trial cannot compute (no run left a value) is
+an infinite distance.
+
+Every key is checked as a study file's are; each mistake is one
+:class:`~anticipate.config.ConfigError` line naming the file, the table and the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from anticipate import config as config_mod
+from anticipate.config import Config, ConfigError
+from anticipate.studies import spec as study_spec
+from anticipate.studies.spec import Cell, Study
+from anticipate.studies.tables import summary_columns
+
+__all__ = ["CALIBRATION_KEYS", "STATISTICS", "Calibration", "Param", "Target",
+           "load_calibration"]
+
+#: the keys a calibration file holds besides a study file's, and what each holds
+CALIBRATION_KEYS: dict[str, str] = {
+    "trials": "an integer in [1, 100000]",
+    "seed": "an integer >= 0",
+    "startup_trials": "an integer >= 0",
+    "confirm_runs": f"an integer in [0, {study_spec.MAX_RUNS}]",
+    "space": "a table of settings, each {low, high[, log][, int]} or {choices = [...]}",
+    "target": "a table of statistics ARCH.STAT, each a number or {value[, weight][, scale]}",
+}
+MAX_TRIALS = 100_000
+#: the statistics a target may name (after ``ARCH.``): the study summary's numeric columns
+STATISTICS: tuple[str, ...] = tuple(c for c in summary_columns(())
+                                    if c not in ("cell", "overrides", "arch"))
+#: statistics that need the frozen control, or the extended life
+_NEEDS_FROZEN = ("frozen_", "learning_minus_frozen_", "wilcoxon_")
+_NEEDS_EXTENDED = ("extended_",)
+_SPACE_FIELDS = {"low", "high", "log", "int", "choices"}
+_TARGET_FIELDS = {"value", "weight", "scale"}
+
+
+@dataclass(frozen=True)
+class Param:
+    """One dimension of the space: a setting and the values the search may give it."""
+
+    key: str                        # "section.key"
+    low: float | int | None = None
+    high: float | int | None = None
+    log: bool = False
+    integer: bool = False
+    choices: tuple[Any, ...] = ()
+
+    def distribution(self):
+        """The Optuna distribution of this dimension."""
+        from optuna import distributions as d
+
+        if self.choices:
+            return d.CategoricalDistribution(self.choices)
+        if self.integer:
+            return d.IntDistribution(int(self.low), int(self.high), log=self.log)
+        return d.FloatDistribution(float(self.low), float(self.high), log=self.log)
+
+    def describe(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(study_spec.format_value(c) for c in self.choices)
+        kind = "integers" if self.integer else "reals"
+        return f"{kind} in [{self.low}, {self.high}]" + (", log scale" if self.log else "")
+
+
+@dataclass(frozen=True)
+class Target:
+    """One statistic to come close to: ``arch.stat`` near ``value``."""
+
+    arch: str
+    stat: str
+    value: float
+    weight: float = 1.0
+    scale: float = 1.0
+
+    @property
+    def name(self) -> str:
+        return f"{self.arch}.{self.stat}"
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A parsed and validated calibration file."""
+
+    study: Study                    # the trials' study: its one cell is [set] (+ --set)
+    trials: int
+    seed: int
+    startup_trials: int
+    confirm_runs: int
+    space: tuple[Param, ...]
+    targets: tuple[Target, ...]
+    path: Path = Path()
+    text: str = field(default="", repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.study.name
+
+    def trial_study(self, params: Mapping[str, Any], runs: int | None = None) -> Study:
+        """The study of one trial: one cell, ``c00``, of the file's settings and ``params``
+        (canonical values), ``runs`` seeds (default: the file's ``runs``)."""
+        where = f"{self.path} [space]"
+        cfg = study_spec._apply(self.study.config, params, where)
+        canon = {k: study_spec._canonical(cfg, k) for k in params}
+        return dataclasses.replace(self.study, cells=(Cell("c00", canon, cfg),),
+                                   grid_keys=tuple(params),
+                                   runs=self.study.runs if runs is None else runs)
+
+    def distance(self, stats: Mapping[str, float]) -> float:
+        """The weighted, scaled distance of ``stats`` (``{ARCH.STAT: value}``) to the
+        targets; infinite when a targeted statistic is missing or not a number."""
+        total = 0.0
+        for t in self.targets:
+            s = stats.get(t.name)
+            if s is None or not math.isfinite(s):
+                return math.inf
+            total += t.weight * ((s - t.value) / t.scale) ** 2
+        return math.sqrt(total / sum(t.weight for t in self.targets))
+
+    def identity(self) -> dict[str, Any]:
+        """What ``DIR/calibration.json`` holds: all but ``trials`` (more trials extend a
+        calibration; anything else makes it another)."""
+        return {
+            "study": self.study.identity(), "seed": self.seed,
+            "startup_trials": self.startup_trials, "confirm_runs": self.confirm_runs,
+            "space": [dataclasses.asdict(p) | {"choices": list(p.choices)} for p in self.space],
+            "targets": [dataclasses.asdict(t) for t in self.targets],
+        }
+
+
+def _bad(key: str, value: Any, allowed: str, src: str) -> ConfigError:
+    return ConfigError(f"invalid value for {key!r}: {value!r}", f"allowed: {allowed}", key=key,
+                       source=src)
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _int_key(d: Mapping, key: str, lo: int, hi: int | None, default: int | None,
+             src: str) -> int:
+    if key not in d:
+        if default is None:
+            raise ConfigError(f"missing key {key!r}", f"allowed: {CALIBRATION_KEYS[key]}",
+                              key=key, source=src)
+        return default
+    v = d[key]
+    if not isinstance(v, int) or isinstance(v, bool) or v < lo or (hi is not None and v > hi):
+        raise _bad(key, v, CALIBRATION_KEYS[key], src)
+    return v
+
+
+def _param(key: str, spec: Any, study: Study, src: str) -> Param:
+    where = f"{src} [space]"
+    study_spec._check_key(key, where)
+    if key in study.settings:
+        raise ConfigError(f"{key!r} is both in [space] and in [set] (or --set)",
+                          "allowed: a setting the search proposes, or one it keeps fixed, "
+                          "not both", key=key, source=where)
+    if not isinstance(spec, Mapping):
+        raise _bad(key, spec, CALIBRATION_KEYS["space"], where)
+    unknown = sorted(set(spec) - _SPACE_FIELDS)
+    if unknown:
+        raise ConfigError(f"unknown field {unknown[0]!r} in {key!r}",
+                          "allowed: low, high, log, int, or choices", key=key, source=where)
+    if "choices" in spec:
+        if set(spec) != {"choices"}:
+            raise ConfigError(f"{key!r} has choices and a range", "allowed: {choices = [...]} "
+                              "or {low, high[, log][, int]}", key=key, source=where)
+        choices = spec["choices"]
+        if not isinstance(choices, list) or not choices:
+            raise _bad(key, choices, "a non-empty list of values", where)
+        canon = [study_spec._canonical(study_spec._apply(study.config, {key: c}, where), key)
+                 for c in choices]
+        if len(set(map(repr, canon))) != len(canon):
+            raise _bad(key, choices, "a list of different values", where)
+        ok = all(isinstance(c, (bool, int, float, str)) for c in canon)
+        if not ok:
+            raise _bad(key, choices, "a list of numbers, strings or booleans", where)
+        return Param(key, choices=tuple(canon))
+    for f in ("low", "high"):
+        if f not in spec:
+            raise ConfigError(f"{key!r} lacks {f!r}", "allowed: {low, high[, log][, int]} or "
+                              "{choices = [...]}", key=key, source=where)
+    low, high = spec["low"], spec["high"]
+    integer, log = spec.get("int", False), spec.get("log", False)
+    for f, v in (("int", integer), ("log", log)):
+        if not isinstance(v, bool):
+            raise _bad(f"{key}.{f}", v, "true or false", where)
+    for f, v in (("low", low), ("high", high)):
+        if not _number(v) or not math.isfinite(v) or (integer and v != int(v)):
+            raise _bad(f"{key}.{f}", v, "an integer" if integer else "a finite number", where)
+    if not low < high:
+        raise ConfigError(f"{key!r}: low = {low!r} is not below high = {high!r}",
+                          "allowed: low < high", key=key, source=where)
+    if log and low <= 0:
+        raise _bad(f"{key}.low", low, "a number > 0 on a log scale", where)
+    for v in (low, high):  # both ends must be valid values of the setting
+        study_spec._apply(study.config, {key: int(v) if integer else float(v)}, where)
+    return Param(key, int(low) if integer else float(low), int(high) if integer else float(high),
+                 log=log, integer=integer)
+
+
+def _target(name: str, spec: Any, study: Study, src: str) -> Target:
+    where = f"{src} [target]"
+    arch, sep, stat = name.partition(".")
+    if not sep or arch not in study.archs:
+        raise ConfigError(f"unknown statistic {name!r}", "allowed: ARCH.STAT with ARCH one of "
+                          f"the file's archs ({', '.join(study.archs)})", key=name, source=where)
+    if stat not in STATISTICS:
+        close = difflib.get_close_matches(stat, STATISTICS, n=1)
+        hint = f"did you mean {arch}.{close[0]!r}? " if close else ""
+        raise ConfigError(f"unknown statistic {name!r}", f"{hint}allowed: {arch}.STAT with "
+                          f"STAT one of {', '.join(STATISTICS)}", key=name, source=where)
+    if stat.startswith(_NEEDS_FROZEN) and not study.frozen_control:
+        raise ConfigError(f"statistic {name!r} needs the frozen control",
+                          "allowed: frozen_control = true, or another statistic", key=name,
+                          source=where)
+    if stat.startswith(_NEEDS_EXTENDED) and study.extended_epochs == 0:
+        raise ConfigError(f"statistic {name!r} needs the extended life",
+                          "allowed: extended_epochs > 0, or another statistic", key=name,
+                          source=where)
+    if _number(spec):
+        spec = {"value": spec}
+    if not isinstance(spec, Mapping) or "value" not in spec:
+        raise _bad(name, spec, CALIBRATION_KEYS["target"], where)
+    unknown = sorted(set(spec) - _TARGET_FIELDS)
+    if unknown:
+        raise ConfigError(f"unknown field {unknown[0]!r} in {name!r}",
+                          "allowed: value, weight, scale", key=name, source=where)
+    value = spec["value"]
+    if not _number(value) or not math.isfinite(value):
+        raise _bad(name, value, "a finite number", where)
+    weight = spec.get("weight", 1.0)
+    scale = spec.get("scale", abs(value) or 1.0)
+    for f, v in (("weight", weight), ("scale", scale)):
+        if not _number(v) or not math.isfinite(v) or v <= 0:
+            raise _bad(f"{name}.{f}", v, "a finite number > 0", where)
+    return Target(arch, stat, float(value), float(weight), float(scale))
+
+
+def _table(d: Mapping, key: str, src: str) -> dict[str, Any]:
+    t = d.get(key, {})
+    if not isinstance(t, Mapping):
+        raise _bad(key, t, CALIBRATION_KEYS[key], src)
+    if not t:
+        raise ConfigError(f"empty [{key}]", f"allowed: {CALIBRATION_KEYS[key]}", key=key,
+                          source=src)
+    if key == "space":  # [space.world] max_speed = {...} is "world.max_speed"
+        flat: dict[str, Any] = {}
+        for k, v in t.items():
+            if isinstance(v, Mapping) and k in config_mod.SECTIONS and not set(v) & _SPACE_FIELDS:
+                flat.update({f"{k}.{kk}": vv for kk, vv in v.items()})
+            else:
+                flat[k] = v
+        return flat
+    return dict(t)
+
+
+def load_calibration(path: str | Path, trials: int | None = None,
+                     overrides: tuple[str, ...] | list[str] = ()) -> Calibration:
+    """Read and validate the calibration file ``path``; ``trials`` replaces its ``trials``,
+    ``overrides`` (``--set`` items) add to its ``[set]``."""
+    from anticipate.config import _toml
+
+    src = str(path)
+    try:
+        d = _toml.parse(Path(path).read_text(encoding="utf-8"), src)
+    except OSError as e:
+        raise ConfigError(f"cannot read calibration file ({e.strerror or e})",
+                          "allowed: the path of a readable calibration TOML file",
+                          source=src) from None
+    for key in ("grid", "variant"):
+        if key in d:
+            raise ConfigError(f"a calibration file has no [{key}]", "a trial is one cell: the "
+                              "file's [set] with the settings [space] proposes", key=key,
+                              source=src)
+    study = study_spec.load_study(path, overrides=overrides, extra_keys=CALIBRATION_KEYS)
+    n = _int_key(d, "trials", 1, MAX_TRIALS, None, src) if trials is None else trials
+    if not 1 <= n <= MAX_TRIALS:
+        raise _bad("trials", n, CALIBRATION_KEYS["trials"], "--trials")
+    seed = _int_key(d, "seed", 0, None, 0, src)
+    startup = _int_key(d, "startup_trials", 0, None, 10, src)
+    confirm = _int_key(d, "confirm_runs", 0, study_spec.MAX_RUNS, 30, src)
+    space = tuple(_param(k, v, study, src) for k, v in _table(d, "space", src).items())
+    targets = tuple(_target(k, v, study, src) for k, v in _table(d, "target", src).items())
+    return Calibration(study=study, trials=n, seed=seed, startup_trials=startup,
+                       confirm_runs=confirm, space=space, targets=targets, path=Path(path),
+                       text=study.text)
+
+
+def identity_text(cal: Calibration) -> str:
+    """``DIR/calibration.json``'s text."""
+    return json.dumps(cal.identity(), indent=1, sort_keys=True) + "\n"
+
+
+def trial_config(cal: Calibration, params: Mapping[str, Any]) -> Config:
+    """The config of a trial's cell (before each job's arch and seed)."""
+    return cal.trial_study(params).cells[0].config

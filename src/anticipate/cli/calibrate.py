@@ -1,0 +1,57 @@
+"""The calibration search from the command line: ``anticipate calibrate FILE --out DIR``
+(:mod:`anticipate.calibration`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from anticipate.cli.common import UserError, check_count, interrupted, resume_command
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from anticipate.calibration import spec
+    from anticipate.studies import executors
+
+    check_count("--trials", args.trials, 1, spec.MAX_TRIALS)
+    check_count("--workers", args.workers, 1)
+    cal = spec.load_calibration(args.file, trials=args.trials, overrides=args.overrides)
+    from anticipate.calibration.search import CalibrationRun
+
+    try:
+        ex = executors.get_executor(args.executor, args.workers, args.address)
+        run = CalibrationRun(cal, args.out, ex, progress=not args.quiet)
+        try:
+            path = run.run()
+        except KeyboardInterrupt:
+            return interrupted(f"{run.done} of {cal.trials} trials finished, kept in "
+                               f"{run.out / 'optuna.db'} (an unfinished trial keeps its "
+                               "finished jobs)", resume_command(args.argv))
+    except executors.ExecutorError as e:
+        raise UserError(str(e)) from None
+    for name in ("trials.csv", "best.toml", "summary.md"):
+        if (path.parent / name).exists():
+            print(path.parent / name)
+    if (path.parent / "confirm" / "summary.md").exists():
+        print(path.parent / "confirm" / "summary.md")
+    return 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add calibrate to the subcommands ``sub`` of the ``anticipate`` parser."""
+    p = sub.add_parser("calibrate", help="search the settings under which the protocol's "
+                                         "statistics come closest to target values")
+    p.add_argument("file", help="a calibration file (TOML): a study file with trials, seed, "
+                                "[space] and [target]")
+    p.add_argument("--out", required=True,
+                   help="calibration directory (rerunning the command resumes it)")
+    p.add_argument("--trials", type=int, help="trials of the search, instead of the file's")
+    p.add_argument("--executor", default="local",
+                   help="local (worker processes) or ray (Ray tasks); default local")
+    p.add_argument("--address", help="with --executor ray: a running cluster (auto, "
+                                     "ray://HOST:10001); default: a local Ray instance")
+    p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
+                                               "--address: the cluster's CPUs)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a setting of every trial, added to the file's [set] (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_calibrate)
