@@ -59,8 +59,10 @@ def check_shipped_studies() -> None:
     AAA-only and auto-teaching-only learning rates shared by the other architecture, the
     last cell the real wall table by name (skipped, and its jobs not planned, when
     anticipate.data does not find it); smoke: 2 x 2 x 3.  (tests/test_data.py runs this with
-    no data folder at all.)"""
-    assert list(spec.packaged_studies()) == ["assumptions", "optimizers", "paper-100", "smoke"]
+    no data folder at all.)  interactions: the 2 x 2 x 2 factorial of wheel speed, AAA's
+    step and start margin at 30 runs, auto-teaching run once per (speed, margin)."""
+    assert list(spec.packaged_studies()) == ["assumptions", "interactions", "optimizers",
+                                             "paper-100", "smoke"]
     paper = spec.load_study("paper-100")
     assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
     assert (paper.long_epochs, paper.switch, paper.frozen_control, paper.extended_epochs) == \
@@ -80,6 +82,12 @@ def check_shipped_studies() -> None:
     # 3 AAA learning rates run auto-teaching once, 2 auto-teaching ones run AAA once
     n = 16 if here else 15
     assert len(rows) == n * 2 * 30 and len(jobs) == (n * 2 - 5) * 30
+
+    inter = spec.load_study("interactions")
+    assert inter.runs == 30 and len(inter.cells) == 8 and inter.cells[0].overrides == {
+        "world.max_speed": 0.08, "controller.aaa_learning_rate": 0.1, "world.start_margin": 0.001}
+    rows, jobs = runner.plan(inter, Path("/nowhere"))
+    assert len(rows) == 8 * 2 * 30 and len(jobs) == (8 + 4) * 30
 
     smoke = spec.load_study("smoke")
     assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
@@ -107,7 +115,7 @@ def test_a_name_is_a_packaged_study_and_a_path_is_a_path(tmp_path, monkeypatch, 
     assert _study(["paper-10", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no study file or packaged study 'paper-10'" in err
-    assert "did you mean 'paper-100'?" in err and "assumptions, optimizers" in err
+    assert "did you mean 'paper-100'?" in err and "assumptions, interactions, optimizers" in err
     assert main(["study", "--list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in out] == list(shipped)
