@@ -156,6 +156,8 @@ BAD = [
     ({"extra_target": '[[variant]]\n"sensors.noise_sigma" = 0.1\n'},
      "a calibration file has no [variant]"),
     ({"replace": ("seed = 3", "seeds = 3")}, "unknown key 'seeds'"),
+    ({"replace": ("trials = 4", "trials = 4\nscenarios = true")},
+     "a calibration file has no 'scenarios'"),
 ]
 
 

@@ -44,7 +44,7 @@ from anticipate.protocol import runs
 from anticipate.protocol.runs import RunError
 from anticipate.studies import runner, tables
 from anticipate.studies.executors import Executor, JobFailed
-from anticipate.studies.jobs import Job, read_result, result_text, run_job_safely
+from anticipate.studies.jobs import Job, finished, read_result, result_text, run_job_safely
 
 __all__ = ["OWN_FILES", "CalibrationRun", "storage_url", "trial_seed"]
 
@@ -180,7 +180,7 @@ class CalibrationRun:
         results = {}
         for key, job in jobs.items():
             r = read_result(job.run_dir)
-            if r is not None and (r.get("config_hash"), r.get("seed")) == key:
+            if finished(job, r):
                 results[key] = r
         todo = [j for k, j in jobs.items() if k not in results]
         say(f"{len(results)}/{len(jobs)}")
@@ -200,7 +200,8 @@ class CalibrationRun:
                     continue
                 results[key] = r
                 p = Path(jobs[key].run_dir) / "result.json"
-                if not p.exists():  # a worker on a machine that does not share DIR
+                # a worker on a machine that does not share DIR
+                if not finished(jobs[key], read_result(p.parent)):
                     p.parent.mkdir(parents=True, exist_ok=True)
                     runs.atomic_write_text(p, result_text(r))
                 say(f"{len(results)}/{len(jobs)}")

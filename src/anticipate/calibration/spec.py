@@ -2,7 +2,7 @@
 
 The file is a study file (:mod:`anticipate.studies.spec`: ``name``, ``base``, ``archs``,
 ``runs`` per trial, ``long_epochs``, ``switch``, ``frozen_control``, ``extended_epochs``,
-``[set]``) without ``[grid]`` or ``[[variant]]`` (a trial is one cell), plus::
+``[set]``) without ``[grid]``, ``[[variant]]`` (a trial is one cell) or ``scenarios``, plus::
 
     trials = 60                 # trials of the search (--trials replaces it)
     seed = 1                    # seeds the sampler of every trial
@@ -302,11 +302,12 @@ def load_calibration(path: str | Path, trials: int | None = None,
         raise ConfigError(f"cannot read calibration file ({e.strerror or e})",
                           "allowed: the path of a readable calibration TOML file",
                           source=src) from None
-    for key in ("grid", "variant"):
+    for key in ("grid", "variant", "scenarios"):
         if key in d:
-            raise ConfigError(f"a calibration file has no [{key}]", "a trial is one cell: the "
-                              "file's [set] with the settings [space] proposes", key=key,
-                              source=src)
+            what = "'scenarios'" if key == "scenarios" else f"[{key}]"
+            raise ConfigError(f"a calibration file has no {what}", "a trial is one cell: the "
+                              "file's [set] with the settings [space] proposes, and the "
+                              "targets are statistics of its long lives", key=key, source=src)
     study = study_spec.load_study(path, overrides=overrides, extra_keys=CALIBRATION_KEYS)
     n = _int_key(d, "trials", 1, MAX_TRIALS, None, src) if trials is None else trials
     if not 1 <= n <= MAX_TRIALS:
