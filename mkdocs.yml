@@ -31,13 +31,17 @@ nav:
       - The protocol as run: protocol.md
       - Assumptions: assumptions.md
       - Studies, locally and on a cluster: studies.md
+      - Calibration, a search over readings: calibration.md
       - From Python and Gymnasium: python.md
       - Commands: commands.md
   - Results:
       - results/index.md
+      - "Does the paper reproduce? Claim by claim": reproduction.md
       - Paper scale (11 runs): results/paper.md
       - paper-100 (100 runs): results/paper-100.md
       - One assumption at a time: results/assumptions.md
+      - The assumptions together: results/interactions.md
+      - The calibration search: results/calibration.md
       - AAA variants and a recurrent net: results/variants.md
       - Other tasks: results/tasks.md
       - Other optimizers: results/optimizers.md
@@ -64,6 +68,7 @@ nav:
       - anticipate.evolution: api/evolution.md
       - anticipate.protocol: api/protocol.md
       - anticipate.studies: api/studies.md
+      - anticipate.calibration: api/calibration.md
       - anticipate.viz: api/viz.md
       - anticipate.envs: api/envs.md
       - anticipate.files, anticipate.data: api/files.md

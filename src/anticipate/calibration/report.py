@@ -106,7 +106,7 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
                 "target met).", ""]
         ranked = sorted(rows, key=lambda r: (float(r[-1]), int(r[0])))[:TOP]
         out += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        out += ["| " + " | ".join(r) + " |" for r in ranked]
+        out += ["| " + " | ".join(_short(c) for c in r) + " |" for r in ranked]
         out += ["", f"Best: trial {k}, distance {_num(t.value, 4)}; its settings are in "
                     "`best.toml`."]
     if confirmed:
@@ -130,6 +130,14 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
         out += ["", "## Figures", ""]
         out += [f"![{p.stem}](figures/{p.name})" for p in figures]
     return "\n".join(out) + "\n"
+
+
+def _short(text: str) -> str:
+    """A CSV cell for a table: a number to 4 significant digits, anything else as it is."""
+    try:
+        return _num(float(text), 4) if "." in text or "e" in text else text
+    except ValueError:
+        return text
 
 
 def _floats(stats: dict) -> dict[str, float]:
@@ -159,7 +167,8 @@ def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    with warnings.catch_warnings():
+    # Optuna's figures set their style globally: keep it to them (rc_context restores it)
+    with warnings.catch_warnings(), matplotlib.rc_context():
         warnings.simplefilter("ignore")
         ax = ovm.plot_optimization_history(run.study, target_name="distance")
         ax.set_title(f"calibration {run.cal.name}: distance to the targets per trial")
