@@ -46,7 +46,7 @@ from anticipate.studies import runner, tables
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import Job, finished, read_result, result_text, run_job_safely
 
-__all__ = ["OWN_FILES", "CalibrationRun", "storage_url", "trial_seed"]
+__all__ = ["OWN_FILES", "CalibrationRun", "run_calibration", "storage_url", "trial_seed"]
 
 OWN_FILES = ("calibration.toml", "calibration.json", "optuna.db", "jobs", "trials", "confirm",
              "trials.csv", "best.toml", "summary.md", "figures")
@@ -315,3 +315,16 @@ class CalibrationRun:
         if self.confirm() is not None:
             report.write(self)
         return self.out / "trials.csv"
+
+
+def run_calibration(path: str | Path, out: str | Path, trials: int | None = None,
+                    executor: str = "local", workers: int | None = None,
+                    address: str | None = None, overrides: tuple[str, ...] = (),
+                    progress: bool = True) -> Path:
+    """``anticipate calibrate``: the search of the file ``path`` into ``out``, then its
+    confirmation; returns the path of trials.csv."""
+    from anticipate.calibration.spec import load_calibration
+    from anticipate.studies.executors import get_executor
+
+    cal = load_calibration(path, trials=trials, overrides=overrides)
+    return CalibrationRun(cal, out, get_executor(executor, workers, address), progress).run()

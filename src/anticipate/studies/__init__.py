@@ -2,10 +2,13 @@
 
     files/      the packaged study files (``anticipate study --list``; a name is one of them)
     spec        the study file: keys, cells ([grid] or [[variant]]), validation
-    jobs        one job = (cell, arch, seed): evolve, long life, frozen control, extended life
+    jobs        one job = (cell, arch, seed): evolve, long life, frozen control, extended life,
+                the adaptation scenarios (``scenarios = true``)
     executors   the Executor seam: ``local`` worker processes, ``ray`` tasks
     runner      planning (dedupe), the study directory, results.csv
     tables      results.csv and cells.json read back, and the statistics of each cell
+    scenarios   scenarios.csv read back: Fig. 5's crash rate with bootstrap bands, and the
+                paired test of the crashes after the switch against the last 100 epochs
     summary     the summary's tables, summary.md and figures from them alone (--replot)
 
 From Python::
