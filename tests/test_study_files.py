@@ -437,3 +437,22 @@ def test_a_study_whose_every_cell_lacks_its_table_is_refused_in_one_line(no_data
     assert err.endswith("it comes from evorobotpy2, folder xdiscrim/, file khepera-wall.sample; "
                         "put it in a folder named by ANTICIPATE_DATA")
     assert not out.exists()
+
+
+def test_first_seed_moves_the_seeds(tmp_path):
+    """``first_seed = 3`` with 2 runs: seeds 3 and 4 for every (cell, arch), in results.csv and
+    in the run directories; cells.json records it (and a study of seeds from 1 does not, so
+    the directories of earlier studies still match their files)."""
+    f = _file(tmp_path, TINY.replace("runs = 2\n", "runs = 2\nfirst_seed = 3\n"))
+    s = spec.load_study(f)
+    assert list(s.seeds) == [3, 4] and s.identity()["first_seed"] == 3
+    assert "first_seed" not in spec.load_study(_file(tmp_path, TINY, "plain.toml")).identity()
+    out = tmp_path / "out"
+    assert _study([str(f), "--out", str(out), "--workers", "1"]) == 0
+    rows = _rows(out / "results.csv")
+    assert sorted({int(r["seed"]) for r in rows}) == [3, 4] and len(rows) == 4
+    assert json.loads((out / "cells.json").read_text())["first_seed"] == 3
+    assert sorted(p.name for p in (out / "jobs" / "c00" / "aaa").iterdir()) == ["seed03", "seed04"]
+    bad = _file(tmp_path, TINY.replace("runs = 2\n", "runs = 2\nfirst_seed = 0\n"), "bad.toml")
+    with pytest.raises(spec.ConfigError, match="first_seed"):
+        spec.load_study(bad)

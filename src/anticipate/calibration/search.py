@@ -283,10 +283,9 @@ class CalibrationRun:
             return None
         k, trial = best
         n = cal.study.runs + cal.confirm_runs
-        study = cal.trial_study(dict(trial.params), runs=n)
+        study = dataclasses.replace(cal.trial_study(dict(trial.params), runs=cal.confirm_runs),
+                                    name=f"{cal.name}-confirmed", first_seed=cal.study.runs + 1)
         rows, jobs = self._jobs(study)
-        rows = [r for r in rows if r.seed > cal.study.runs]
-        jobs = {key: j for key, j in jobs.items() if j.seed > cal.study.runs}
         if self.progress:
             print(f"calibrate: confirming trial {k} at {cal.confirm_runs} fresh seeds "
                   f"({cal.study.runs + 1}..{n}), {len(jobs)} jobs", file=sys.stderr, flush=True)
@@ -301,8 +300,7 @@ class CalibrationRun:
         if bar.enabled and bar.tty:
             print(file=sys.stderr)
         d = self.out / "confirm"
-        named = dataclasses.replace(study, name=f"{cal.name}-confirmed", runs=cal.confirm_runs)
-        cell_rows = self._write_study(named, rows, results, d)
+        cell_rows = self._write_study(study, rows, results, d)
         runner.summarize(d)
         return cell_rows
 

@@ -101,7 +101,7 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
     scenarios = scenario_schedules() if study.scenarios else ()
     for cell in study.runnable:
         for arch in sorted(study.archs):
-            for seed in range(1, study.runs + 1):
+            for seed in study.seeds:
                 cfg = study.job_config(cell, arch, seed)
                 key = (config_mod.config_hash(cfg), seed)
                 rows.append(Row(cell, arch, seed, key))

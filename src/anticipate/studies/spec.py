@@ -9,6 +9,7 @@ directory (a name holds no ``/`` and does not end in ``.toml``).  A study file i
     base = "paper"              # a preset name, or the path of a config TOML file
     archs = ["aaa", "autoteaching"]
     runs = 100                  # seeds 1..runs for every (cell, arch)
+    first_seed = 1              # or seeds first_seed..first_seed+runs-1 (fresh seeds)
     long_epochs = 1000          # the champion's long life, walls alternating every `switch`
     switch = 10
     frozen_control = true       # the same life with learning off
@@ -84,6 +85,7 @@ STUDY_KEYS: dict[str, str] = {
     "base": "a preset name or the path of a config TOML file",
     "archs": "a list of architectures",
     "runs": f"an integer in [1, {MAX_RUNS}]",
+    "first_seed": "an integer >= 1",
     "long_epochs": f"an integer in [1, {MAX_EPOCHS}]",
     "switch": "an integer >= 1",
     "frozen_control": "a boolean (true/false)",
@@ -128,6 +130,12 @@ class Study:
     cells: tuple[Cell, ...] = ()
     path: Path = Path()
     text: str = field(default="", repr=False)  # the file as read
+    first_seed: int = 1            # the seeds are first_seed .. first_seed + runs - 1
+
+    @property
+    def seeds(self) -> range:
+        """The seeds of every (cell, arch), in order."""
+        return range(self.first_seed, self.first_seed + self.runs)
 
     @property
     def runnable(self) -> tuple[Cell, ...]:
@@ -165,6 +173,7 @@ class Study:
             "archs": list(self.archs), "runs": self.runs, "long_epochs": self.long_epochs,
             "switch": self.switch, "frozen_control": self.frozen_control,
             "extended_epochs": self.extended_epochs, "scenarios": self.scenarios,
+            **({"first_seed": self.first_seed} if self.first_seed != 1 else {}),
             "set": _jsonable(self.settings),
             "cells": [{"id": c.id, "overrides": _jsonable(c.overrides),
                        "config_hash": config_mod.config_hash(c.config)} for c in self.cells],
@@ -248,6 +257,7 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     frozen = _get(d, "frozen_control", bool, True, src)
     extended = _int(d, "extended_epochs", 0, MAX_EPOCHS, 0, src)
     scenarios = _get(d, "scenarios", bool, False, src)
+    first_seed = _int(d, "first_seed", 1, None, 1, src)
 
     base = _base_config(base_name, src)
     # [set], then --set
@@ -288,7 +298,8 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     return Study(name=name, base=base_name, archs=archs, runs=n_runs, long_epochs=long_epochs,
                  switch=switch, frozen_control=frozen, extended_epochs=extended,
                  scenarios=scenarios, settings=settings, config=cfg,
-                 grid_keys=tuple(grid_keys), cells=tuple(cells), path=path, text=text)
+                 grid_keys=tuple(grid_keys), cells=tuple(cells), path=path, text=text,
+                 first_seed=first_seed)
 
 
 def _learning_rate_keys() -> list[str]:
