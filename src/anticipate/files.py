@@ -1,23 +1,35 @@
-"""Files written so that nothing is ever half-written: atomic writes, npz, CSV, temp files.
+"""Files written so that nothing is ever half-written: atomic writes, npz, CSV, temp files,
+and the lock that keeps one command at a time in an output directory.
 
 Every file is written to a temporary file in the same directory and renamed over the old
 one (:func:`atomic_write_bytes`), so a reader, or a command killed at any moment, only ever
-sees a complete previous or a complete new version.  A low module: every layer may use it,
-and it imports only the standard library and numpy.
+sees a complete previous or a complete new version.  A command that writes a directory for
+a long time (``study``, ``calibrate``, ``reproduce``, ``evolve``) holds its lock
+(:func:`hold_lock`) meanwhile, so that a second one started on it refuses at once instead of
+racing the first.  A low module: every layer may use it, and it imports only the standard
+library and numpy.
 """
 
 from __future__ import annotations
 
 import contextlib
+import datetime
 import errno
+import fcntl
 import io
+import json
 import os
+import shlex
 import signal
+import socket
+import sys
 import tempfile
 import threading
+import time
 import zipfile
 import zlib
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -213,3 +225,204 @@ def remove_temp_files(directory: str | Path, recursive: bool = False) -> int:
             p.unlink(missing_ok=True)
             n += 1
     return n
+
+
+def is_lock_file(path: Path) -> bool:
+    """The lock file of :func:`hold_lock` (``DIR/.lock``): not a foreign file, not a
+    temporary one."""
+    return path.name == LOCK_FILE
+
+
+# --------------------------------------------------------------------------------------------
+# One driver per directory
+# --------------------------------------------------------------------------------------------
+
+#: the lock file a command holds in its output directory while it writes there
+LOCK_FILE = ".lock"
+#: ``ANTICIPATE_NO_LOCK=1``: no lock at all (for a file system where locks do not work)
+NO_LOCK_ENV = "ANTICIPATE_NO_LOCK"
+#: what flock says on a file system without locks (some NFS and FUSE mounts)
+_NO_LOCKS = frozenset({errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOTSUP, errno.ENOSYS})
+#: the locks this process holds, by the real path of their directory: (lock, depth)
+_HELD: dict[str, list] = {}
+
+
+@dataclass(frozen=True)
+class DirLock:
+    """A held lock: its file and who holds it (:func:`holder_record`)."""
+
+    path: Path
+    holder: dict[str, Any]
+    fd: int
+
+
+def holder_record(command: str) -> dict[str, Any]:
+    """Who holds a lock: host, pid, start time (ISO, local, to the second), the command and
+    the whole command line."""
+    return {"host": socket.gethostname(), "pid": os.getpid(),
+            "since": datetime.datetime.now().isoformat(timespec="seconds"),
+            "command": command, "argv": shlex.join(sys.argv)}
+
+
+def read_holder(directory: str | Path) -> dict[str, Any] | None:
+    """The holder ``DIR/.lock`` names (it may be gone: the file stays after a kill), or None
+    when there is no such file or it names nobody."""
+    try:
+        return _parse_holder(Path(directory, LOCK_FILE).read_bytes())
+    except OSError:
+        return None
+
+
+def _parse_holder(data: bytes) -> dict[str, Any] | None:
+    try:
+        d = json.loads(data.decode())
+    except (UnicodeDecodeError, ValueError):
+        return None
+    return d if isinstance(d, dict) and "pid" in d else None
+
+
+def describe_holder(h: dict[str, Any]) -> str:
+    """``host H, pid P, since T``."""
+    return f"host {h.get('host', '?')}, pid {h.get('pid', '?')}, since {h.get('since', '?')}"
+
+
+@contextlib.contextmanager
+def hold_lock(directory: str | Path, command: str, flag: str = "--out") -> Iterator[DirLock | None]:
+    """Hold the lock of ``directory`` (which must exist) for the block: an exclusive,
+    non-blocking ``flock`` on ``DIR/.lock``, the file naming the holder.
+
+    - another process holds it: a :class:`RunError` at once, naming the holder (nothing is
+      written in the directory);
+    - a lock file that names a process which holds it no more (killed: the kernel releases a
+      flock when its holder dies) is taken over, and one line on stderr says so;
+    - a file system where flock does not work (ENOLCK, EOPNOTSUPP, ENOSYS): a
+      :class:`RunError`, rather than two commands racing, unless ``ANTICIPATE_NO_LOCK=1``,
+      which skips the lock (and yields None);
+    - held already by this process (a command that calls a function that locks too): the
+      same lock, released by the outermost block.
+
+    At the end of the block the file is removed, then the lock released.  ``flag`` names the
+    directory in messages (``--out DIR``).
+    """
+    d = Path(directory)
+    if os.environ.get(NO_LOCK_ENV) == "1":
+        yield None
+        return
+    key = os.path.realpath(d)
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield _HELD[key][0]
+        finally:
+            _HELD[key][1] -= 1
+        return
+    lock = _acquire(d, command, flag)
+    _HELD[key] = [lock, 1]
+    try:
+        yield lock
+    finally:
+        del _HELD[key]
+        _release(lock)
+
+
+_BUSY = frozenset({errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES})
+
+
+def _acquire(d: Path, command: str, flag: str) -> DirLock:
+    path = d / LOCK_FILE
+    while True:
+        fd, created = _open_lock_file(path, flag)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as e:
+            os.close(fd)
+            if e.errno in _BUSY:
+                h = _holder_of(path)
+                who = (f"another anticipate {h.get('command', 'command')} ({describe_holder(h)})"
+                       if h else "another anticipate command")
+                raise RunError(f"{flag} {d} is in use by {who}; wait for it to finish or stop "
+                               "it") from None
+            if created:  # no lock works here: leave nothing behind
+                path.unlink(missing_ok=True)
+            if e.errno in _NO_LOCKS:
+                raise RunError(f"{flag} {d} is on a file system where file locks do not work "
+                               f"({e.strerror}), so nothing would stop a second command "
+                               "writing there at the same time; use a directory on a local "
+                               f"disk, or set {NO_LOCK_ENV}=1 to run without the lock (and "
+                               "start one command there at a time)") from None
+            raise RunError(f"cannot lock {flag} {d} ({e.strerror}); check the disk and the "
+                           "path") from None
+        if _same_file(path, fd):
+            break
+        os.close(fd)  # a holder that ended removed the file meanwhile: lock the new one
+    try:
+        old = _parse_holder(_read_fd(fd))
+        holder = holder_record(command)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(holder) + "\n").encode(), 0)
+    except BaseException:
+        os.close(fd)
+        raise
+    if old is not None:
+        print(f"note: {flag} {d}: the lock of anticipate {old.get('command', 'command')} "
+              f"({describe_holder(old)}) is stale (that process is gone); taking it over",
+              file=sys.stderr, flush=True)
+    return DirLock(path, holder, fd)
+
+
+def _open_lock_file(path: Path, flag: str) -> tuple[int, bool]:
+    """The lock file opened for reading and writing, and whether this call made it."""
+    while True:
+        try:
+            return os.open(path, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC,
+                           0o666 & ~_UMASK), True
+        except FileExistsError:
+            try:
+                return os.open(path, os.O_RDWR | os.O_CLOEXEC), False
+            except FileNotFoundError:  # removed by a holder that ended: make it again
+                continue
+            except OSError as e:
+                err = e
+        except OSError as e:
+            err = e
+        raise RunError(f"cannot write in {flag} {path.parent} ({err.strerror}); choose a "
+                       "writable directory")
+
+
+def _holder_of(path: Path) -> dict[str, Any] | None:
+    """The holder a held lock file names; its holder may be writing it just now, so wait a
+    moment for it."""
+    deadline = time.monotonic() + 1.0
+    while True:
+        h = read_holder(path.parent)
+        if h is not None or time.monotonic() > deadline:
+            return h
+        time.sleep(0.02)
+
+
+def _read_fd(fd: int) -> bytes:
+    chunks, offset = [], 0
+    while chunk := os.pread(fd, 65536, offset):
+        chunks.append(chunk)
+        offset += len(chunk)
+    return b"".join(chunks)
+
+
+def _same_file(path: Path, fd: int) -> bool:
+    try:
+        a, b = os.stat(path), os.fstat(fd)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def _release(lock: DirLock) -> None:
+    """Remove the lock file (while still holding it, so that no one takes a file about to
+    vanish), then release it."""
+    try:
+        if _same_file(lock.path, lock.fd):
+            lock.path.unlink()
+    except OSError:
+        pass
+    finally:
+        os.close(lock.fd)

@@ -30,6 +30,8 @@ from anticipate.files import (
     atomic_write_bytes,
     atomic_write_text,
     deferred_signals,
+    hold_lock,
+    is_lock_file,
     is_temp_file,
     load_npz,
     read_csv,
@@ -40,9 +42,10 @@ from anticipate.files import (
 
 __all__ = [
     "CHAMPION_KEYS", "Champion", "RunError", "atomic_write_bytes", "atomic_write_text",
-    "config_differences", "deferred_signals", "is_temp_file", "load_champion", "load_npz",
-    "prepare_out", "prepare_run_dir", "read_csv", "remove_temp_files", "same_settings",
-    "save_champion", "save_npz", "stored_config", "write_csv",
+    "config_differences", "deferred_signals", "hold_lock", "is_lock_file", "is_temp_file",
+    "load_champion", "load_npz", "make_out", "make_run_dir", "prepare_out", "prepare_run_dir",
+    "read_csv", "remove_temp_files", "same_settings", "save_champion", "save_npz",
+    "stored_config", "write_csv",
 ]
 
 
@@ -58,18 +61,10 @@ def same_settings(a: str, b: str) -> bool:
         return False
 
 
-def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool) -> Path:
-    """Create or check a run directory for a run with ``config_toml``.
-
-    - a new or empty directory: created, the config written;
-    - the same config already there: allowed with ``resume`` (or ``force`` to start over);
-      otherwise an error saying to pass ``--resume``.  The same config: the same settings
-      (:func:`same_settings`), whatever the comments say, so a run written before a
-      setting's description was reworded resumes (and gets the new comments);
-    - another run's config there: refused unless ``force``.
-    """
+def make_run_dir(out: str | Path) -> Path:
+    """Create a run directory (or say why it cannot be), and check it can be written: the
+    first step of :func:`prepare_run_dir`, before :func:`~anticipate.files.hold_lock`."""
     out = Path(out)
-    cfg_path = out / "config.toml"
     if out.exists() and not out.is_dir():
         raise RunError(f"output {out} exists and is not a directory; choose a directory for --out")
     try:
@@ -79,6 +74,26 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
                        "choose a writable --out") from None
     if not os.access(out, os.W_OK):
         raise RunError(f"output directory {out} is not writable; choose a writable --out")
+    return out
+
+
+def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool, *,
+                    options: bool = True) -> Path:
+    """Create or check a run directory for a run with ``config_toml``.
+
+    - a new or empty directory: created, the config written;
+    - the same config already there: allowed with ``resume`` (or ``force`` to start over);
+      otherwise an error saying to pass ``--resume``.  The same config: the same settings
+      (:func:`same_settings`), whatever the comments say, so a run written before a
+      setting's description was reworded resumes (and gets the new comments);
+    - another run's config there: refused unless ``force``.
+
+    ``options``: whether a message may advise ``evolve``'s ``--out``, ``--resume`` and
+    ``--force``; a study's job (whose directory the study names, and which resumes by itself)
+    passes False, and its messages say what to do with the directory instead.
+    """
+    out = make_run_dir(out)
+    cfg_path = out / "config.toml"
     if cfg_path.exists():
         stored = cfg_path.read_text()
         same = same_settings(stored, config_toml)
@@ -87,15 +102,18 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
                          "reevaluation.csv"):
                 (out / name).unlink(missing_ok=True)
         elif not same:
+            fix = ("choose another --out, or pass --force to overwrite it" if options else
+                   "delete that directory and rerun the command to run this job again")
             raise RunError(f"{out} holds a different run (its config.toml differs"
-                           f"{_differing(stored, config_toml)}); "
-                           "choose another --out, or pass --force to overwrite it")
+                           f"{_differing(stored, config_toml)}); {fix}")
         elif not resume:
             raise RunError(f"{out} already holds this run; pass --resume to continue it "
-                           "(or --force to start it over)")
-    elif any(not is_temp_file(p) for p in out.iterdir()) and not force:
-        raise RunError(f"{out} is not empty and holds no anticipate run; "
-                       "choose another --out, or pass --force")
+                           "(or --force to start it over)" if options else
+                           f"{out} already holds this run")
+    elif any(not (is_temp_file(p) or is_lock_file(p)) for p in out.iterdir()) and not force:
+        fix = ("choose another --out, or pass --force" if options else
+               "delete that directory and rerun the command to run this job again")
+        raise RunError(f"{out} is not empty and holds no anticipate run; {fix}")
     remove_temp_files(out)
     atomic_write_text(cfg_path, config_toml)
     return out
@@ -190,11 +208,9 @@ def load_champion(path: str | Path, arch: str | None = None,
                     int(d["seed"]), str(path))
 
 
-def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
-                recursive: bool = False) -> Path:
-    """Check an output directory before work starts: create it (or say why it cannot be),
-    check it can be written, and refuse one that holds something other than this command's
-    own files (``own``: the names that mark them) unless ``force``."""
+def make_out(out: str | Path) -> Path:
+    """Create an output directory (or say why it cannot be): the first step of
+    :func:`prepare_out`, before :func:`~anticipate.files.hold_lock`."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise RunError(f"--out {out} exists and is not a directory; choose a directory")
@@ -203,6 +219,18 @@ def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
     except OSError as e:
         raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
                        "directory") from None
+    return out
+
+
+def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
+                recursive: bool = False, *, can_force: bool = True) -> Path:
+    """Check an output directory before work starts: create it (or say why it cannot be),
+    check it can be written, and refuse one that holds something other than this command's
+    own files (``own``: the names that mark them) unless ``force``; the message advises
+    ``--force`` only where the command has it (``can_force``).  Then the temporary files a
+    killed command left are removed: a command that holds the directory's lock
+    (:func:`~anticipate.files.hold_lock`) takes it before this, so that none are another's."""
+    out = make_out(out)
     try:
         fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
     except OSError as e:
@@ -210,9 +238,10 @@ def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
                        "directory") from None
     os.close(fd)
     os.unlink(probe)
-    names = {p.name for p in out.iterdir() if not is_temp_file(p)}
+    names = {p.name for p in out.iterdir() if not (is_temp_file(p) or is_lock_file(p))}
     if names and not names & set(own) and not force:
-        raise RunError(f"--out {out} is not empty and holds no {what}; choose another --out, "
-                       "or pass --force to write there anyway")
+        fix = ("choose another --out, or pass --force to write there anyway" if can_force
+               else "choose another --out")
+        raise RunError(f"--out {out} is not empty and holds no {what}; {fix}")
     remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
     return out
