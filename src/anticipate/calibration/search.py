@@ -28,6 +28,7 @@ marked failed (TPE ignores failed trials) and proposed anew.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -76,7 +77,10 @@ def trial_seed(seed: int, k: int) -> int:
 
 
 def _prepare_out(cal: Calibration, out: Path) -> Path:
-    out = runs.prepare_out(out, OWN_FILES, False, "calibration", recursive=True).resolve()
+    """Check ``out`` (new, or this calibration's), then write calibration.toml and .json.
+    (Under the directory's lock, :func:`~anticipate.files.hold_lock`.)"""
+    out = runs.prepare_out(out, OWN_FILES, False, "calibration", recursive=True,
+                           can_force=False).resolve()
     ident = cal.identity()
     stored = out / "calibration.json"
     if stored.exists():
@@ -123,17 +127,37 @@ class _Progress:
 
 class CalibrationRun:
     """One invocation of a calibration: ``run()`` does the trials not done yet, then the
-    confirmation study; ``done`` says how many trials are finished (for an interrupt)."""
+    confirmation study; ``done`` says how many trials are finished (for an interrupt).
+
+    It holds the lock of ``out`` (:func:`~anticipate.files.hold_lock`) from the moment the
+    directory exists until :meth:`close` (or the end of a ``with`` block), so a second
+    driver on the same ``out`` refuses at once, before it writes anything there."""
 
     def __init__(self, cal: Calibration, out: str | Path, executor: Executor,
                  progress: bool = True) -> None:
         self.cal, self.executor, self.progress = cal, executor, progress
         self.optuna = _optuna()
-        self.out = _prepare_out(cal, Path(out))
-        self.storage = self.optuna.storages.RDBStorage(storage_url(self.out))
-        self.study = self.optuna.create_study(study_name=cal.name, storage=self.storage,
-                                              direction="minimize", load_if_exists=True)
+        self._lock = contextlib.ExitStack()
+        try:
+            self._lock.enter_context(runs.hold_lock(runs.make_out(out), "calibrate"))
+            self.out = _prepare_out(cal, Path(out))
+            self.storage = self.optuna.storages.RDBStorage(storage_url(self.out))
+            self.study = self.optuna.create_study(study_name=cal.name, storage=self.storage,
+                                                  direction="minimize", load_if_exists=True)
+        except BaseException:
+            self._lock.close()
+            raise
         self.distributions = {p.key: p.distribution() for p in cal.space}
+
+    def close(self) -> None:
+        """Release the lock of ``out``."""
+        self._lock.close()
+
+    def __enter__(self) -> CalibrationRun:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------------------ the trials
 
@@ -325,4 +349,5 @@ def run_calibration(path: str | Path, out: str | Path, trials: int | None = None
     from anticipate.studies.executors import get_executor
 
     cal = load_calibration(path, trials=trials, overrides=overrides)
-    return CalibrationRun(cal, out, get_executor(executor, workers, address), progress).run()
+    with CalibrationRun(cal, out, get_executor(executor, workers, address), progress) as run:
+        return run.run()

@@ -5,27 +5,39 @@ from __future__ import annotations
 
 import argparse
 
-from anticipate.cli.common import UserError, check_count, interrupted, resume_command
+from anticipate.cli.common import (
+    UserError,
+    check_count,
+    interrupted,
+    lock_existing,
+    resume_command,
+)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    check_count("--workers", args.workers, 1)
+    with lock_existing(args.out, "calibrate"):  # a second driver refuses before loading anything
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``calibrate FILE --out DIR``, under the lock of DIR (held by CalibrationRun)."""
     from anticipate.calibration import spec
     from anticipate.studies import executors
 
     check_count("--trials", args.trials, 1, spec.MAX_TRIALS)
-    check_count("--workers", args.workers, 1)
     cal = spec.load_calibration(args.file, trials=args.trials, overrides=args.overrides)
     from anticipate.calibration.search import CalibrationRun
 
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
-        run = CalibrationRun(cal, args.out, ex, progress=not args.quiet)
-        try:
-            path = run.run()
-        except KeyboardInterrupt:
-            return interrupted(f"{run.done} of {cal.trials} trials finished, kept in "
-                               f"{run.out / 'optuna.db'} (an unfinished trial keeps its "
-                               "finished jobs)", resume_command(args.argv))
+        with CalibrationRun(cal, args.out, ex, progress=not args.quiet) as run:
+            try:
+                path = run.run()
+            except KeyboardInterrupt:
+                return interrupted(f"{run.done} of {cal.trials} trials finished, kept in "
+                                   f"{run.out / 'optuna.db'} (an unfinished trial keeps its "
+                                   "finished jobs)", resume_command(args.argv))
     except executors.ExecutorError as e:
         raise UserError(str(e)) from None
     for name in ("trials.csv", "best.toml", "summary.md"):

@@ -12,10 +12,12 @@ Exit codes: 0 done, :data:`EXIT_USAGE` a mistake the user can fix (one line ``er
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import shlex
 import signal
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # for annotations only: importing runs at run time would load numba
@@ -111,6 +113,19 @@ def check_schedule(text: str, flag: str, epochs: int | None = None) -> Schedule:
     except ScheduleError as e:
         raise ScheduleError(f"{flag}: {e}") from None
     return s
+
+
+def lock_existing(directory: str | Path | None, command: str,
+                  flag: str = "--out") -> contextlib.AbstractContextManager:
+    """The lock of an output directory that exists already (:func:`anticipate.files.hold_lock`),
+    taken before the command loads its file or its modules: a second command on it refuses
+    within a fraction of a second.  A directory still to be made is locked where it is made
+    (the command's own lock, which this one then holds already)."""
+    if directory is None or not Path(directory).is_dir():
+        return contextlib.nullcontext()
+    from anticipate.files import hold_lock
+
+    return hold_lock(directory, command, flag)
 
 
 def resume_command(argv: list[str], drop: tuple[str, ...] = ("--force",)) -> str:

@@ -26,6 +26,7 @@ from anticipate.cli.common import (
     check_schedule,
     interrupted,
     load_config_args,
+    lock_existing,
     resume_command,
 )
 
@@ -42,6 +43,12 @@ def cmd_config_show(args: argparse.Namespace) -> int:
 
 
 def cmd_evolve(args: argparse.Namespace) -> int:
+    flag = "--resume" if args.resume else "--out"
+    with lock_existing(args.resume or args.out, "evolve", flag):  # before anything is loaded
+        return _evolve(args, flag)
+
+
+def _evolve(args: argparse.Namespace, flag: str) -> int:
     from anticipate import config as config_mod
     from anticipate.protocol import experiments, runs
 
@@ -74,11 +81,15 @@ def cmd_evolve(args: argparse.Namespace) -> int:
                 raise e.located(f"{flag} {value}") from None
         out = Path(args.out)
         resume = False
-    try:
-        res = experiments.evolve(cfg, out, resume=resume, force=args.force, progress=not args.quiet)
-    except KeyboardInterrupt:
-        print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    experiments.kernel_params(cfg)  # a bad sensors.table_file fails before the directory is made
+    with runs.hold_lock(runs.make_run_dir(out), "evolve", flag=flag):
+        try:
+            res = experiments.evolve(cfg, out, resume=resume, force=args.force,
+                                     progress=not args.quiet)
+        except KeyboardInterrupt:
+            print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
     c = res.champion
     print(f"champion: {c.arch} seed {c.seed}, re-evaluation {cfg.evolution.champion_by} "
           f"{c.score:.1f} over {len(c.scores)} lives -> {out / 'champion.npz'}")
@@ -201,6 +212,11 @@ REPRODUCE_PARTS = ("reproduce.json", "summary.md", "summary.csv", "evolve", "lon
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    with lock_existing(args.out or f"runs/{args.scale}", "reproduce"):  # before anything loads
+        return _reproduce(args)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
     from anticipate import config as config_mod
     from anticipate import controllers
     from anticipate.protocol import experiments, reproduce, runs
@@ -225,28 +241,28 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             configs[a, seed] = reproduce.run_config(scale, args.overrides, a, seed)
     experiments.kernel_params(next(iter(configs.values())))
     out = Path(args.out or f"runs/{args.scale}")
-    if args.force and out.is_dir():
-        for name in REPRODUCE_PARTS:
-            p = out / name
-            if p.is_dir():
-                shutil.rmtree(p)
-            else:
-                p.unlink(missing_ok=True)
-    from anticipate.protocol.runs import prepare_out
-
-    out = prepare_out(out, REPRODUCE_PARTS, args.force, "reproduction", recursive=True)
-    # champions already there must be those this reproduction would evolve
-    for (a, seed), cfg in configs.items():
-        d = out / "evolve" / a / f"seed{seed:02d}"
-        if (d / "champion.npz").exists():
-            runs.load_champion(d, arch=a, config=cfg)
-    try:
-        reproduce.reproduce(out, scale, archs, args.runs, args.overrides, progress=not args.quiet)
-    except KeyboardInterrupt:
-        return interrupted(f"finished runs, lives and tables are kept in {out} (each evolution "
-                            "run has its checkpoint.npz, each long life its .partial.npz)",
-                            resume_command(args.argv))
-    _remove_stale_partials(out, recursive=True)
+    with runs.hold_lock(runs.make_out(out), "reproduce"):  # before --force deletes anything
+        if args.force:
+            for name in REPRODUCE_PARTS:
+                p = out / name
+                if p.is_dir():
+                    shutil.rmtree(p)
+                else:
+                    p.unlink(missing_ok=True)
+        out = runs.prepare_out(out, REPRODUCE_PARTS, args.force, "reproduction", recursive=True)
+        # champions already there must be those this reproduction would evolve
+        for (a, seed), cfg in configs.items():
+            d = out / "evolve" / a / f"seed{seed:02d}"
+            if (d / "champion.npz").exists():
+                runs.load_champion(d, arch=a, config=cfg)
+        try:
+            reproduce.reproduce(out, scale, archs, args.runs, args.overrides,
+                                progress=not args.quiet)
+        except KeyboardInterrupt:
+            return interrupted(f"finished runs, lives and tables are kept in {out} (each "
+                               "evolution run has its checkpoint.npz, each long life its "
+                               ".partial.npz)", resume_command(args.argv))
+        _remove_stale_partials(out, recursive=True)
     print(f"summary -> {out / 'summary.md'}")
     return 0
 

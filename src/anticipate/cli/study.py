@@ -12,6 +12,7 @@ from anticipate.cli.common import (
     UserError,
     check_count,
     interrupted,
+    lock_existing,
     resume_command,
 )
 
@@ -24,24 +25,30 @@ def cmd_study(args: argparse.Namespace) -> int:
     if not args.file or not args.out:
         raise UserError("study needs FILE (a study file or a packaged study's name) and "
                         "--out DIR (or --list, or --replot DIR)")
+    check_count("--workers", args.workers, 1)
+    with lock_existing(args.out, "study"):  # a second driver refuses before loading anything
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """``study FILE --out DIR``, under the lock of DIR (held by :class:`StudyRun`)."""
     from anticipate.studies import executors, runner, spec
 
     check_count("--runs", args.runs, 1, spec.MAX_RUNS)
-    check_count("--workers", args.workers, 1)
     study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
-        run = runner.StudyRun(study, args.out, ex, progress=not args.quiet)
-        try:
-            path = run.run()
-        except KeyboardInterrupt:
-            return interrupted(f"{run.done} of {run.total} jobs finished, kept in "
-                                f"{run.out / 'jobs'} (an unfinished job resumes from its "
-                                "checkpoint)", resume_command(args.argv))
+        with runner.StudyRun(study, args.out, ex, progress=not args.quiet) as run:
+            try:
+                path = run.run()
+            except KeyboardInterrupt:
+                return interrupted(f"{run.done} of {run.total} jobs finished, kept in "
+                                   f"{run.out / 'jobs'} (an unfinished job resumes from its "
+                                   "checkpoint)", resume_command(args.argv))
+            print(f"results -> {path}")
+            written = runner.summarize(run.out)
     except executors.ExecutorError as e:
         raise UserError(str(e)) from None
-    print(f"results -> {path}")
-    written = runner.summarize(run.out)
     for p in written or ():
         print(p)
     return 0

@@ -75,9 +75,16 @@ def run_config(scale: Scale, overrides: list[str], arch: str, seed: int) -> conf
 
 def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | None = None,
               overrides: list[str] = (), progress: bool = True) -> Path:
-    """SPEC §2 end to end into ``out``; rerunning skips what is finished."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """SPEC §2 end to end into ``out``; rerunning skips what is finished.  It holds the lock
+    of ``out`` meanwhile (:func:`~anticipate.files.hold_lock`): a second reproduction there
+    refuses at once."""
+    out = runs.make_out(out)
+    with runs.hold_lock(out, "reproduce"):
+        return _reproduce(out, scale, archs, n_runs, overrides, progress)
+
+
+def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
+               overrides: list[str], progress: bool) -> Path:
     n_runs = n_runs or scale.runs
     for a in archs:
         controllers.get(a)

@@ -31,6 +31,7 @@ cell the study is refused before anything is written.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import importlib
 import importlib.util
@@ -119,10 +120,10 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
 
 
 def _prepare_out(study: Study, out: Path) -> Path:
-    """Check ``out`` (new, or this study's), then write study.toml and cells.json."""
-    from anticipate.protocol.runs import prepare_out
-
-    out = prepare_out(out, OWN_FILES, False, "study", recursive=True).resolve()
+    """Check ``out`` (new, or this study's), then write study.toml and cells.json.  (Under
+    the directory's lock, :func:`~anticipate.files.hold_lock`.)"""
+    out = runs.prepare_out(out, OWN_FILES, False, "study", recursive=True,
+                           can_force=False).resolve()
     ident = study.identity()
     stored_path = out / "cells.json"
     if stored_path.exists():
@@ -228,14 +229,24 @@ class _Progress:
 
 class StudyRun:
     """One invocation of a study: ``run()`` does the jobs not done yet and writes
-    results.csv; ``done``/``total`` say how far it got (for an interrupt's message)."""
+    results.csv; ``done``/``total`` say how far it got (for an interrupt's message).
+
+    It holds the lock of ``out`` (:func:`~anticipate.files.hold_lock`) from the moment the
+    directory exists until :meth:`close` (or the end of a ``with`` block), so a second
+    driver on the same ``out`` refuses at once, before it writes anything there."""
 
     def __init__(self, study: Study, out: str | Path, executor: Executor,
                  progress: bool = True) -> None:
         self.study, self.executor, self.progress = study, executor, progress
         _check_cells(study)
-        self.out = _prepare_out(study, Path(out))
-        _write_skipped(study, self.out)
+        self._lock = contextlib.ExitStack()
+        try:
+            self._lock.enter_context(runs.hold_lock(runs.make_out(out), "study"))
+            self.out = _prepare_out(study, Path(out))
+            _write_skipped(study, self.out)
+        except BaseException:
+            self._lock.close()
+            raise
         self.rows, self.jobs = plan(study, self.out)
         self.results: dict[tuple[str, int], dict[str, Any]] = {}
         for key, job in self.jobs.items():
@@ -244,6 +255,16 @@ class StudyRun:
                 self.results[key] = r
         self.total = len(self.jobs)
         self.errors: list[dict[str, Any]] = []
+
+    def close(self) -> None:
+        """Release the lock of ``out``."""
+        self._lock.close()
+
+    def __enter__(self) -> StudyRun:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     @property
     def done(self) -> int:
@@ -353,7 +374,7 @@ def run_study(path: str | Path, out: str | Path, executor: str = "local",
     from anticipate.studies.spec import load_study
 
     study = load_study(path, runs=runs_, overrides=overrides)
-    run = StudyRun(study, out, get_executor(executor, workers, address), progress)
-    csv_path = run.run()
-    summarize(run.out)
+    with StudyRun(study, out, get_executor(executor, workers, address), progress) as run:
+        csv_path = run.run()
+        summarize(run.out)
     return csv_path
