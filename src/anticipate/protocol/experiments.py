@@ -289,13 +289,14 @@ class Evolution:
     the same bytes (``timing.csv`` aside: wall-clock seconds)."""
 
     def __init__(self, cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
-                 force: bool = False) -> None:
+                 force: bool = False, options: bool = True) -> None:
         ctrl = controllers.get(cfg.controller.arch)
         kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
         self.cfg = cfg
         cfg_toml = config_mod.to_toml(cfg)
         self.cfg_hash = config_mod.config_hash(cfg)
-        self.out = out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force)
+        self.out = out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force,
+                                              options=options)
         self.ckpt = ckpt = out / "checkpoint.npz"
         start_over = ("delete it and resume again to start this run over from generation 0, "
                       "or restore the run's own checkpoint")
@@ -363,15 +364,17 @@ class Evolution:
 
 def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
            force: bool = False, progress: bool = True,
-           stop_after: int | None = None) -> EvolveResult | None:
+           stop_after: int | None = None, options: bool = True) -> EvolveResult | None:
     """Evolve ``cfg.controller.arch`` with ``cfg.run.seed`` into the run directory ``out``.
 
     Writes config.toml, generations.csv, timing.csv and checkpoint.npz after every generation,
     then the final re-evaluation (reevaluation.csv, champion.npz).  With ``resume`` it goes on
     from the checkpoint; the files come out byte-identical to an uninterrupted run.
     ``stop_after`` stops after that many generations (a test hook; returns None).
+    ``options``: whether an error about ``out`` may advise ``evolve``'s flags (False: a
+    study's job, :func:`anticipate.protocol.runs.prepare_run_dir`).
     """
-    run = Evolution(cfg, out, resume=resume, force=force)
+    run = Evolution(cfg, out, resume=resume, force=force, options=options)
     ev = cfg.evolution
     bar = Progress(ev.generations, f"evolve {cfg.controller.arch} seed {cfg.run.seed}", progress)
     done_now = 0

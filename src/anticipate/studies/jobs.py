@@ -168,12 +168,11 @@ def run_job(job: Job) -> dict[str, Any]:
     d.mkdir(parents=True, exist_ok=True)
     if (d / "champion.npz").exists():
         champ = runs.load_champion(d, arch=job.arch, config=cfg)
-    else:
-        resume = (d / "config.toml").exists()
+    else:  # a job resumes by itself (an empty directory: it starts)
         if _kill_once():  # test hook: die in the middle of the job
-            experiments.evolve(cfg, d, resume=resume, progress=False, stop_after=1)
+            experiments.evolve(cfg, d, resume=True, progress=False, stop_after=1, options=False)
             os._exit(3)
-        champ = experiments.evolve(cfg, d, resume=resume, progress=False).champion
+        champ = experiments.evolve(cfg, d, resume=True, progress=False, options=False).champion
     gens = runs.read_csv(d / "generations.csv")
     online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
 
