@@ -6,6 +6,7 @@ a trial, 4 trials (2 random, then TPE), a confirmation at 2 fresh seeds."""
 
 from __future__ import annotations
 
+import csv
 import math
 import random
 import signal
@@ -322,3 +323,31 @@ def test_a_space_key_is_checked_against_the_setting(tmp_path):
     f = tiny(tmp_path, extra_space='"sensors.noise_sigma" = {low = -0.1, high = 0.1}\n')
     with pytest.raises(ConfigError, match="noise_sigma"):
         spec.load_calibration(f)
+
+
+def test_the_confirmation_may_ask_for_more_lives(reference, tmp_path):
+    """The same calibration with the confirmation's frozen control, extended lives and
+    adaptation scenarios turned on, in a copy of the finished --out: the trials are kept
+    (trials.csv byte-identical, no trial rerun) and the confirmation's jobs add the lives."""
+    import shutil
+
+    f, ref, _ = reference
+    out = tmp_path / "more"
+    shutil.copytree(ref, out)
+    more = tiny(tmp_path, "more.toml", replace=("confirm_runs = 2", "confirm_runs = 2\n"
+                                                "confirm_frozen_control = true\n"
+                                                "confirm_extended_epochs = 40\n"
+                                                "confirm_scenarios = true"))
+    cal = spec.load_calibration(more)
+    assert (cal.confirm_frozen_control, cal.confirm_extended_epochs, cal.confirm_scenarios) == \
+        (True, 40, True)
+    assert calibrate(str(more), "--out", str(out)) == 0
+    assert (out / "trials.csv").read_bytes() == (ref / "trials.csv").read_bytes()
+    assert [k for k, s in _trials_in_db(out) if s == "COMPLETE"] == [0, 1, 2, 3]
+    with open(out / "confirm" / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 4 and all(r["frozen_crashes"] != "" for r in rows)
+    assert all(r["extended_epochs"] == ("40" if r["crash_free"] == "yes" else "0") for r in rows)
+    scen = (out / "confirm" / "scenarios.csv").read_text().splitlines()
+    assert len(scen) == 1 + 4 * 3 * 20  # 4 jobs x 3 scenarios x 20 windows of 50 epochs
+    assert "Adaptation scenarios" in (out / "confirm" / "summary.md").read_text()

@@ -243,6 +243,10 @@ class CalibrationRun:
         d.mkdir(parents=True, exist_ok=True)
         runs.atomic_write_text(d / "cells.json", json.dumps(study.identity(), indent=1) + "\n")
         runner.write_results(study, rows, results, d / "results.csv")
+        if study.scenarios:
+            runner.write_scenarios(rows, results, d / runner.SCENARIOS)
+        else:
+            (d / runner.SCENARIOS).unlink(missing_ok=True)
         return tables.cell_rows(tables.read_study(d))
 
     def statistics(self, cell_rows: list[dict]) -> dict[str, float]:
@@ -308,7 +312,10 @@ class CalibrationRun:
         k, trial = best
         n = cal.study.runs + cal.confirm_runs
         study = dataclasses.replace(cal.trial_study(dict(trial.params), runs=cal.confirm_runs),
-                                    name=f"{cal.name}-confirmed", first_seed=cal.study.runs + 1)
+                                    name=f"{cal.name}-confirmed", first_seed=cal.study.runs + 1,
+                                    frozen_control=cal.confirm_frozen_control,
+                                    extended_epochs=cal.confirm_extended_epochs,
+                                    scenarios=cal.confirm_scenarios)
         rows, jobs = self._jobs(study)
         if self.progress:
             print(f"calibrate: confirming trial {k} at {cal.confirm_runs} fresh seeds "

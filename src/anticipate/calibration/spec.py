@@ -8,6 +8,9 @@ The file is a study file (:mod:`anticipate.studies.spec`: ``name``, ``base``, ``
     seed = 1                    # seeds the sampler of every trial
     startup_trials = 10         # random proposals before TPE models the trials (Optuna's default)
     confirm_runs = 30           # the best settings again at this many fresh seeds (0: none)
+    confirm_frozen_control = true     # the confirmation's lives (default: the trials'), so
+    confirm_extended_epochs = 50000   # that it answers what the trials did not ask
+    confirm_scenarios = true
     [space]                     # the settings the search proposes
     "controller.aaa_learning_rate" = {low = 0.03, high = 0.3, log = true}
     "evolution.generations" = {low = 100, high = 300, int = true}
@@ -53,6 +56,9 @@ CALIBRATION_KEYS: dict[str, str] = {
     "seed": "an integer >= 0",
     "startup_trials": "an integer >= 0",
     "confirm_runs": f"an integer in [0, {study_spec.MAX_RUNS}]",
+    "confirm_frozen_control": "a boolean (true/false)",
+    "confirm_extended_epochs": f"an integer in [0, {study_spec.MAX_EPOCHS}]",
+    "confirm_scenarios": "a boolean (true/false)",
     "space": "a table of settings, each {low, high[, log][, int]} or {choices = [...]}",
     "target": "a table of statistics ARCH.STAT, each a number or {value[, weight][, scale]}",
 }
@@ -123,6 +129,9 @@ class Calibration:
     targets: tuple[Target, ...]
     path: Path = Path()
     text: str = field(default="", repr=False)
+    confirm_frozen_control: bool = False
+    confirm_extended_epochs: int = 0
+    confirm_scenarios: bool = False
 
     @property
     def name(self) -> str:
@@ -150,8 +159,9 @@ class Calibration:
         return math.sqrt(total / sum(t.weight for t in self.targets))
 
     def identity(self) -> dict[str, Any]:
-        """What ``DIR/calibration.json`` holds: all but ``trials`` (more trials extend a
-        calibration; anything else makes it another)."""
+        """What ``DIR/calibration.json`` holds: what the trials depend on.  Not ``trials``
+        (more trials extend a calibration) nor the confirmation's lives (changed, the rerun
+        redoes the confirmation and keeps the trials); anything else makes it another."""
         return {
             "study": self.study.identity(), "seed": self.seed,
             "startup_trials": self.startup_trials, "confirm_runs": self.confirm_runs,
@@ -178,6 +188,13 @@ def _int_key(d: Mapping, key: str, lo: int, hi: int | None, default: int | None,
         return default
     v = d[key]
     if not isinstance(v, int) or isinstance(v, bool) or v < lo or (hi is not None and v > hi):
+        raise _bad(key, v, CALIBRATION_KEYS[key], src)
+    return v
+
+
+def _bool_key(d: Mapping, key: str, default: bool, src: str) -> bool:
+    v = d.get(key, default)
+    if not isinstance(v, bool):
         raise _bad(key, v, CALIBRATION_KEYS[key], src)
     return v
 
@@ -315,11 +332,17 @@ def load_calibration(path: str | Path, trials: int | None = None,
     seed = _int_key(d, "seed", 0, None, 0, src)
     startup = _int_key(d, "startup_trials", 0, None, 10, src)
     confirm = _int_key(d, "confirm_runs", 0, study_spec.MAX_RUNS, 30, src)
+    confirm_frozen = _bool_key(d, "confirm_frozen_control", study.frozen_control, src)
+    confirm_extended = _int_key(d, "confirm_extended_epochs", 0, study_spec.MAX_EPOCHS,
+                                study.extended_epochs, src)
+    confirm_scenarios = _bool_key(d, "confirm_scenarios", False, src)
     space = tuple(_param(k, v, study, src) for k, v in _table(d, "space", src).items())
     targets = tuple(_target(k, v, study, src) for k, v in _table(d, "target", src).items())
     return Calibration(study=study, trials=n, seed=seed, startup_trials=startup,
                        confirm_runs=confirm, space=space, targets=targets, path=Path(path),
-                       text=study.text)
+                       text=study.text, confirm_frozen_control=confirm_frozen,
+                       confirm_extended_epochs=confirm_extended,
+                       confirm_scenarios=confirm_scenarios)
 
 
 def identity_text(cal: Calibration) -> str:

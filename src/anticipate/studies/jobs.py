@@ -112,9 +112,16 @@ def result_text(result: dict[str, Any]) -> str:
 
 def finished(job: Job, result: dict[str, Any] | None) -> bool:
     """Whether ``result`` (a ``result.json`` read back, or None) is ``job``'s, whole: its
-    identity, and the crashes of every scenario the job asks for."""
+    identity, the frozen control and the extended life when the job asks for them, and the
+    crashes of every scenario it asks for.  A job found not whole resumes from its files
+    (its evolution and long life are kept) and adds what is missing."""
     if result is None or (result.get("config_hash"), result.get("seed")) != job.key:
         return False
+    if job.frozen_control and result.get("frozen_crashes") is None:
+        return False  # a study that turned the frozen control on
+    if (job.extended_epochs > 0 and result.get("crash_free") == "yes"
+            and result.get("extended_epochs") != job.extended_epochs):
+        return False  # a crash-free champion whose extended life is not this long
     have = result.get("scenarios")
     return not job.scenarios or (isinstance(have, dict)
                                  and all(name in have for name, _ in job.scenarios))
