@@ -150,8 +150,11 @@ class CalibrationRun:
         self.distributions = {p.key: p.distribution() for p in cal.space}
 
     def close(self) -> None:
-        """Release the lock of ``out``."""
-        self._lock.close()
+        """Let the executor's workers go and release the lock of ``out``."""
+        try:
+            self.executor.close()
+        finally:
+            self._lock.close()
 
     def __enter__(self) -> CalibrationRun:
         return self

@@ -115,6 +115,10 @@ class Executor:
         """Jobs started and not finished (for the progress line)."""
         return 0
 
+    def close(self) -> None:
+        """Let go of what the executor keeps between :meth:`map` calls (worker processes);
+        :meth:`map` may still be called after it."""
+
 
 # ------------------------------------------------------------------------------------ local
 
@@ -150,6 +154,9 @@ class LocalExecutor(Executor):
                                 "this machine")
         super().__init__(workers or default_workers())
         self._futures: dict[Future, int] = {}
+        # one pool for every map() call until close(): a calibration's trials, each a map(),
+        # then reuse the workers with their imports and loaded kernels
+        self._pool: ProcessPoolExecutor | None = None
 
     def prepare(self, variants: list) -> None:
         from anticipate import kernel
@@ -165,9 +172,11 @@ class LocalExecutor(Executor):
         ctx = multiprocessing.get_context("spawn")
         restarts = 0
         while todo:
-            pool = ProcessPoolExecutor(max_workers=min(self.workers, len(todo)), mp_context=ctx,
-                                       initializer=_init_worker,
-                                       initargs=(os.getpid(), dict(WORKER_ENV)))
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                                 initializer=_init_worker,
+                                                 initargs=(os.getpid(), dict(WORKER_ENV)))
+            pool = self._pool
             broken = False
             try:
                 self._futures = {pool.submit(fn, job): i for i, job in todo.items()}
@@ -185,7 +194,9 @@ class LocalExecutor(Executor):
             finally:
                 if todo and not broken:  # stopped early (Ctrl-C, an error): stop the workers
                     _kill_workers(pool)
-                pool.shutdown(wait=True, cancel_futures=True)
+                if todo or broken:  # else the pool stays for the next map()
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    self._pool = None
                 self._futures = {}
             if broken:
                 restarts += 1
@@ -193,6 +204,12 @@ class LocalExecutor(Executor):
                     raise ExecutorError(f"worker processes died {restarts} times ({len(todo)} "
                                         "jobs unfinished); rerun the command (finished jobs "
                                         "are kept)")
+
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
 
 def _kill_workers(pool: ProcessPoolExecutor) -> None:

@@ -257,8 +257,11 @@ class StudyRun:
         self.errors: list[dict[str, Any]] = []
 
     def close(self) -> None:
-        """Release the lock of ``out``."""
-        self._lock.close()
+        """Let the executor's workers go and release the lock of ``out``."""
+        try:
+            self.executor.close()
+        finally:
+            self._lock.close()
 
     def __enter__(self) -> StudyRun:
         return self
