@@ -83,8 +83,19 @@ with hold_lock(sys.argv[1], sys.argv[2]):
     sys.stdin.read()
 """
 
-#: "at once": a refused driver's whole life, from its start to its exit
+#: "at once": a refused driver's whole life, from its start to its exit, on a quiet machine;
+#: on a loaded one, no longer than this many times the start of a command that does nothing
+#: (`anticipate --help`), so that the check measures work done before refusing, not the load
 AT_ONCE_S = 2.0
+AT_ONCE_STARTS = 3.0
+
+
+def _start_time() -> float:
+    """How long starting the command line and exiting takes here, now."""
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, "-m", "anticipate.cli", "--help"], capture_output=True,
+                   timeout=120, check=True)
+    return time.monotonic() - t0
 
 
 def _file(d: Path, text: str, name: str) -> Path:
@@ -117,8 +128,9 @@ def _wait_until_it_holds(proc: subprocess.Popen, d: Path, timeout: float = 300.0
 
 
 def _refused_at_once(argv: list[str], holder_pid: int) -> str:
-    """Run ``anticipate argv``; it must exit 2 within AT_ONCE_S with one line naming the
-    holder's pid; returns that line."""
+    """Run ``anticipate argv``; it must exit 2 at once (within AT_ONCE_S, or AT_ONCE_STARTS
+    bare starts on a loaded machine) with one line naming the holder's pid; returns that
+    line."""
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-m", "anticipate.cli", *argv], capture_output=True,
                        text=True, timeout=120)
@@ -128,7 +140,9 @@ def _refused_at_once(argv: list[str], holder_pid: int) -> str:
     assert "\n" not in err, err
     assert err.startswith("error: --out ") and f"pid {holder_pid}," in err, err
     assert "is in use by another anticipate" in err and "wait for it to finish or stop it" in err
-    assert took < AT_ONCE_S, f"refused after {took:.2f} s"
+    if took >= AT_ONCE_S:  # a loaded machine: compare with a bare start measured now
+        start = _start_time()
+        assert took < AT_ONCE_STARTS * start, f"refused after {took:.2f} s (a start: {start:.2f} s)"
     return err
 
 

@@ -58,9 +58,12 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from anticipate.config import ConfigError
     from anticipate.protocol.runs import RunError
     from anticipate.sim.schedule import ScheduleError
-    from anticipate.sim.sensors import SampleFileError
 
-    return (UserError, ConfigError, RunError, SampleFileError, ScheduleError)
+    errors: tuple[type[BaseException], ...] = (UserError, ConfigError, RunError, ScheduleError)
+    # a sample-table error can only come from the sensors module once it is loaded: do not
+    # load it (and numba with it) to catch an error that refuses before any work
+    sensors = sys.modules.get("anticipate.sim.sensors")
+    return (*errors, sensors.SampleFileError) if sensors is not None else errors
 
 
 def build_parser() -> argparse.ArgumentParser:
