@@ -181,7 +181,9 @@ def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
             ax = ovm.plot_param_importances(
                 run.study, target_name="distance",
                 evaluator=importance.PedAnovaImportanceEvaluator())
-            ax.set_title(f"calibration {run.cal.name}: which settings move the distance")
+            # Optuna titles this one on the left: replace that title, not add a second
+            ax.set_title(f"calibration {run.cal.name}: which settings move the distance",
+                         loc="left")
             p = fig_dir / "param_importances.png"
             ax.figure.savefig(p, dpi=110, bbox_inches="tight")
             plt.close(ax.figure)
