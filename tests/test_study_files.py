@@ -61,8 +61,8 @@ def check_shipped_studies() -> None:
     anticipate.data does not find it); smoke: 2 x 2 x 3.  (tests/test_data.py runs this with
     no data folder at all.)  interactions: the 2 x 2 x 2 factorial of wheel speed, AAA's
     step and start margin at 30 runs, auto-teaching run once per (speed, margin)."""
-    assert list(spec.packaged_studies()) == ["assumptions", "interactions", "optimizers",
-                                             "paper-100", "smoke"]
+    assert list(spec.packaged_studies()) == ["assumptions", "closest-reading", "interactions",
+                                             "optimizers", "paper-100", "smoke"]
     paper = spec.load_study("paper-100")
     assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
     assert (paper.long_epochs, paper.switch, paper.frozen_control, paper.extended_epochs) == \
@@ -88,6 +88,12 @@ def check_shipped_studies() -> None:
         "world.max_speed": 0.08, "controller.aaa_learning_rate": 0.1, "world.start_margin": 0.001}
     rows, jobs = runner.plan(inter, Path("/nowhere"))
     assert len(rows) == 8 * 2 * 30 and len(jobs) == (8 + 4) * 30
+
+    closest = spec.load_study("closest-reading")
+    assert (closest.runs, list(closest.seeds)[0], closest.extended_epochs, closest.scenarios) == \
+        (30, 31, 50_000, True)
+    assert closest.cells[0].config.controller.aaa_learning_rate == 0.3
+    assert closest.cells[0].config.world.start_margin == 0.01
 
     smoke = spec.load_study("smoke")
     assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
@@ -115,7 +121,8 @@ def test_a_name_is_a_packaged_study_and_a_path_is_a_path(tmp_path, monkeypatch, 
     assert _study(["paper-10", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no study file or packaged study 'paper-10'" in err
-    assert "did you mean 'paper-100'?" in err and "assumptions, interactions, optimizers" in err
+    assert "did you mean 'paper-100'?" in err
+    assert "assumptions, closest-reading, interactions" in err
     assert main(["study", "--list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in out] == list(shipped)

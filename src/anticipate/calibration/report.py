@@ -79,6 +79,8 @@ def _plain(v: Any) -> Any:
 def _num(x: Any, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "–"
+    if abs(x) >= 10 ** digits:  # 2420, not 2.42e+03
+        return f"{x:.0f}"
     return f"{x:.{digits}g}"
 
 
