@@ -290,6 +290,23 @@ def _percentile_bootstrap(samples: tuple[np.ndarray, ...], statistic, level: flo
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
+def _bootstrap_ci(x, statistic, level: float, n_resamples: int,
+                  seed) -> tuple[float, float, float]:
+    """``statistic`` of ``x`` and its percentile bootstrap CI, with the edge cases of
+    :func:`bootstrap_median_ci` (no sample, one value, all values equal)."""
+    _check_level(level, n_resamples)
+    v = _sample("x", x)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    centre = float(statistic(v))
+    if v.size == 1:
+        return centre, math.nan, math.nan
+    if (v == v[0]).all():
+        return centre, centre, centre
+    lo, hi = _percentile_bootstrap((v,), statistic, level, n_resamples, seed)
+    return centre, lo, hi
+
+
 def bootstrap_median_ci(x, level: float = 0.95, n_resamples: int = 10_000,
                         seed=0) -> tuple[float, float, float]:
     """The median of ``x`` and its percentile bootstrap CI: ``(median, lo, hi)``.
@@ -306,17 +323,7 @@ def bootstrap_median_ci(x, level: float = 0.95, n_resamples: int = 10_000,
     >>> bootstrap_median_ci([0, 0, 0])
     (0.0, 0.0, 0.0)
     """
-    _check_level(level, n_resamples)
-    v = _sample("x", x)
-    if v.size == 0:
-        return math.nan, math.nan, math.nan
-    median = float(np.median(v))
-    if v.size == 1:
-        return median, math.nan, math.nan
-    if (v == v[0]).all():
-        return median, median, median
-    lo, hi = _percentile_bootstrap((v,), np.median, level, n_resamples, seed)
-    return median, lo, hi
+    return _bootstrap_ci(x, np.median, level, n_resamples, seed)
 
 
 def bootstrap_mean_ci(x, level: float = 0.95, n_resamples: int = 10_000,
@@ -329,17 +336,7 @@ def bootstrap_mean_ci(x, level: float = 0.95, n_resamples: int = 10_000,
     >>> bootstrap_mean_ci([2, 2])
     (2.0, 2.0, 2.0)
     """
-    _check_level(level, n_resamples)
-    v = _sample("x", x)
-    if v.size == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(np.mean(v))
-    if v.size == 1:
-        return mean, math.nan, math.nan
-    if (v == v[0]).all():
-        return mean, mean, mean
-    lo, hi = _percentile_bootstrap((v,), np.mean, level, n_resamples, seed)
-    return mean, lo, hi
+    return _bootstrap_ci(x, np.mean, level, n_resamples, seed)
 
 
 def wilson_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]:
