@@ -44,8 +44,8 @@ from anticipate.calibration.spec import Calibration, identity_text
 from anticipate.protocol import runs
 from anticipate.protocol.runs import RunError
 from anticipate.studies import runner, tables
-from anticipate.studies.executors import Executor, JobFailed
-from anticipate.studies.jobs import Job, finished, read_result, result_text, run_job_safely
+from anticipate.studies.executors import Executor
+from anticipate.studies.jobs import Job, finished, read_result
 
 __all__ = ["OWN_FILES", "CalibrationRun", "run_calibration", "storage_url", "trial_seed"]
 
@@ -215,30 +215,18 @@ class CalibrationRun:
             return results
         self.executor.prepare(runner._variants(todo))
         errors = []
-        it = self.executor.map(run_job_safely, todo)
+        it = runner.run_jobs(self.executor, jobs, todo)
         try:
             for r in it:
-                if isinstance(r, JobFailed):
-                    r = {"error": r.error, "job": r.job.label, "config_hash": r.job.config_hash,
-                         "seed": r.job.seed}
-                key = (r["config_hash"], r["seed"])
                 if "error" in r:
                     errors.append(r)
                     continue
-                results[key] = r
-                p = Path(jobs[key].run_dir) / "result.json"
-                # a worker on a machine that does not share DIR
-                if not finished(jobs[key], read_result(p.parent)):
-                    p.parent.mkdir(parents=True, exist_ok=True)
-                    runs.atomic_write_text(p, result_text(r))
+                results[(r["config_hash"], r["seed"])] = r
                 say(f"{len(results)}/{len(jobs)}")
         finally:
             it.close()
         if errors:
-            e = errors[0]
-            raise RunError(f"{len(errors)} of {len(jobs)} jobs failed (first: {e['job']}: "
-                           f"{e['error']}); the others are kept in {self.out / 'jobs'}; fix "
-                           "it and rerun the command")
+            raise runner.jobs_failed(errors, len(jobs), self.out / "jobs")
         return results
 
     def _write_study(self, study, rows, results, d: Path) -> list[dict]:

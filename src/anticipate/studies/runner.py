@@ -40,7 +40,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -61,8 +61,8 @@ from anticipate.studies.jobs import (
 )
 from anticipate.studies.spec import Cell, Study, format_value
 
-__all__ = ["OWN_FILES", "Row", "StudyRun", "plan", "results_header", "run_study", "summarize",
-           "write_results", "write_scenarios"]
+__all__ = ["OWN_FILES", "Row", "StudyRun", "jobs_failed", "plan", "results_header", "run_jobs",
+           "run_study", "summarize", "write_results", "write_scenarios"]
 
 #: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
 #: scenario_summary.csv, figures/)
@@ -292,31 +292,19 @@ class StudyRun:
             self.executor.prepare(_variants(todo))
             bar = _Progress(self.total, self.done, self.progress)
             bar.update(self.done, 0, 0)
-            results = self.executor.map(run_job_safely, todo)
+            results = run_jobs(self.executor, self.jobs, todo)
             try:
                 for r in results:
-                    if isinstance(r, JobFailed):
-                        r = {"error": r.error, "job": r.job.label,
-                             "config_hash": r.job.config_hash, "seed": r.job.seed}
-                    key = (r["config_hash"], r["seed"])
                     if "error" in r:
                         self.errors.append(r)
                     else:
-                        self.results[key] = r
-                        p = Path(self.jobs[key].run_dir) / "result.json"
-                        # a worker on a machine that does not share DIR
-                        if not finished(self.jobs[key], read_result(p.parent)):
-                            p.parent.mkdir(parents=True, exist_ok=True)
-                            runs.atomic_write_text(p, result_text(r))
+                        self.results[(r["config_hash"], r["seed"])] = r
                     bar.update(self.done, self.executor.running, len(self.errors))
             finally:
                 results.close()
                 bar.close()
         if self.errors:
-            e = self.errors[0]
-            raise runs.RunError(f"{len(self.errors)} of {self.total} jobs failed (first: "
-                                f"{e['job']}: {e['error']}); the others are kept in "
-                                f"{self.out / 'jobs'}; fix it and rerun the command")
+            raise jobs_failed(self.errors, self.total, self.out / "jobs")
         path = self.out / "results.csv"
         write_results(self.study, self.rows, self.results, path)
         scenarios = self.out / SCENARIOS
@@ -325,6 +313,36 @@ class StudyRun:
         else:  # a study that turned them off: no table of lives it no longer asks for
             scenarios.unlink(missing_ok=True)
         return path
+
+
+def run_jobs(executor: Executor, jobs: dict[tuple[str, int], Job],
+             todo: list[Job]) -> Iterator[dict[str, Any]]:
+    """Run ``todo`` (some of ``jobs``, by key) on ``executor``; yield each result as its job
+    ends: the job's result (its ``result.json`` written here when the worker's machine does
+    not share DIR), or ``{"error", "job", "config_hash", "seed"}`` for a job that failed."""
+    results = executor.map(run_job_safely, todo)
+    try:
+        for r in results:
+            if isinstance(r, JobFailed):
+                r = {"error": r.error, "job": r.job.label, "config_hash": r.job.config_hash,
+                     "seed": r.job.seed}
+            if "error" not in r:
+                job = jobs[(r["config_hash"], r["seed"])]
+                if not finished(job, read_result(job.run_dir)):
+                    p = Path(job.run_dir) / "result.json"
+                    p.parent.mkdir(parents=True, exist_ok=True)
+                    runs.atomic_write_text(p, result_text(r))
+            yield r
+    finally:
+        results.close()
+
+
+def jobs_failed(errors: list[dict[str, Any]], total: int, jobs_dir: Path) -> runs.RunError:
+    """The one-line error of a run in which ``errors`` of ``total`` jobs failed."""
+    e = errors[0]
+    return runs.RunError(f"{len(errors)} of {total} jobs failed (first: {e['job']}: "
+                         f"{e['error']}); the others are kept in {jobs_dir}; fix it and rerun "
+                         "the command")
 
 
 def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], dict],
