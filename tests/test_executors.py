@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from anticipate import faults
 from anticipate.cli import main
 from anticipate.studies import executors, jobs
 
@@ -81,10 +82,11 @@ def test_one_worker_gives_the_same_results(smoke_local, tmp_path):
 def test_a_ray_worker_killed_mid_job_is_retried(smoke_local, ray_instance, tmp_path,
                                                 monkeypatch):
     """The first job to start evolves one generation and kills its worker process (a test
-    hook, jobs.KILL_ONCE_ENV): Ray retries the task, which resumes from the checkpoint; the
+    hook, faults.ENV): Ray retries the task, which resumes from the checkpoint; the
     study's files equal the uninterrupted one's."""
     marker = tmp_path / "killed"
-    monkeypatch.setenv(jobs.KILL_ONCE_ENV, str(marker))
+    monkeypatch.setenv(faults.ENV, "checkpoint:1:kill")
+    monkeypatch.setenv(faults.ONCE_ENV, str(marker))
     out = tmp_path / "ray"
     assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
     assert marker.exists(), "no worker was killed"
@@ -95,7 +97,8 @@ def test_a_local_worker_killed_mid_job_gets_a_new_pool(smoke_local, tmp_path, mo
     """The same kill on the local executor: the pool breaks, a new one takes the unfinished
     jobs (each resumes from its checkpoint); the same files."""
     marker = tmp_path / "killed"
-    monkeypatch.setenv(jobs.KILL_ONCE_ENV, str(marker))
+    monkeypatch.setenv(faults.ENV, "checkpoint:1:kill")
+    monkeypatch.setenv(faults.ONCE_ENV, str(marker))
     out = tmp_path / "local"
     assert _study([SMOKE, "--out", str(out), "--workers", "2"]) == 0
     assert marker.exists(), "no worker was killed"

@@ -1,178 +1,168 @@
-"""Nothing lost (issue 5, part 2): Ctrl-C (SIGINT) or SIGTERM during evolve, longrun or
-reproduce keeps the finished work on disk, prints how to resume and exits 130 (143); SIGKILL
-at random moments, then resuming, gives byte-identical files to an uninterrupted run.
+"""Nothing lost: Ctrl-C (SIGINT) or SIGTERM during evolve, longrun or reproduce keeps the
+finished work on disk, prints how to resume and exits 130 (143); SIGKILL at any moment, then
+resuming, gives byte-identical files to an uninterrupted run.
 
-The commands run as subprocesses; each test first runs the same command uninterrupted
-(in-process, to save the start-up) as the reference and to time it, then interrupts a second
-copy at a random moment of its main loop (seeded, so a failure can be replayed).  The long
-lives are the shared AAA ``champion``'s (tests/conftest.py)."""
+Every fault lands at a named moment (:mod:`anticipate.faults`: ``ANTICIPATE_FAULT`` in the
+subprocess's environment), never at a moment guessed on the wall clock: after the k-th
+checkpoint, inside a long life's segment, inside an atomic write.  So a loaded machine moves
+nothing, and each test can say exactly what must be on disk afterwards.  The counts k are drawn
+once from a fixed seed, so a failure can be replayed.  The uninterrupted reference and every
+rerun run in-process (no start-up); the long lives are the shared AAA ``champion``'s
+(tests/conftest.py)."""
 
 from __future__ import annotations
 
+import os
 import random
 import signal
 import subprocess
 import sys
-import time
+from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pytest
 
+from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
 
-# the random moments of the signals, as fractions of the reference run's time; drawn once
-# from a fixed seed, so that a failure can be replayed
-_R = random.Random(20040918)
-EVOLVE_AT = {"SIGINT": _R.uniform(0.1, 0.5), "SIGTERM": _R.uniform(0.1, 0.5)}
-LONGRUN_INT_AT = _R.uniform(0.1, 0.5)
-LONGRUN_KILL_AT = [_R.uniform(0.05, 0.3), _R.uniform(0.3, 0.55), _R.uniform(0.55, 0.8)]
-REPRODUCE_INT_AT = _R.uniform(0.05, 0.3)
-REPRODUCE_KILL_AT = [_R.uniform(0.05, 0.4), _R.uniform(0.4, 0.75)]
-EVOLVE_KILL_AT = [_R.uniform(0.05, 0.45), _R.uniform(0.45, 0.85)]
+GENERATIONS = 12
+LONG_EPOCHS, SEGMENT = 4000, 1000  # four segments of longrun's 1000 epochs
+SEGMENTS = LONG_EPOCHS // SEGMENT
+REPRODUCE_GENERATIONS = 30
+
+# the counts of the named moments, drawn once from a fixed seed
+_R = random.Random(20041218)
+K_EVOLVE = [_R.randint(1, GENERATIONS - 1) for _ in range(6)]
+K_SEGMENT = _R.randint(2, SEGMENTS)
+K_REPRODUCE = _R.randint(1, REPRODUCE_GENERATIONS - 1)
 
 
 def _default_sigint() -> None:  # a background shell starts its children with SIGINT ignored
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _start(argv: list[str]) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+def run_faulty(argv: list[str], fault: str, rc: int) -> str:
+    """``anticipate argv`` in a subprocess with ``fault`` armed; it must end with ``rc``
+    (negative: killed by that signal).  Returns its stderr."""
+    env = {k: v for k, v in os.environ.items() if k not in (faults.ENV, faults.ONCE_ENV)}
+    env[faults.ENV] = fault
+    p = subprocess.run([sys.executable, "-m", "anticipate.cli", *argv], env=env, text=True,
+                       capture_output=True, timeout=300, preexec_fn=_default_sigint)
+    assert p.returncode == rc, f"{fault}: exit {p.returncode}, not {rc}: {p.stderr[-3000:]}"
+    return p.stderr
 
 
-def _wait_for(path: Path, proc: subprocess.Popen, timeout: float = 120.0) -> None:
-    deadline = time.time() + timeout
-    while not path.exists():
-        assert proc.poll() is None, f"exited before {path} appeared: {proc.communicate()}"
-        assert time.time() < deadline, f"{path} did not appear"
-        time.sleep(0.002)
-
-
-def _interrupt(argv: list[str], started: Path, delay: float, sig: int) -> tuple[int, str]:
-    """Start ``anticipate argv``, wait until ``started`` exists, wait ``delay`` s, send ``sig``."""
-    proc = _start(argv)
-    _wait_for(started, proc)
-    time.sleep(delay)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
-    return proc.returncode, err
-
-
-def _tree(d: Path) -> dict[str, bytes]:
+def tree(d: Path) -> dict[str, bytes]:
     """Every file under ``d`` by relative path (timing.csv and timing.json, wall-clock
     seconds, left out)."""
     return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
             if p.is_file() and p.name not in ("timing.csv", "timing.json")}
 
 
-def _no_temp_files(d: Path) -> bool:
-    return not [p for p in d.rglob(".*.tmp")]
+def temp_files(d: Path) -> list[Path]:
+    return list(d.rglob(".*.tmp"))
 
 
-def _kill_then_rerun(argv: list[str], out: Path, ref: Path, started: str, delay: float,
-                     last: str) -> None:
-    """SIGKILL ``anticipate argv`` ``delay`` s after ``out/started`` appears, check it died
-    before writing ``out/last``, rerun it to the end: every file equals ``ref``'s."""
-    rc, _ = _interrupt(argv, out / started, delay, signal.SIGKILL)
-    assert rc == -signal.SIGKILL
-    assert not (out / last).exists(), f"{argv[0]} finished before the kill: make it longer"
-    assert main(argv) == 0
-    assert _tree(out) == _tree(ref)
-    assert _no_temp_files(out)
-
-
-def _timed(argv: list[str]) -> float:
-    t0 = time.perf_counter()
-    assert main(argv) == 0
-    return time.perf_counter() - t0
+def generations_in(ckpt: Path) -> int:
+    return int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
 
 
 # ------------------------------------------------------------------------------------- evolve
 
 EVOLVE = ["evolve", "--arch", "aaa", "--seed", "3", "--preset", "quick", "--quiet",
-          "--set", "evolution.generations=800"]
-GENERATIONS = 800
-
-
-@pytest.fixture(scope="module")
-def evolve_ref(tmp_path_factory) -> tuple[Path, float]:
-    """The uninterrupted run, and the time its generation loop takes."""
-    ref = tmp_path_factory.mktemp("evolve") / "ref"
-    assert main([*EVOLVE, "--out", str(ref)]) == 0
-    per_gen = [float(r.split(",")[1]) for r in (ref / "timing.csv").read_text().splitlines()[1:]]
-    return ref, float(np.median(per_gen)) * len(per_gen)
-
-
-@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
-                         ids=["SIGINT", "SIGTERM"])
-def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_ref, tmp_path, sig, code):
-    """Ctrl-C (or SIGTERM) in the middle of evolve: exit 130 (143); stderr says how many
-    generations are in checkpoint.npz and the command that resumes; generations.csv and
-    timing.csv agree with the checkpoint (a generation's writes are never cut in two); the
-    resumed run ends byte-identical to the uninterrupted one."""
-    ref, loop_s = evolve_ref
-    out = tmp_path / "run"
-    rc, err = _interrupt([*EVOLVE, "--out", str(out)], out / "checkpoint.npz",
-                         EVOLVE_AT[signal.Signals(sig).name] * loop_s, sig)
-    assert rc == code, err
-    assert "Traceback" not in err
-    assert f"resume with: anticipate evolve --resume {out}" in err
-    done = int(runs.load_npz(out / "checkpoint.npz", ("es_generation",), "c")["es_generation"])
-    assert 0 < done < GENERATIONS, "the run finished before the signal: make it longer"
-    assert f"{done} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
-    assert len(runs.read_csv(out / "generations.csv")["generation"]) == done
-    assert len((out / "timing.csv").read_text().splitlines()) == done + 1
-    assert not (out / "champion.npz").exists() and _no_temp_files(out)
-    assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert _tree(out) == _tree(ref)
-
-
-# every optimizer of the ask/tell seam (issue 14): its checkpoint (the ES's parents, CMA-ES's
-# fitness history replayed into pycma, OpenAI-ES's centre and Adam moments) must resume to the
-# same bytes after a SIGKILL at any moment
+          "--set", f"evolution.generations={GENERATIONS}"]
 ALGORITHMS = ["es", "cmaes", "openai_es"]
 
 
-def _evolve_algorithm(algorithm: str, out: Path) -> list[str]:
+def _evolve(algorithm: str, out: Path) -> list[str]:
     return [*EVOLVE, "--set", f"evolution.algorithm={algorithm}", "--out", str(out)]
 
 
-@pytest.fixture(scope="module", params=ALGORITHMS)
-def evolve_algorithm_ref(request, tmp_path_factory) -> tuple[str, Path, float]:
-    """An uninterrupted run of each algorithm, and the time its generation loop takes."""
-    if request.param == "cmaes":
-        pytest.importorskip("cma")
-    ref = tmp_path_factory.mktemp(f"evolve-{request.param}") / "ref"
-    assert main(_evolve_algorithm(request.param, ref)) == 0
-    per_gen = [float(r.split(",")[1]) for r in (ref / "timing.csv").read_text().splitlines()[1:]]
-    return request.param, ref, float(np.median(per_gen)) * len(per_gen)
+@pytest.fixture(scope="module")
+def evolve_refs(tmp_path_factory) -> Callable[[str], Path]:
+    """An uninterrupted run of each algorithm, made the first time a test asks for it."""
+    made: dict[str, Path] = {}
+
+    def get(algorithm: str) -> Path:
+        if algorithm == "cmaes":
+            pytest.importorskip("cma")
+        if algorithm not in made:
+            ref = tmp_path_factory.mktemp(f"evolve-{algorithm}") / "ref"
+            assert main(_evolve(algorithm, ref)) == 0
+            made[algorithm] = ref
+        return made[algorithm]
+
+    return get
 
 
-@pytest.mark.parametrize("moment", EVOLVE_KILL_AT, ids=["early", "late"])
-def test_sigkill_during_evolve_then_resume_is_byte_identical(evolve_algorithm_ref, tmp_path,
-                                                             moment):
-    """SIGKILL at a random moment of evolve (inside a generation or inside its checkpoint
-    write), then ``evolve --resume``: every file equals the uninterrupted run's, for every
-    algorithm."""
-    algorithm, ref, loop_s = evolve_algorithm_ref
+@pytest.mark.parametrize("sig, code, fault, kept", [
+    # after the k-th checkpoint: k generations kept
+    (signal.SIGINT, 130, f"checkpoint:{K_EVOLVE[0]}:int", K_EVOLVE[0]),
+    # inside a generation's group of writes (its generations.csv, the k-th write of it: the
+    # first is the run's start): the signal waits for the group to end, k - 1 kept
+    (signal.SIGTERM, 143, f"write@generations.csv:{K_EVOLVE[1] + 1}:term", K_EVOLVE[1]),
+    (signal.SIGINT, 130, f"write@checkpoint.npz:{K_EVOLVE[2]}:int", K_EVOLVE[2]),
+], ids=["SIGINT-after-checkpoint", "SIGTERM-inside-the-writes", "SIGINT-inside-the-checkpoint"])
+def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_refs, tmp_path, sig, code, fault,
+                                                         kept):
+    """Ctrl-C (or SIGTERM) in evolve: exit 130 (143); stderr says how many generations are in
+    checkpoint.npz and the command that resumes; generations.csv and timing.csv agree with the
+    checkpoint (a generation's writes are never cut in two, even by a signal in their middle);
+    the resumed run ends byte-identical to the uninterrupted one."""
+    ref = evolve_refs("es")
     out = tmp_path / "run"
-    rc, _ = _interrupt(_evolve_algorithm(algorithm, out), out / "checkpoint.npz",
-                       moment * loop_s, signal.SIGKILL)
-    assert rc == -signal.SIGKILL
-    assert not (out / "champion.npz").exists(), "evolve finished before the kill: make it longer"
-    done = int(runs.load_npz(out / "checkpoint.npz", ("es_generation",), "c")["es_generation"])
-    assert 0 < done < GENERATIONS
+    err = run_faulty(_evolve("es", out), fault, code)
+    assert "Traceback" not in err
+    assert f"resume with: anticipate evolve --resume {out}" in err
+    assert generations_in(out / "checkpoint.npz") == kept
+    assert f"{kept} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
+    assert len(runs.read_csv(out / "generations.csv")["generation"]) == kept
+    assert len((out / "timing.csv").read_text().splitlines()) == kept + 1
+    assert not (out / "champion.npz").exists() and not temp_files(out)
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert _tree(out) == _tree(ref)
-    assert _no_temp_files(out)
+    assert tree(out) == tree(ref)
+
+
+# every optimizer of the ask/tell seam: its checkpoint (the ES's parents, CMA-ES's fitness
+# history replayed into pycma, OpenAI-ES's centre and Adam moments) must resume to the same
+# bytes after a SIGKILL at any moment: after a checkpoint, inside its write, between it and
+# the generation's other files, inside the final re-evaluation's writes
+EVOLVE_KILLS = [
+    ("es", f"checkpoint:{K_EVOLVE[3]}:kill"),
+    ("es", f"write@checkpoint.npz:{K_EVOLVE[4]}:kill"),
+    ("es", "write@champion.npz:1:kill"),
+    ("cmaes", f"checkpoint:{K_EVOLVE[5]}:kill"),
+    ("cmaes", f"write@generations.csv:{K_EVOLVE[3]}:kill"),
+    ("openai_es", f"write@checkpoint.npz:{K_EVOLVE[0]}:kill"),
+    ("openai_es", "write@reevaluation.csv:1:kill"),
+]
+
+
+@pytest.mark.parametrize("algorithm, fault", EVOLVE_KILLS,
+                         ids=[f"{a}-{f}" for a, f in EVOLVE_KILLS])
+def test_sigkill_during_evolve_then_resume_is_byte_identical(evolve_refs, tmp_path, algorithm,
+                                                             fault):
+    """SIGKILL at a named moment of evolve, then ``evolve --resume``: every file equals the
+    uninterrupted run's, for every algorithm; the checkpoint holds the generations finished
+    before the kill and no file under its final name is partial."""
+    ref = evolve_refs(algorithm)
+    out = tmp_path / "run"
+    run_faulty(_evolve(algorithm, out), fault, -signal.SIGKILL)
+    point, k = fault.split(":")[0], int(fault.split(":")[1])
+    done = generations_in(out / "checkpoint.npz")
+    if point == "checkpoint":
+        assert done == k
+    elif point == "write@checkpoint.npz":  # the k-th checkpoint was not renamed: k - 1 kept
+        assert done == k - 1
+    elif point in ("write@champion.npz", "write@reevaluation.csv"):
+        assert done == GENERATIONS and not (out / "champion.npz").exists()
+    assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
+    assert tree(out) == tree(ref)
+    assert not temp_files(out)
 
 
 # ------------------------------------------------------------------------------------ longrun
-
-LONG_EPOCHS = 40_000  # the kernel got faster: enough work that the kill moments land inside it
-
 
 def _longrun(champion: Path, out: Path) -> list[str]:
     return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS),
@@ -180,82 +170,105 @@ def _longrun(champion: Path, out: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def longrun_ref(champion, tmp_path_factory) -> tuple[Path, float]:
+def longrun_ref(champion, tmp_path_factory) -> Path:
     ref = tmp_path_factory.mktemp("longrun") / "ref"
-    _timed(_longrun(champion, ref))
-    # timed a second time, warm (kernel loaded): the kill moments then fall inside the work
-    # of the subprocess, which also has to start Python and load the kernel
-    return ref, _timed(_longrun(champion, ref.with_name("ref2")))
+    assert main(_longrun(champion, ref)) == 0
+    return ref
 
 
-def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref, tmp_path):
-    """Ctrl-C in a long life: exit 130; the finished segments are in life.npz.partial.npz
-    (stderr says how many epochs); rerunning the same command finishes it, byte-identical."""
-    ref, total_s = longrun_ref
+@pytest.mark.parametrize("fault, code, segments", [
+    # the k-th segment lived, not yet written: k - 1 segments kept
+    (f"segment@life.npz:{K_SEGMENT}:int", 130, K_SEGMENT - 1),
+    # inside the write of the second partial file: the write is undone, one segment kept
+    ("write@life.npz.partial.npz:2:term", 143, 1),
+], ids=["SIGINT-inside-a-segment", "SIGTERM-inside-a-write"])
+def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref, tmp_path,
+                                                           fault, code, segments):
+    """Ctrl-C in a long life: exit 130 (143); the finished segments are in
+    life.npz.partial.npz (stderr says how many epochs); rerunning the same command finishes
+    it, byte-identical."""
     out = tmp_path / "life"
     argv = _longrun(champion, out)
-    rc, err = _interrupt(argv, out / "life.npz.partial.npz", LONGRUN_INT_AT * total_s,
-                         signal.SIGINT)
-    assert rc == 130, err
+    err = run_faulty(argv, fault, code)
     partial = runs.load_npz(out / "life.npz.partial.npz", ("done", "outcome"), "partial")
     done = int(partial["done"])
-    assert 0 < done < LONG_EPOCHS and partial["outcome"].shape == (1, done)
+    assert done == segments * SEGMENT and partial["outcome"].shape == (1, done)
     assert f"{done} of {LONG_EPOCHS} epochs are in {out / 'life.npz.partial.npz'}" in err
     assert f"resume with: anticipate {' '.join(argv)}" in err
-    assert not (out / "life.npz").exists()
+    assert not (out / "life.npz").exists() and not temp_files(out)
     assert main(argv) == 0
-    assert _tree(out) == _tree(ref)
-    assert not (out / "life.npz.partial.npz").exists() and _no_temp_files(out)
+    assert tree(out) == tree(longrun_ref)
+    assert not (out / "life.npz.partial.npz").exists() and not temp_files(out)
 
 
-@pytest.mark.parametrize("moment", LONGRUN_KILL_AT, ids=["early", "middle", "late"])
+@pytest.mark.parametrize("fault", [
+    "segment@life.npz:1:kill",  # nothing on disk but the marker
+    f"segment@life.npz:{K_SEGMENT}:kill",
+    f"write@life.npz.partial.npz:{K_SEGMENT}:kill",
+    "write@life.npz:1:kill",  # every segment in the partial file, the table not renamed
+    "write@summary.json:1:kill",  # the table and life.csv written, the summary not
+])
 def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_ref, tmp_path,
-                                                             moment):
-    """SIGKILL at a random moment of a long life (inside a segment or inside a write), then
-    the same command again: the files equal the uninterrupted run's."""
-    ref, total_s = longrun_ref
+                                                             fault):
+    """SIGKILL at a named moment of a long life (inside a segment, inside a write), then the
+    same command again: the files equal the uninterrupted run's."""
     out = tmp_path / "life"
-    _kill_then_rerun(_longrun(champion, out), out, ref, "longrun.json", moment * total_s,
-                     "summary.json")
+    argv = _longrun(champion, out)
+    run_faulty(argv, fault, -signal.SIGKILL)
+    assert not (out / "summary.json").exists()
+    assert main(argv) == 0
+    assert tree(out) == tree(longrun_ref)
+    assert not temp_files(out)
 
 
 # ---------------------------------------------------------------------------------- reproduce
 
+CKPT = Path("evolve", "aaa", "seed01", "checkpoint.npz")
+
+
 def _reproduce(out: Path) -> list[str]:
     return ["reproduce", "--scale", "quick", "--runs", "1", "--archs", "aaa", "--out", str(out),
-            "--set", "evolution.generations=300", "--quiet"]
+            "--set", f"evolution.generations={REPRODUCE_GENERATIONS}", "--quiet"]
 
 
 @pytest.fixture(scope="module")
-def reproduce_ref(tmp_path_factory) -> tuple[Path, float]:
+def reproduce_ref(tmp_path_factory) -> Path:
     ref = tmp_path_factory.mktemp("reproduce") / "ref"
-    _timed(_reproduce(ref))
-    # timed a second time, from scratch but warm (kernels compiled and cached): the first
-    # run's one-time costs would put the kill moments after the subprocess has finished
-    return ref, _timed(_reproduce(ref.with_name("ref2")))
+    assert main(_reproduce(ref)) == 0
+    return ref
 
 
 def test_ctrl_c_during_reproduce_keeps_finished_work(reproduce_ref, tmp_path):
-    """Ctrl-C during reproduce's evolution: exit 130, the run's checkpoint.npz on disk, the
-    hint is the same command; rerunning it finishes byte-identical to an uninterrupted one."""
-    ref, total_s = reproduce_ref
+    """Ctrl-C during reproduce's evolution, after its k-th checkpoint: exit 130, the run's
+    checkpoint.npz on disk with k generations, the hint is the same command; rerunning it
+    finishes byte-identical to an uninterrupted one."""
     out = tmp_path / "q"
     argv = _reproduce(out)
-    ckpt = out / "evolve" / "aaa" / "seed01" / "checkpoint.npz"
-    rc, err = _interrupt(argv, ckpt, REPRODUCE_INT_AT * total_s, signal.SIGINT)
-    assert rc == 130, err
+    err = run_faulty(argv, f"checkpoint@{CKPT}:{K_REPRODUCE}:int", 130)
     assert f"finished runs, lives and tables are kept in {out}" in err
     assert f"resume with: anticipate {' '.join(argv)}" in err
-    assert ckpt.exists() and not (out / "summary.md").exists()
+    assert generations_in(out / CKPT) == K_REPRODUCE and not (out / "summary.md").exists()
     assert main(argv) == 0
-    assert _tree(out) == _tree(ref)
-    assert _no_temp_files(out)
+    assert tree(out) == tree(reproduce_ref)
+    assert not temp_files(out)
 
 
-@pytest.mark.parametrize("moment", REPRODUCE_KILL_AT, ids=["early", "late"])
-def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tmp_path, moment):
-    """SIGKILL at a random moment of reproduce (evolution, long lives, scenarios, figures),
-    then the same command again: every file equals the uninterrupted run's."""
-    ref, total_s = reproduce_ref
+@pytest.mark.parametrize("fault", [
+    f"checkpoint@{CKPT}:{K_REPRODUCE}:kill",  # the evolution
+    "write@evolve/aaa/seed01/champion.npz:1:kill",  # its end
+    "segment@longlife/aaa.npz:1:kill",  # the long lives
+    "write@scenarios/aaa__white_then_dark.npz:1:kill",  # the adaptation scenarios
+    "write@figures/online_fitness.png:1:kill",  # the figures
+    "write@summary.md:1:kill",  # the last file
+])
+def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tmp_path, fault):
+    """SIGKILL at a named moment of each phase of reproduce (evolution, long lives, scenarios,
+    figures, summary), then the same command again: every file equals the uninterrupted
+    run's."""
     out = tmp_path / "q"
-    _kill_then_rerun(_reproduce(out), out, ref, "reproduce.json", moment * total_s, "summary.md")
+    argv = _reproduce(out)
+    run_faulty(argv, fault, -signal.SIGKILL)
+    assert not (out / "summary.md").exists()
+    assert main(argv) == 0
+    assert tree(out) == tree(reproduce_ref)
+    assert not temp_files(out)

@@ -7,7 +7,7 @@ sees a complete previous or a complete new version.  A command that writes a dir
 a long time (``study``, ``calibrate``, ``reproduce``, ``evolve``) holds its lock
 (:func:`hold_lock`) meanwhile, so that a second one started on it refuses at once instead of
 racing the first.  A low module: every layer may use it, and it imports only the standard
-library and numpy.
+library, numpy and :mod:`anticipate.faults` (the tests' faults at named moments).
 """
 
 from __future__ import annotations
@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from anticipate import faults
+
 _UMASK = os.umask(0o022)  # read the process's umask (and put it back at once)
 os.umask(_UMASK)
 
@@ -56,7 +58,7 @@ def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> N
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as e:
-        raise RunError(f"cannot write in {path.parent} ({e.strerror}); "
+        raise RunError(f"cannot write in {path.parent} ({why(e)}); "
                        f"{_previous(path)}; {_fix(e)}") from None
     try:
         with os.fdopen(fd, "wb") as f:
@@ -67,6 +69,7 @@ def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> N
                 mode = 0o666 & ~_UMASK
             os.fchmod(f.fileno(), mode)
             f.write(data)
+            faults.at("write", path)  # a test's full disk or kill, before the rename
             f.flush()
             if durable:
                 os.fsync(f.fileno())
@@ -78,8 +81,15 @@ def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> N
             pass
         if not isinstance(e, OSError):
             raise
-        raise RunError(f"could not write {path} ({e.strerror}); {_previous(path)}; "
+        raise RunError(f"could not write {path} ({why(e)}); {_previous(path)}; "
                        f"{_fix(e)}") from None
+
+
+def why(e: OSError) -> str:
+    """An OSError's errno name and reason: ``ENOSPC: No space left on device``."""
+    name = errno.errorcode.get(e.errno or 0)
+    reason = e.strerror or str(e)
+    return f"{name}: {reason}" if name else reason
 
 
 def _previous(path: Path) -> str:

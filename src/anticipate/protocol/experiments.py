@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate import controllers, kernel
+from anticipate import controllers, faults, kernel
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
 from anticipate.kernel import KernelParams, Lives
 from anticipate.protocol import runs
@@ -348,6 +348,7 @@ class Evolution:
             # rebuilt from the checkpoint on resume / informative: no fsync (atomic_write_bytes)
             _write_generations(self.out, np.array(self.rows), durable=False)
             runs.atomic_write_text(self.timing, _timing_text(self.times), durable=False)
+        faults.at("checkpoint", self.ckpt)  # a test's kill or Ctrl-C after this generation
         m["colour"] = colour
         return m
 

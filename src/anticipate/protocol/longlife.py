@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import controllers, kernel
+from anticipate import controllers, faults, kernel
 from anticipate.protocol import runs, stats
 from anticipate.protocol.experiments import (
     Progress,
@@ -152,6 +152,7 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
         for st in group:
             sl = slice(lo, lo + st.n)
             lo += st.n
+            faults.at("segment", st.job.out_npz)  # a test's kill: lived, not yet on disk
             st.advance({k: getattr(res, k)[sl] for k in _FIELDS}, res.final_weights[sl], span)
             crashes = int((st.merged["outcome"] == kernel.CRASH).sum())
             bars[id(st)].update(st.done, f"{st.n} lives, {crashes} crashes so far")

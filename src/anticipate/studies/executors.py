@@ -67,7 +67,7 @@ __all__ = ["EXECUTORS", "Executor", "ExecutorError", "JobFailed", "LocalExecutor
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
 #: environment variables passed on to Ray workers when the driver has them: the data folders
 #: (anticipate.data), a test hook
-FORWARDED_ENV = ("ANTICIPATE_DATA", "ANTICIPATE_TEST_KILL_WORKER_ONCE")
+FORWARDED_ENV = ("ANTICIPATE_DATA", "ANTICIPATE_FAULT", "ANTICIPATE_FAULT_ONCE")
 
 
 class ExecutorError(RuntimeError):

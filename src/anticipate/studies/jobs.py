@@ -41,6 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from anticipate import faults
+
 __all__ = ["RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once", "ensure_compiled",
            "finished", "lock_path", "run_job", "run_job_safely", "read_result",
            "scenario_schedules"]
@@ -60,10 +62,6 @@ SCENARIO_EPOCHS, SCENARIO_SWITCH, SCENARIO_WINDOW = 1000, 100, 50
 #: the columns of ``DIR/scenarios.csv``: one row per (cell, arch, seed, scenario, window)
 SCENARIO_COLUMNS = ("cell", "arch", "seed", "scenario", "window_start", "window_epochs",
                     "crashes")
-
-#: test hook (tests/test_executors.py): while this names a file that does not exist, the
-#: first job to start creates it, evolves one generation, and kills its own worker process
-KILL_ONCE_ENV = "ANTICIPATE_TEST_KILL_WORKER_ONCE"
 
 
 @dataclass(frozen=True)
@@ -176,9 +174,6 @@ def run_job(job: Job) -> dict[str, Any]:
     if (d / "champion.npz").exists():
         champ = runs.load_champion(d, arch=job.arch, config=cfg)
     else:  # a job resumes by itself (an empty directory: it starts)
-        if _kill_once():  # test hook: die in the middle of the job
-            experiments.evolve(cfg, d, resume=True, progress=False, stop_after=1, options=False)
-            os._exit(3)
         champ = experiments.evolve(cfg, d, resume=True, progress=False, options=False).champion
     gens = runs.read_csv(d / "generations.csv")
     online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
@@ -224,6 +219,7 @@ def run_job(job: Job) -> dict[str, Any]:
             name: scenario_entry(t, schedule)
             for (name, schedule), t in zip(job.scenarios, tables[first_scenario:], strict=True)}
     runs.atomic_write_text(d / "result.json", result_text(result))
+    faults.at("job", job.label)  # a test's kill between one job and the next
     return result
 
 
@@ -236,17 +232,6 @@ def run_job_safely(job: Job) -> dict[str, Any]:
         last = traceback.format_exception_only(type(e), e)[-1].strip()
         return {"error": last, "job": job.label, "config_hash": job.config_hash,
                 "seed": job.seed}
-
-
-def _kill_once() -> bool:
-    marker = os.environ.get(KILL_ONCE_ENV)
-    if not marker:
-        return False
-    try:
-        os.close(os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-    except FileExistsError:
-        return False
-    return True
 
 
 # ---------------------------------------------------------------------------- compile once
