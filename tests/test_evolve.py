@@ -1,11 +1,8 @@
-"""`anticipate evolve`: run directories, determinism, kill-and-resume, final re-evaluation."""
+"""`anticipate evolve`: run directories, determinism, resume, final re-evaluation (the kills at
+any moment: tests/test_interrupts.py)."""
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -56,39 +53,6 @@ def test_stopped_and_resumed_run_is_byte_identical(tmp_path):
     assert len(runs.read_csv(tmp_path / "cut" / "generations.csv")["generation"]) == 3
     experiments.evolve(cfg, tmp_path / "cut", resume=True, progress=False)
     assert _bytes(tmp_path / "full") == _bytes(tmp_path / "cut")
-
-
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "anticipate.cli", *args]
-
-
-@pytest.mark.parametrize("fraction", [0.1, 0.35, 0.6])
-def test_sigkill_at_any_moment_then_resume_is_byte_identical(tmp_path, fraction):
-    """A subprocess killed with SIGKILL part-way (at a moment unrelated to generation ends)
-    and resumed gives byte-identical files to an uninterrupted run."""
-    args = ["--preset", "quick", "--set", "evolution.generations=120", "--set", "evolution.lam=60",
-            "--set", "evolution.epochs=3", "--set", "world.epoch_steps=500", "--quiet"]
-    ref = tmp_path / "ref"
-    evolve = ["evolve", "--arch", "autoteaching", "--seed", "9"]
-    subprocess.run(_cli(*evolve, "--out", str(ref), *args), check=True)
-    # generation 0 also loads the compiled kernel: time the loop by its typical generation
-    per_gen = [float(line.split(",")[1])
-               for line in (ref / "timing.csv").read_text().splitlines()[1:]]
-    loop_s = float(np.median(per_gen)) * len(per_gen)
-    out = tmp_path / "killed"
-    proc = subprocess.Popen(_cli(*evolve, "--out", str(out), *args))
-    deadline = time.time() + 120
-    while not (out / "checkpoint.npz").exists() and time.time() < deadline:
-        time.sleep(0.002)
-    time.sleep(fraction * loop_s)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not (out / "champion.npz").exists(), "the run finished before the kill: make it longer"
-    r = subprocess.run(_cli("evolve", "--resume", str(out), "--quiet"), capture_output=True,
-                       text=True)
-    assert r.returncode == 0, r.stderr
-    assert _bytes(ref) == _bytes(out)
-    assert not list(out.glob(".*.tmp"))
 
 
 def test_champion_is_the_best_mean_of_the_reevaluation(tmp_path):

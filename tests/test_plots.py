@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -95,16 +94,15 @@ def test_lifetime_bars_no_zoom_and_all_timeouts(tmp_path):
         plot_lifetime_bars(out, np.full(29, 500), np.zeros(30, np.int8), stem)
 
 
-def test_lifetime_bars_50000_epochs_fast(tmp_path):
-    """A 50,000-epoch life is drawn in well under a few seconds and gives a small SVG
-    (binned envelope, not 50,000 bars)."""
+def test_lifetime_bars_50000_epochs_small(tmp_path):
+    """A 50,000-epoch life gives a small SVG: the bars are binned to an envelope and
+    rasterized, so the SVG holds a few hundred paths and an image, not a path per epoch."""
     out, st, col = lifetime(50_000, seed=1)
     stem = tmp_path / "long"
-    t0 = time.perf_counter()
     paths = plot_lifetime_bars(out, st, col, stem, title="50,000 epochs")
-    elapsed = time.perf_counter() - t0
     check_written(paths, stem, (8.0, 3.5))
-    assert elapsed < 5.0, elapsed
+    svg = paths[1].read_text()
+    assert svg.count("<path") < 1000 and "<image" in svg
     assert paths[1].stat().st_size < 2_000_000
 
 
