@@ -241,13 +241,13 @@ def test_a_job_resumes_by_itself(monkeypatch, tmp_path):
     job = next(iter(planned.values()))
     seen = {}
 
-    def evolve(cfg, out, **kw):
+    def evolve_batch(cfgs, outs, **kw):
         seen.update(kw)
         raise RuntimeError("stop here")
 
     monkeypatch.setattr(jobs, "ensure_compiled", lambda *a, **k: False)
     from anticipate.protocol import experiments
-    monkeypatch.setattr(experiments, "evolve", evolve)
+    monkeypatch.setattr(experiments, "evolve_batch", evolve_batch)
     with pytest.raises(RuntimeError, match="stop here"):
         jobs.run_job(job)
     assert seen["resume"] is True and seen["options"] is False

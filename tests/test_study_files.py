@@ -352,11 +352,7 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
     """With extended_epochs > 0, exactly the crash-free champions live the extended life; it
     meets the long life's start draws, so its first long_epochs epochs are the long life's.
     (At this budget the auto-teaching champion of seed 1 is crash-free in 50 epochs.)"""
-    text = (TINY.replace("runs = 2", "runs = 3").replace("long_epochs = 20", "long_epochs = 50")
-            .replace("extended_epochs = 0", "extended_epochs = 80")
-            .replace('"evolution.generations" = 2', '"evolution.generations" = 5')
-            .replace('"world.epoch_steps" = 50', '"world.epoch_steps" = 100')
-            .replace('archs = ["aaa", "autoteaching"]', 'archs = ["autoteaching"]'))
+    text = _extended_text()
     out = tmp_path / "out"
     assert _study([str(_file(tmp_path, text)), "--out", str(out), "--workers", "2"]) == 0
     rows = _rows(out / "results.csv")
@@ -374,6 +370,45 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
         else:
             assert r["extended_epochs"] == "0" and r["extended_crashes"] == ""
             assert not (job / "extended.npz").exists()
+
+
+def _extended_text() -> str:
+    """TINY, auto-teaching, 3 runs of 5 generations: seed 1's champion is crash-free."""
+    return (TINY.replace("runs = 2", "runs = 3").replace("long_epochs = 20", "long_epochs = 50")
+            .replace("extended_epochs = 0", "extended_epochs = 80")
+            .replace('"evolution.generations" = 2', '"evolution.generations" = 5')
+            .replace('"world.epoch_steps" = 50', '"world.epoch_steps" = 100')
+            .replace('archs = ["aaa", "autoteaching"]', 'archs = ["autoteaching"]'))
+
+
+def test_jobs_run_together_are_the_jobs_run_alone_byte_for_byte(tmp_path):
+    """A worker that runs a cell's 3 jobs together (their evolutions in lockstep, their long
+    lives, frozen controls and extended lives in shared kernel calls) writes the same bytes
+    in every job file (timing.csv aside: wall-clock seconds) and the same results.csv as one
+    job a task (--batch 1).  timing.json adds up: the evolve phase's robot-steps are those of
+    the runs' timing.csv, and the total is the sum of the phases."""
+    f = _file(tmp_path, _extended_text())
+    alone, together = tmp_path / "alone", tmp_path / "together"
+    assert _study([str(f), "--out", str(alone), "--workers", "1", "--batch", "1"]) == 0
+    assert _study([str(f), "--out", str(together), "--workers", "1"]) == 0
+    assert (alone / "results.csv").read_bytes() == (together / "results.csv").read_bytes()
+    assert any(r["crash_free"] == "yes" for r in _rows(together / "results.csv"))
+    files = sorted(p.relative_to(alone) for p in (alone / "jobs").rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(together) for p in (together / "jobs").rglob("*")
+                           if p.is_file())
+    for rel in files:
+        if rel.name != "timing.csv":
+            assert (alone / rel).read_bytes() == (together / rel).read_bytes(), rel
+    t = json.loads((together / "timing.json").read_text())
+    assert (t["batch"], t["workers"], t["jobs_run"]) == (8, 1, 3)
+    evolved = sum(int(sum(runs.read_csv(p)["robot_steps"]))
+                  for p in (together / "jobs").rglob("timing.csv"))
+    ph = t["phases"]
+    assert 0 < evolved <= ph["evolve"]["robot_steps"]  # + the final re-evaluations
+    assert ph["extended"]["robot_steps"] > 0 and ph["long_lives"]["robot_steps"] > 0
+    assert t["total"]["robot_steps"] == sum(p["robot_steps"] for p in ph.values())
+    assert t["archs"]["autoteaching"]["evolve"] == ph["evolve"]
+    assert t["total"]["seconds"] >= ph["evolve"]["worker_seconds"] > 0
 
 
 # ----------------------------------------------------------------- cells whose data is absent

@@ -134,8 +134,9 @@ class CalibrationRun:
     driver on the same ``out`` refuses at once, before it writes anything there."""
 
     def __init__(self, cal: Calibration, out: str | Path, executor: Executor,
-                 progress: bool = True) -> None:
+                 progress: bool = True, batch: int = runner.MAX_BATCH) -> None:
         self.cal, self.executor, self.progress = cal, executor, progress
+        self.batch = batch  # the most jobs a worker runs together (runner.batches)
         self.optuna = _optuna()
         self._lock = contextlib.ExitStack()
         try:
@@ -215,7 +216,7 @@ class CalibrationRun:
             return results
         self.executor.prepare(runner._variants(todo))
         errors = []
-        it = runner.run_jobs(self.executor, jobs, todo)
+        it = runner.run_jobs(self.executor, jobs, todo, batch=self.batch)
         try:
             for r in it:
                 if "error" in r:

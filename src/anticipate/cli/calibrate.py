@@ -7,6 +7,7 @@ import argparse
 
 from anticipate.cli.common import (
     UserError,
+    add_batch_option,
     check_count,
     interrupted,
     lock_existing,
@@ -16,6 +17,7 @@ from anticipate.cli.common import (
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     check_count("--workers", args.workers, 1)
+    check_count("--batch", args.batch, 1)
     with lock_existing(args.out, "calibrate"):  # a second driver refuses before loading anything
         return _run(args)
 
@@ -31,7 +33,8 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
-        with CalibrationRun(cal, args.out, ex, progress=not args.quiet) as run:
+        with CalibrationRun(cal, args.out, ex, progress=not args.quiet,
+                            batch=args.batch) as run:
             try:
                 path = run.run()
             except KeyboardInterrupt:
@@ -63,6 +66,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                      "ray://HOST:10001); default: a local Ray instance")
     p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
                                                "--address: the cluster's CPUs)")
+    add_batch_option(p)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every trial, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")

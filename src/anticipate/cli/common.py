@@ -69,6 +69,16 @@ class Terminated(KeyboardInterrupt):
     say how to resume, exit 143."""
 
 
+def add_batch_option(p: argparse.ArgumentParser) -> None:
+    """``--batch N``: the most jobs one worker runs together (study, calibrate)."""
+    from anticipate.studies.runner import MAX_BATCH
+
+    p.add_argument("--batch", type=int, default=MAX_BATCH,
+                   help="the most jobs a worker runs together, their evolutions in lockstep "
+                        f"(default {MAX_BATCH}; 1: one job at a time; results do not depend "
+                        "on it)")
+
+
 def check_count(name: str, value: int | None, lo: int, hi: int | None = None) -> None:
     """A command-line integer ``name`` must lie in [lo, hi]; else a one-line UserError."""
     if value is None:

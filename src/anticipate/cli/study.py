@@ -10,6 +10,7 @@ from pathlib import Path
 
 from anticipate.cli.common import (
     UserError,
+    add_batch_option,
     check_count,
     interrupted,
     lock_existing,
@@ -26,6 +27,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise UserError("study needs FILE (a study file or a packaged study's name) and "
                         "--out DIR (or --list, or --replot DIR)")
     check_count("--workers", args.workers, 1)
+    check_count("--batch", args.batch, 1)
     with lock_existing(args.out, "study"):  # a second driver refuses before loading anything
         return _run(args)
 
@@ -38,7 +40,8 @@ def _run(args: argparse.Namespace) -> int:
     study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
-        with runner.StudyRun(study, args.out, ex, progress=not args.quiet) as run:
+        with runner.StudyRun(study, args.out, ex, progress=not args.quiet,
+                             batch=args.batch) as run:
             try:
                 path = run.run()
             except KeyboardInterrupt:
@@ -46,7 +49,7 @@ def _run(args: argparse.Namespace) -> int:
                                    f"{run.out / 'jobs'} (an unfinished job resumes from its "
                                    "checkpoint)", resume_command(args.argv))
             print(f"results -> {path}")
-            written = runner.summarize(run.out)
+            written = run.summarize()
     except executors.ExecutorError as e:
         raise UserError(str(e)) from None
     for p in written or ():
@@ -102,6 +105,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "
                                                "--address: the cluster's CPUs)")
     p.add_argument("--runs", type=int, help="seeds 1..N per (cell, arch), instead of the file's")
+    add_batch_option(p)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every cell, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")

@@ -302,8 +302,12 @@ def run_lives(
         score=np.zeros((n, n_epochs), dtype=np.int32))
     inputs = LifeInputs(genomes, colours, start_keys, noise_keys, learning_rates, model_rates,
                         trace_slot)
-    threads = threads or default_threads()
-    if unit <= 0:  # enough tasks to balance the threads, each filling its lanes
+    threads = max(1, min(threads or default_threads(), default_threads()))  # as _run_units
+    if unit <= 0 and threads == 1:
+        # one unit: its lanes take every next life, so they drain once, at the call's end
+        # (2x the rate of four units on the unequal lives of early generations, measured)
+        unit = max(n, 1)
+    elif unit <= 0:  # enough tasks to balance the threads, each filling its lanes
         unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
     if full is None:
         full = min(unit, n) >= FULL_MIN_LIVES

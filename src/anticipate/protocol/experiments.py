@@ -404,7 +404,7 @@ def batch_key(cfg: config_mod.Config) -> tuple:
 
 def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
                  resume: bool | list[bool] = False, progress: bool = True,
-                 label: str | None = None) -> list[EvolveResult]:
+                 label: str | None = None, options: bool = True) -> list[EvolveResult]:
     """Evolve several runs in lockstep: each generation, the lives of every run go into one
     kernel call, so the lanes stay busy (a lane whose life ends takes the next life of any
     run); then each run's final re-evaluation, also in one call.
@@ -413,13 +413,14 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
     (every life's result is a function of its own genome and keys only; ``timing.csv`` aside,
     which holds each run's share of the wall time by robot-steps).  The configs must share
     :func:`batch_key` (seeds and learning rates may differ); runs may be at different
-    generations (resumed)."""
+    generations (resumed).  ``options``: as :func:`evolve`'s."""
     if not cfgs:
         return []
     if len({batch_key(c) for c in cfgs}) != 1:
         raise ValueError("evolve_batch: the configs differ in more than seed and learning rate")
     resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
-    batch = [Evolution(c, o, resume=r) for c, o, r in zip(cfgs, outs, resumes, strict=True)]
+    batch = [Evolution(c, o, resume=r, options=options)
+             for c, o, r in zip(cfgs, outs, resumes, strict=True)]
     total = max(c.evolution.generations for c in cfgs)
     bar = Progress(total, label or f"evolve {cfgs[0].controller.arch} x{len(cfgs)} runs", progress)
     while True:

@@ -35,6 +35,7 @@ import fcntl
 import json
 import os
 import tempfile
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -43,9 +44,9 @@ from typing import Any
 
 from anticipate import faults
 
-__all__ = ["RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once", "ensure_compiled",
-           "finished", "lock_path", "run_job", "run_job_safely", "read_result",
-           "scenario_schedules"]
+__all__ = ["PHASES", "RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once",
+           "ensure_compiled", "finished", "lock_path", "new_timing", "run_batch",
+           "run_batch_safely", "run_job", "run_job_safely", "read_result", "scenario_schedules"]
 
 #: a job's result (``result.json``), in the order of its columns in results.csv
 RESULT_KEYS = ("arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
@@ -155,72 +156,164 @@ def scenario_entry(table: dict, schedule: str) -> dict[str, Any]:
 
 def run_job(job: Job) -> dict[str, Any]:
     """Run ``job`` (or resume it) and return its result (:data:`RESULT_KEYS`, and
-    ``scenarios`` when the job has them)."""
-    done = read_result(job.run_dir)
-    if finished(job, done):
-        return done
-    if job.workdir and os.path.isdir(job.workdir) and os.getcwd() != job.workdir:
-        os.chdir(job.workdir)  # a Ray worker starts elsewhere; relative paths are the driver's
-    ensure_compiled(job.arch, job.model, job.precision, job.task)
+    ``scenarios`` when the job has them): :func:`run_batch` of the job alone."""
+    return run_batch([job])[0]
 
+
+#: the phases of a worker's time (:func:`run_batch`'s ``timing``; a study's ``timing.json``)
+PHASES = ("compile", "evolve", "long_lives", "extended")
+
+
+def new_timing() -> dict[str, dict[str, list[float]]]:
+    """An empty ``timing`` for :func:`run_batch`: architecture -> phase -> [seconds,
+    robot-steps]."""
+    return {}
+
+
+def _meter(timing: dict, arch: str, phase: str, t0: float, n0: int) -> None:
+    from anticipate import kernel
+
+    acc = timing.setdefault(arch, {}).setdefault(phase, [0.0, 0])
+    acc[0] += time.perf_counter() - t0
+    acc[1] += kernel.robot_steps_total() - n0
+
+
+def _groups(items: list, key: Callable[[Any], Any]) -> list[list]:
+    """``items`` grouped by ``key`` (groups in order of first appearance)."""
+    out: dict[Any, list] = {}
+    for it in items:
+        out.setdefault(key(it), []).append(it)
+    return list(out.values())
+
+
+def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str, Any]]:
+    """Run (or resume) several jobs together and return their results, in order.
+
+    The jobs' evolutions go in lockstep (:func:`~anticipate.protocol.experiments.evolve_batch`:
+    a generation of every run in one kernel call), then every long life, frozen control and
+    scenario life in shared kernel calls, then the crash-free champions' extended lives
+    together: more lives in flight, busier lanes.  Jobs whose configs differ in more than seed
+    and learning rate go in separate calls.  Each job's files and result are byte-identical to
+    the job run alone (a life's result depends on its genome, keys and learning rate only), and
+    each resumes from its own checkpoint and partial files.  ``timing`` (:func:`new_timing`)
+    collects the seconds and robot-steps of each architecture's phases (:data:`PHASES`)."""
     from anticipate import config as config_mod
+    from anticipate import kernel
     from anticipate.protocol import experiments, longlife, runs, stats
 
-    cfg = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
-    if config_mod.config_hash(cfg) != job.config_hash:
-        raise runs.RunError(f"job {job.label}: its config does not match its hash")
-    d = Path(job.run_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    if (d / "champion.npz").exists():
-        champ = runs.load_champion(d, arch=job.arch, config=cfg)
-    else:  # a job resumes by itself (an empty directory: it starts)
-        champ = experiments.evolve(cfg, d, resume=True, progress=False, options=False).champion
-    gens = runs.read_csv(d / "generations.csv")
-    online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
+    timing = new_timing() if timing is None else timing
+    results: list[dict[str, Any] | None] = [read_result(j.run_dir) for j in jobs]
+    todo = [i for i, j in enumerate(jobs) if not finished(j, results[i])]
+    if not todo:
+        return results  # type: ignore[return-value]
+    first = jobs[todo[0]]
+    if first.workdir and os.path.isdir(first.workdir) and os.getcwd() != first.workdir:
+        os.chdir(first.workdir)  # a Ray worker starts elsewhere; relative paths are the driver's
+    for j in _groups([jobs[i] for i in todo], lambda j: (j.arch, j.model, j.precision, j.task)):
+        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        ensure_compiled(j[0].arch, j[0].model, j[0].precision, j[0].task)
+        _meter(timing, j[0].arch, "compile", t0, n0)
+    cfgs = {}
+    for i in todo:
+        job = jobs[i]
+        cfg = cfgs[i] = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
+        if config_mod.config_hash(cfg) != job.config_hash:
+            raise runs.RunError(f"job {job.label}: its config does not match its hash")
+        Path(job.run_dir).mkdir(parents=True, exist_ok=True)
 
-    lives = [longlife.LongLife([champ], job.long_epochs, job.schedule, d / "long.npz",
-                                seed=job.seed, label=f"long life {job.label}")]
+    # 1. evolution, in lockstep by batch key (a job whose champion exists has evolved)
+    evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
+    for group in _groups(evolving, lambda i: experiments.batch_key(cfgs[i])):
+        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
+                                 resume=True, progress=False, options=False)
+        _meter(timing, jobs[group[0]].arch, "evolve", t0, n0)
+    champs = {i: runs.load_champion(jobs[i].run_dir, arch=jobs[i].arch, config=cfgs[i])
+              for i in todo}
+
+    # 2. the long lives, frozen controls and scenarios of every job, in shared kernel calls
+    lives = {i: _job_lives(jobs[i], champs[i]) for i in todo}
+    tables: dict[int, list[dict]] = {}
+    for group in _groups(todo, lambda i: experiments.batch_key(cfgs[i])):
+        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        got = longlife.long_lives_batch([lv for i in group for lv in lives[i]], progress=False)
+        _meter(timing, jobs[group[0]].arch, "long_lives", t0, n0)
+        for i in group:
+            tables[i], got = got[:len(lives[i])], got[len(lives[i]):]
+    rows = {i: _job_result(jobs[i], cfgs[i], champs[i], tables[i]) for i in todo}
+
+    # 3. the crash-free champions' extended lives, together
+    ext = [i for i in todo if rows[i]["crashes"] == 0 and jobs[i].extended_epochs > 0]
+    for group in _groups(ext, lambda i: experiments.batch_key(cfgs[i])):
+        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        got = longlife.long_lives_batch(
+            [longlife.LongLife([champs[i]], jobs[i].extended_epochs, jobs[i].schedule,
+                               Path(jobs[i].run_dir) / "extended.npz", seed=jobs[i].seed,
+                               label=f"extended life {jobs[i].label}") for i in group],
+            progress=False)
+        _meter(timing, jobs[group[0]].arch, "extended", t0, n0)
+        for i, t in zip(group, got, strict=True):
+            rows[i]["extended_epochs"] = int(t["outcome"].shape[1])
+            rows[i]["extended_crashes"] = int(stats.crash_summary(t["outcome"])["crashes"][0])
+    for i in todo:
+        runs.atomic_write_text(Path(jobs[i].run_dir) / "result.json", result_text(rows[i]))
+        results[i] = rows[i]
+        faults.at("job", jobs[i].label)  # a test's kill between one job and the next
+    return results  # type: ignore[return-value]
+
+
+def _job_lives(job: Job, champ: Any) -> list:
+    """The :class:`~anticipate.protocol.longlife.LongLife` tables of a job's champion: its long
+    life, then its frozen control (``frozen_control``), then each scenario life."""
+    from anticipate.protocol import longlife
+
+    lives = [longlife.LongLife([champ], job.long_epochs, job.schedule,
+                               Path(job.run_dir) / "long.npz", seed=job.seed,
+                               label=f"long life {job.label}")]
     if job.frozen_control:
         lives.append(longlife.LongLife([champ], job.long_epochs, job.schedule,
-                                        d / "frozen.npz", seed=job.seed, learning=False,
-                                        label=f"frozen control {job.label}"))
-    first_scenario = len(lives)
-    for name, schedule in job.scenarios:  # in the same kernel calls: more lanes busy
+                                       Path(job.run_dir) / "frozen.npz", seed=job.seed,
+                                       learning=False, label=f"frozen control {job.label}"))
+    for name, schedule in job.scenarios:
         lives.append(longlife.LongLife([champ], SCENARIO_EPOCHS, schedule,
-                                        d / f"scenario_{name}.npz", seed=job.seed,
-                                        label=f"scenario {name} {job.label}"))
-    tables = longlife.long_lives_batch(lives, progress=False)
+                                       Path(job.run_dir) / f"scenario_{name}.npz",
+                                       seed=job.seed, label=f"scenario {name} {job.label}"))
+    return lives
+
+
+def _job_result(job: Job, cfg: Any, champ: Any, tables: list[dict]) -> dict[str, Any]:
+    """A job's result from its champion and :func:`_job_lives`' tables (the extended life's
+    keys filled in after it)."""
+    from anticipate.protocol import runs, stats
+
+    gens = runs.read_csv(Path(job.run_dir) / "generations.csv")
+    online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
     long = tables[0]
     s = stats.crash_summary(long["outcome"], long["colour"], cfg.world.start_crash_steps,
                             long["step"])
     crashes = int(s["crashes"][0])
     first = s["first_crash_epoch"][0]
-    frozen = None
-    if job.frozen_control:
-        frozen = int(stats.crash_summary(tables[1]["outcome"])["crashes"][0])
-    ext_epochs, ext_crashes = 0, None
-    if crashes == 0 and job.extended_epochs > 0:
-        ext = longlife.long_lives([champ], job.extended_epochs, job.schedule,
-                                   d / "extended.npz", seed=job.seed, progress=False,
-                                   label=f"extended life {job.label}")
-        ext_epochs = int(ext["outcome"].shape[1])
-        ext_crashes = int(stats.crash_summary(ext["outcome"])["crashes"][0])
+    frozen = (int(stats.crash_summary(tables[1]["outcome"])["crashes"][0])
+              if job.frozen_control else None)
     result = {
         "arch": job.arch, "seed": job.seed, "config_hash": job.config_hash,
         "online_best": online_best, "reeval_score": float(champ.score),
         "crashes": crashes, "start_crashes": int(s["start_crashes"][0]),
         "targets": int(s["targets"][0]), "crash_free": "yes" if crashes == 0 else "no",
         "first_crash_epoch": None if first is None else int(first),
-        "frozen_crashes": frozen, "extended_epochs": ext_epochs,
-        "extended_crashes": ext_crashes,
+        "frozen_crashes": frozen, "extended_epochs": 0, "extended_crashes": None,
     }
     if job.scenarios:
+        first_scenario = 2 if job.frozen_control else 1
         result["scenarios"] = {
             name: scenario_entry(t, schedule)
             for (name, schedule), t in zip(job.scenarios, tables[first_scenario:], strict=True)}
-    runs.atomic_write_text(d / "result.json", result_text(result))
-    faults.at("job", job.label)  # a test's kill between one job and the next
     return result
+
+
+def _error(job: Job, e: BaseException) -> dict[str, Any]:
+    last = traceback.format_exception_only(type(e), e)[-1].strip()
+    return {"error": last, "job": job.label, "config_hash": job.config_hash, "seed": job.seed}
 
 
 def run_job_safely(job: Job) -> dict[str, Any]:
@@ -229,9 +322,26 @@ def run_job_safely(job: Job) -> dict[str, Any]:
     try:
         return run_job(job)
     except Exception as e:  # noqa: BLE001 - reported with the job's name
-        last = traceback.format_exception_only(type(e), e)[-1].strip()
-        return {"error": last, "job": job.label, "config_hash": job.config_hash,
-                "seed": job.seed}
+        return _error(job, e)
+
+
+def run_batch_safely(jobs: Sequence[Job]) -> dict[str, Any]:
+    """:func:`run_batch` on a worker: ``{"results": [...], "timing": ...}``.  When the batch
+    fails, each of its jobs is run alone (resuming what the batch did), so a failing job
+    fails alone, as ``{"error": ..., "job": label, ...}``, and the others finish."""
+    timing = new_timing()
+    try:
+        return {"results": run_batch(jobs, timing), "timing": timing}
+    except Exception as e:  # noqa: BLE001 - the jobs alone say which one fails
+        if len(jobs) == 1:
+            return {"results": [_error(jobs[0], e)], "timing": timing}
+        out = []
+        for job in jobs:
+            try:
+                out.append(run_batch([job], timing)[0])
+            except Exception as e:  # noqa: BLE001 - reported with the job's name
+                out.append(_error(job, e))
+        return {"results": out, "timing": timing}
 
 
 # ---------------------------------------------------------------------------- compile once

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
 import importlib
 import importlib.util
 import io
@@ -50,31 +51,40 @@ from anticipate import data
 from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import (
+    PHASES,
     RESULT_KEYS,
     SCENARIO_COLUMNS,
     Job,
     finished,
     read_result,
     result_text,
-    run_job_safely,
+    run_batch_safely,
     scenario_schedules,
 )
 from anticipate.studies.spec import Cell, Study, format_value
 
-__all__ = ["OWN_FILES", "Row", "StudyRun", "jobs_failed", "plan", "results_header", "run_jobs",
+__all__ = ["MAX_BATCH", "OWN_FILES", "Row", "StudyRun", "StudyTiming", "batches", "jobs_failed",
+           "plan", "results_header", "run_jobs",
            "run_study", "summarize", "write_results", "write_scenarios"]
 
 #: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
 #: scenario_summary.csv, figures/)
 OWN_FILES = ("cells.json", "study.toml", "jobs", "results.csv", "summary.md", "summary.csv",
              "comparisons.csv", "figures", "skipped.json", "scenarios.csv",
-             "scenario_summary.csv")
+             "scenario_summary.csv", "timing.json")
 #: the crashes per window of the adaptation scenarios (``scenarios = true``)
 SCENARIOS = "scenarios.csv"
 #: the cell settings a rerun may change: more seeds, the scenarios added
 MAY_CHANGE = ("runs", "scenarios")
 #: the cells left out for want of a data file
 SKIPPED = "skipped.json"
+#: the time and robot-steps of the last invocation (:class:`StudyTiming`)
+TIMING = "timing.json"
+#: the most jobs one worker runs together (:func:`batches`): enough lives in flight to keep the
+#: lanes busy; more would only coarsen the progress line and the balance between workers
+MAX_BATCH = 8
+#: the most extended lives one worker lives together: a unit's lanes
+MAX_EXTENDED_BATCH = 64
 
 
 @dataclass(frozen=True)
@@ -236,8 +246,9 @@ class StudyRun:
     driver on the same ``out`` refuses at once, before it writes anything there."""
 
     def __init__(self, study: Study, out: str | Path, executor: Executor,
-                 progress: bool = True) -> None:
+                 progress: bool = True, batch: int = MAX_BATCH) -> None:
         self.study, self.executor, self.progress = study, executor, progress
+        self.batch = batch
         _check_cells(study)
         self._lock = contextlib.ExitStack()
         try:
@@ -285,14 +296,18 @@ class StudyRun:
             f"archs x {self.study.runs} runs = {len(self.rows)} rows, {self.total} distinct "
             f"jobs, {self.total - len(todo)} done already -> {self.out}", file=sys.stderr,
             flush=True)
+        self.timing = None
         if todo:
+            t0 = time.perf_counter()
             if self.executor.compiles_up_front:
                 say("study: compiling the kernels (cached after the first time)",
                     file=sys.stderr, flush=True)
             self.executor.prepare(_variants(todo))
+            self.timing = StudyTiming(self.executor, self.batch, len(todo), t0)
             bar = _Progress(self.total, self.done, self.progress)
             bar.update(self.done, 0, 0)
-            results = run_jobs(self.executor, self.jobs, todo)
+            results = run_jobs(self.executor, self.jobs, todo, batch=self.batch,
+                               timing=self.timing.by_arch)
             try:
                 for r in results:
                     if "error" in r:
@@ -312,29 +327,135 @@ class StudyRun:
             write_scenarios(self.rows, self.results, scenarios)
         else:  # a study that turned them off: no table of lives it no longer asks for
             scenarios.unlink(missing_ok=True)
+        if self.timing is not None:
+            self.timing.write(self.out / TIMING)
         return path
 
+    def summarize(self) -> Any:
+        """:func:`summarize` of this run's ``out``, its time added to ``timing.json``."""
+        t0 = time.perf_counter()
+        written = summarize(self.out)
+        if self.timing is not None:
+            self.timing.summary_s = time.perf_counter() - t0
+            self.timing.write(self.out / TIMING)
+        return written
 
-def run_jobs(executor: Executor, jobs: dict[tuple[str, int], Job],
-             todo: list[Job]) -> Iterator[dict[str, Any]]:
-    """Run ``todo`` (some of ``jobs``, by key) on ``executor``; yield each result as its job
-    ends: the job's result (its ``result.json`` written here when the worker's machine does
-    not share DIR), or ``{"error", "job", "config_hash", "seed"}`` for a job that failed."""
-    results = executor.map(run_job_safely, todo)
-    try:
-        for r in results:
-            if isinstance(r, JobFailed):
-                r = {"error": r.error, "job": r.job.label, "config_hash": r.job.config_hash,
-                     "seed": r.job.seed}
-            if "error" not in r:
-                job = jobs[(r["config_hash"], r["seed"])]
-                if not finished(job, read_result(job.run_dir)):
-                    p = Path(job.run_dir) / "result.json"
-                    p.parent.mkdir(parents=True, exist_ok=True)
-                    runs.atomic_write_text(p, result_text(r))
+
+class StudyTiming:
+    """``DIR/timing.json`` of one invocation of a study (only the work it did: a rerun that
+    resumes reports its own): the driver's compile seconds, the workers' seconds and
+    robot-steps per phase (:data:`~anticipate.studies.jobs.PHASES`), overall and by
+    architecture, and the wall time and rate of the whole, from the start of compiling to the
+    summary."""
+
+    def __init__(self, executor: Executor, batch: int, jobs: int, t0: float) -> None:
+        self.executor, self.batch, self.jobs, self.t0 = executor, batch, jobs, t0
+        self.compile_s = time.perf_counter() - t0
+        self.by_arch: dict[str, dict[str, list[float]]] = {}
+        self.summary_s = 0.0
+        self.wall_s = 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        if not self.summary_s:
+            self.wall_s = time.perf_counter() - self.t0
+
+        def entry(sec: float, steps: float) -> dict[str, Any]:
+            return {"worker_seconds": round(sec, 3), "robot_steps": int(steps),
+                    "robot_steps_per_worker_s": round(steps / sec, 1) if sec > 0 else 0.0}
+
+        phases = {}
+        for p in PHASES:
+            got = [a[p] for a in self.by_arch.values() if p in a]
+            phases[p] = entry(sum(g[0] for g in got), sum(g[1] for g in got))
+        steps = sum(v["robot_steps"] for v in phases.values())
+        wall = self.wall_s + self.summary_s
+        return {"executor": self.executor.name, "workers": self.executor.workers,
+                "batch": self.batch, "jobs_run": self.jobs,
+                "compile_s": round(self.compile_s, 3), "phases": phases,
+                "archs": {a: {p: entry(*v) for p, v in ph.items()}
+                          for a, ph in sorted(self.by_arch.items())},
+                "summary_s": round(self.summary_s, 3),
+                "total": {"seconds": round(wall, 3), "robot_steps": steps,
+                          "robot_steps_per_s": round(steps / wall, 1) if wall > 0 else 0.0}}
+
+    def write(self, path: Path) -> None:
+        runs.atomic_write_text(path, json.dumps(self.as_dict(), indent=1) + "\n")
+
+
+def batches(todo: list[Job], workers: int, most: int = MAX_BATCH) -> list[tuple[Job, ...]]:
+    """``todo`` cut into the batches a worker runs together
+    (:func:`~anticipate.studies.jobs.run_batch`): the jobs of one cell and architecture (one
+    label prefix: they differ in seed only, so they evolve in lockstep), in batches of nearly
+    equal size, at most ``most`` jobs and small enough that every one of ``workers`` gets
+    work.  ``most`` 1: one job a task."""
+    groups: dict[str, list[Job]] = {}
+    for j in todo:
+        groups.setdefault(j.label.rsplit("/", 1)[0], []).append(j)
+    size = max(1, min(most, -(-len(todo) // max(1, workers))))
+    out: list[tuple[Job, ...]] = []
+    for g in groups.values():
+        k = -(-len(g) // size)  # chunks of this group, sizes differing by one at most
+        out += [tuple(g[i::k]) for i in range(k)]
+    return out
+
+
+def run_jobs(executor: Executor, jobs: dict[tuple[str, int], Job], todo: list[Job], *,
+             batch: int = MAX_BATCH, timing: dict | None = None) -> Iterator[dict[str, Any]]:
+    """Run ``todo`` (some of ``jobs``, by key) on ``executor``, in :func:`batches` of up to
+    ``batch`` jobs a worker; yield each result as its job ends: the job's result (its
+    ``result.json`` written here when the worker's machine does not share DIR), or
+    ``{"error", "job", "config_hash", "seed"}`` for a job that failed.
+
+    Two passes: first every job but its extended life, then the extended lives of the
+    crash-free champions, pooled across the jobs (a lone extended life fills one lane of 64).
+    A job yields once, when it is whole.  ``timing`` (``{}``) collects the workers' seconds and
+    robot-steps by architecture and phase (:data:`~anticipate.studies.jobs.PHASES`)."""
+    workers = max(1, executor.workers or 1)
+    first = [dataclasses.replace(j, extended_epochs=0) for j in todo]
+    failed = set()
+    for r in _run_batches(executor, jobs, batches(first, workers, batch), timing):
+        if "error" in r:
+            failed.add((r["config_hash"], r["seed"]))
             yield r
+        elif finished(jobs[(r["config_hash"], r["seed"])], r):
+            yield r
+    rest = [j for j in todo if j.key not in failed and not finished(j, read_result(j.run_dir))]
+    yield from _run_batches(executor, jobs, batches(rest, workers, MAX_EXTENDED_BATCH), timing)
+
+
+def _run_batches(executor: Executor, jobs: dict[tuple[str, int], Job],
+                 todo: list[tuple[Job, ...]], timing: dict | None) -> Iterator[dict[str, Any]]:
+    """One pass of :func:`run_jobs`: each result of each batch, as its batch ends."""
+    if not todo:
+        return
+    out = executor.map(run_batch_safely, todo)
+    try:
+        for got in out:
+            if isinstance(got, JobFailed):
+                got = {"results": [{"error": got.error, "job": j.label,
+                                    "config_hash": j.config_hash, "seed": j.seed}
+                                   for j in got.job], "timing": {}}
+            if timing is not None:
+                add_timing(timing, got["timing"])
+            for r in got["results"]:
+                if "error" not in r:
+                    job = jobs[(r["config_hash"], r["seed"])]
+                    if read_result(job.run_dir) != r:  # a worker elsewhere: write it here
+                        p = Path(job.run_dir) / "result.json"
+                        p.parent.mkdir(parents=True, exist_ok=True)
+                        runs.atomic_write_text(p, result_text(r))
+                yield r
     finally:
-        results.close()
+        out.close()
+
+
+def add_timing(into: dict, timing: dict) -> None:
+    """Add a batch's ``timing`` (architecture -> phase -> [seconds, robot-steps]) to ``into``."""
+    for arch, phases in timing.items():
+        for phase, (sec, steps) in phases.items():
+            acc = into.setdefault(arch, {}).setdefault(phase, [0.0, 0])
+            acc[0] += sec
+            acc[1] += steps
 
 
 def jobs_failed(errors: list[dict[str, Any]], total: int, jobs_dir: Path) -> runs.RunError:
@@ -389,13 +510,15 @@ def summarize(out: str | Path) -> Any:
 
 def run_study(path: str | Path, out: str | Path, executor: str = "local",
               workers: int | None = None, address: str | None = None, runs_: int | None = None,
-              overrides: list[str] = (), progress: bool = True) -> Path:
+              overrides: list[str] = (), progress: bool = True,
+              batch: int = MAX_BATCH) -> Path:
     """``anticipate study``: run the study file ``path`` into ``out``; returns results.csv."""
     from anticipate.studies.executors import get_executor
     from anticipate.studies.spec import load_study
 
     study = load_study(path, runs=runs_, overrides=overrides)
-    with StudyRun(study, out, get_executor(executor, workers, address), progress) as run:
+    with StudyRun(study, out, get_executor(executor, workers, address), progress,
+                  batch) as run:
         csv_path = run.run()
-        summarize(run.out)
+        run.summarize()
     return csv_path
