@@ -8,9 +8,12 @@
     env = gym.make("anticipate/KheperaArena-v0", render_mode="rgb_array")
     obs, info = env.reset(seed=0, options={"wall_colour": "white"})
 
-The spec sheet is :class:`KheperaArenaEnv`'s docstring.  :class:`ControllerAgent` drives the
-environment with one of the paper's controllers (reactive, auto-teaching, AAA), learning as it
-does in the compiled kernel.  Needs the optional extra: ``pip install "anticipate[gym]"``.
+The spec sheet is :class:`KheperaArenaEnv`'s docstring.  ``gym.make_vec(ENV_ID, num_envs=N,
+vectorization_mode="vector_entry_point")`` gives :class:`KheperaArenaVectorEnv`: N robots
+stepped in one compiled call, equal to N single envs under ``SyncVectorEnv``.
+:class:`ControllerAgent` drives the environment with one of the paper's controllers (reactive,
+auto-teaching, AAA), learning as it does in the compiled kernel.  Needs the optional extra:
+``pip install "anticipate[gym]"``.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import gymnasium  # noqa: E402  (after the check that names the extra)
 
 from anticipate.envs.agents import ControllerAgent, load_champion, random_genome
 from anticipate.envs.khepera import KheperaArenaEnv
+from anticipate.envs.vector import KheperaArenaVectorEnv
 
 ENV_ID = "anticipate/KheperaArena-v0"
 
@@ -32,7 +36,9 @@ if ENV_ID not in gymnasium.registry:
     gymnasium.register(
         id=ENV_ID,
         entry_point="anticipate.envs.khepera:KheperaArenaEnv",
+        vector_entry_point="anticipate.envs.vector:make_vector_env",
         max_episode_steps=500,
     )
 
-__all__ = ["ENV_ID", "ControllerAgent", "KheperaArenaEnv", "load_champion", "random_genome"]
+__all__ = ["ENV_ID", "ControllerAgent", "KheperaArenaEnv", "KheperaArenaVectorEnv",
+           "load_champion", "random_genome"]

@@ -20,7 +20,7 @@ from anticipate import data, tasks
 from anticipate.config import Config, preset
 from anticipate.sim import codes, lanes, sensing, sensors, world
 from anticipate.sim._jit import kernel
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim._math import PRECISIONS, like
 from anticipate.viz.drawing import RENDER_BORDER, draw_arena, update_arena
 
 #: outcome names in ``info["outcome"]``: the kernel's step events (codes.EVENTS; "running"
@@ -43,10 +43,33 @@ def _move_and_test(x, y, th, c, s, v_left, v_right, dt, wheel_base, radius, widt
 
 
 @kernel
-def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, out):
-    """The 8 readings of the curve model (before noise): ``sensing.curve_sensor`` per sensor."""
-    for i in range(8):
-        out[i] = sensing.curve_sensor(i, x, y, c, s, inv_rho, width, height, radius, p)
+def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, sense, sees, ox, oy, tp,
+                    out):
+    """The 8 readings of the curve model (before noise), the task's object (``sense``) added
+    and clipped when the sensors see it (``sees``): the body of the kernel's ``_sense`` loop,
+    sensor indices constant and walls and object in one function as there (separately, or
+    with the index a loop variable, multiply-adds fuse otherwise and a reading could differ
+    from the kernel's in its last bits)."""
+    r0 = sensing.curve_sensor(0, x, y, c, s, inv_rho, width, height, radius, p)
+    r1 = sensing.curve_sensor(1, x, y, c, s, inv_rho, width, height, radius, p)
+    r2 = sensing.curve_sensor(2, x, y, c, s, inv_rho, width, height, radius, p)
+    r3 = sensing.curve_sensor(3, x, y, c, s, inv_rho, width, height, radius, p)
+    r4 = sensing.curve_sensor(4, x, y, c, s, inv_rho, width, height, radius, p)
+    r5 = sensing.curve_sensor(5, x, y, c, s, inv_rho, width, height, radius, p)
+    r6 = sensing.curve_sensor(6, x, y, c, s, inv_rho, width, height, radius, p)
+    r7 = sensing.curve_sensor(7, x, y, c, s, inv_rho, width, height, radius, p)
+    if sees:
+        one = like(x, 1.0)
+        r0 = min(r0 + sense(0, x, y, c, s, ox, oy, radius, tp), one)
+        r1 = min(r1 + sense(1, x, y, c, s, ox, oy, radius, tp), one)
+        r2 = min(r2 + sense(2, x, y, c, s, ox, oy, radius, tp), one)
+        r3 = min(r3 + sense(3, x, y, c, s, ox, oy, radius, tp), one)
+        r4 = min(r4 + sense(4, x, y, c, s, ox, oy, radius, tp), one)
+        r5 = min(r5 + sense(5, x, y, c, s, ox, oy, radius, tp), one)
+        r6 = min(r6 + sense(6, x, y, c, s, ox, oy, radius, tp), one)
+        r7 = min(r7 + sense(7, x, y, c, s, ox, oy, radius, tp), one)
+    out[0], out[1], out[2], out[3] = r0, r1, r2, r3
+    out[4], out[5], out[6], out[7] = r4, r5, r6, r7
 
 
 @kernel
@@ -437,7 +460,8 @@ class KheperaArenaEnv(gym.Env):
         return crash, reward
 
     def _object_readings(self) -> None:
-        """The task's object, added to the walls' readings and clipped (the kernel's order)."""
+        """The task's object, added to the walls' table readings and clipped (the kernel's
+        order; the curve model adds it in ``_curve_readings``)."""
         R = self.real
         for i in range(8):
             v = self._r[i]
@@ -475,14 +499,15 @@ class KheperaArenaEnv(gym.Env):
         inv_rho = R(1.0 / self.dark_factor if self._colour == "dark" else 1.0)
         if self._table is None:
             _curve_readings(self._x, self._y, self._c, self._s, inv_rho, R(self.width),
-                            R(self.height), R(self.robot_radius), self._curve, self._r)
+                            R(self.height), R(self.robot_radius), self._curve, self.task.sense,
+                            self.task.sees_object, self._tx, self._ty, self._tp, self._r)
         else:
             tb = self._table
             _table_readings(self._x, self._y, self._th, inv_rho, R(self.width), R(self.height),
                             R(self.robot_radius), np.ascontiguousarray(tb.values),
                             tb.first_distance, tb.distance_step, self._r)
-        if self.task.sees_object:
-            self._object_readings()
+            if self.task.sees_object:
+                self._object_readings()
         self._z[:] = self.np_random.standard_normal(8)
         _noisy(self._r, self._z, R(self.noise_sigma), self._raw, self._pairs)
 

@@ -1,0 +1,469 @@
+"""The compiled step of the native vector env: N robots on the kernel's lane buffers.
+
+Every physical computation is the lifetime kernel's own loop code (:mod:`anticipate.kernel.loop`),
+bound here as the kernel's build binds it (:func:`anticipate.kernel.build.bind`):
+
+* ``loop._sense`` -- the kernel's sensing loop, used twice: as it is (noise from the kernel's
+  counter-based streams, for lives that must equal :func:`anticipate.kernel.run_lives`), and
+  with its ``noise_normals`` swapped for :func:`_normals_from`, which hands it 8 normals drawn
+  beforehand from each robot's own NumPy ``PCG64`` generator (the draws of the single env's
+  ``np_random``, so a robot equals ``KheperaArenaEnv`` reset with the same seed);
+* ``loop._act`` -- the kernel's move and wall test, used as it is after a controller's step,
+  and with ``wheel_speeds`` swapped for :func:`_given_speeds` when the caller gives the wheel
+  speeds (motor actions, multiplied out as the single env does);
+* the task's compiled ``start`` and ``update`` (:mod:`anticipate.tasks`) and the controller's
+  compiled ``step`` (:mod:`anticipate.controllers`).
+
+What is new here is bookkeeping: an episode's start per lane (as the kernel's
+``_start_epoch``, or the single env's ``np_random`` start draw), the rewards and episode ends
+of Gymnasium's API, and the copy of NumPy's ``PCG64`` and ziggurat normal sampler that makes
+a robot's noise the single env's bit for bit (tests/test_vector_env.py checks both against
+NumPy itself).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+import sys
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba.np.random import _constants as _zig  # NumPy's ziggurat tables, as numba ships them
+
+from anticipate import controllers, tasks
+from anticipate.kernel import loop
+from anticipate.kernel.build import bind, source_tag
+from anticipate.sim import _jit
+from anticipate.sim._jit import helper
+from anticipate.sim._math import PRECISIONS
+from anticipate.sim.codes import DARK, EV_CRASH, EV_NONE, EV_TARGET, EV_TIMEOUT
+from anticipate.sim.lanes import (
+    LANES,
+    R_C,
+    R_EPOCH,
+    R_ERRSUM,
+    R_EVENT,
+    R_IN0,
+    R_IRHO,
+    R_RAW,
+    R_S,
+    R_SCORE,
+    R_T,
+    R_TH,
+    R_TX,
+    R_TY,
+    R_X,
+    R_Y,
+    at,
+)
+from anticipate.sim.rng import NORMAL_TABLES
+from anticipate.sim.sensing import MODEL_CURVE, table_sensor
+from anticipate.sim.world import MAX_START_ATTEMPTS, in_target, start_pose, target_position
+
+# ------------------------------------------------------------------------------------------
+# NumPy's PCG64 (XSL-RR 128/64) and its Generator's random(), integers(0, 2**63) and
+# standard_normal(), one generator a robot: state row [state_hi, state_lo, inc_hi, inc_lo]
+
+_MUL_HI = np.uint64(0x2360ED051FC65DA4)
+_MUL_LO = np.uint64(0x4385DF649FCCF645)
+_LOW32 = np.uint64(0xFFFFFFFF)
+_U32, _U58, _U11, _U8, _U1, _U63, _U64 = (np.uint64(v) for v in (32, 58, 11, 8, 1, 63, 64))
+_MANT = np.uint64(0x000FFFFFFFFFFFFF)
+_KI = np.ascontiguousarray(_zig.ki_double, dtype=np.uint64)
+_WI = np.ascontiguousarray(_zig.wi_double, dtype=np.float64)
+_FI = np.ascontiguousarray(_zig.fi_double, dtype=np.float64)
+_NOR_R = float(_zig.ziggurat_nor_r)
+_NOR_INV_R = float(_zig.ziggurat_nor_inv_r)
+
+
+@helper
+def _mulhi(a, b):
+    """The high 64 bits of the 128-bit product of two uint64."""
+    a_lo, a_hi = a & _LOW32, a >> _U32
+    b_lo, b_hi = b & _LOW32, b >> _U32
+    lolo, hilo, lohi = a_lo * b_lo, a_hi * b_lo, a_lo * b_hi
+    cross = (lolo >> _U32) + (hilo & _LOW32) + lohi
+    return a_hi * b_hi + (hilo >> _U32) + (cross >> _U32)
+
+
+@helper
+def pcg_next64(P, i):
+    """Generator i's next 64 bits: the LCG step of the 128-bit state, then XSL-RR."""
+    hi, lo = P[i, 0], P[i, 1]
+    mlo = lo * _MUL_LO
+    mhi = _mulhi(lo, _MUL_LO) + lo * _MUL_HI + hi * _MUL_LO
+    lo2 = mlo + P[i, 3]
+    hi2 = mhi + P[i, 2] + (_U1 if lo2 < mlo else np.uint64(0))
+    P[i, 0] = hi2
+    P[i, 1] = lo2
+    x = hi2 ^ lo2
+    rot = hi2 >> _U58
+    return (x >> rot) | (x << ((_U64 - rot) & _U63))
+
+
+@helper
+def pcg_double(P, i):
+    """``Generator.random()``: 53 bits in [0, 1)."""
+    return np.float64(pcg_next64(P, i) >> _U11) * (1.0 / 9007199254740992.0)
+
+
+@helper
+def pcg_normal(P, i):
+    """``Generator.standard_normal()``: NumPy's 256-level ziggurat (``random_standard_normal``)."""
+    while True:
+        r = pcg_next64(P, i)
+        idx = np.intp(r & np.uint64(0xFF))
+        r = r >> _U8
+        rabs = (r >> _U1) & _MANT
+        x = np.float64(rabs) * _WI[idx]
+        if r & _U1:
+            x = -x
+        if rabs < _KI[idx]:
+            return x
+        if idx == 0:
+            while True:
+                xx = -_NOR_INV_R * math.log1p(-pcg_double(P, i))
+                yy = -math.log1p(-pcg_double(P, i))
+                if yy + yy > xx * xx:
+                    return -(_NOR_R + xx) if (rabs >> _U8) & _U1 else _NOR_R + xx
+        elif (_FI[idx - 1] - _FI[idx]) * pcg_double(P, i) + _FI[idx] < math.exp(-0.5 * x * x):
+            return x
+
+
+@_jit.kernel
+def pcg_draws(P, i, n, kind, out):
+    """``n`` draws of generator i into ``out`` (kind 0: random, 1: standard_normal, 2:
+    integers(0, 2**63)): for the tests against NumPy."""
+    for j in range(n):
+        if kind == 0:
+            out[j] = pcg_double(P, i)
+        elif kind == 1:
+            out[j] = pcg_normal(P, i)
+        else:
+            out[j] = np.float64(pcg_next64(P, i) >> _U1)
+
+
+def pcg_state(bit_generator: np.random.PCG64) -> tuple[int, int, int, int]:
+    """A NumPy PCG64's state as the row this module steps."""
+    st = bit_generator.state
+    if st["bit_generator"] != "PCG64":
+        raise TypeError(f"need a PCG64 generator, got {st['bit_generator']}")
+    s, inc = st["state"]["state"], st["state"]["inc"]
+    m = (1 << 64) - 1
+    return s >> 64, s & m, inc >> 64, inc & m
+
+
+def pcg_set_state(bit_generator: np.random.PCG64, row: np.ndarray) -> None:
+    """Write a row of this module back into a NumPy PCG64 (``env.np_randoms``)."""
+    st = bit_generator.state
+    st["state"]["state"] = (int(row[0]) << 64) | int(row[1])
+    st["state"]["inc"] = (int(row[2]) << 64) | int(row[3])
+    st["has_uint32"], st["uinteger"] = 0, 0
+    bit_generator.state = st
+
+
+# ------------------------------------------------------------------------------------------
+# the swaps bound into the kernel's loop code
+
+@helper
+def _normals_from(z, epoch, step, table):
+    """In place of ``sensing.noise_normals``: the 8 normals drawn for this lane beforehand
+    (``z`` is its row of the unit's draws)."""
+    return z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7]
+
+
+@helper
+def _given_speeds(v_left, v_right, max_speed):
+    """In place of ``world.wheel_speeds``: the motor rows already hold the wheel speeds."""
+    return v_left, v_right
+
+
+# ------------------------------------------------------------------------------------------
+# templates: their globals are bound per variant (variant()); nothing here names a task
+
+STEP: Any = None           # the controller's step(S, n), or None (motor actions)
+SENSE_KEYED: Any = None    # loop._sense as it is
+SENSE_DRAWN: Any = None    # loop._sense, noise from the drawn normals
+ACT_STEP: Any = None       # loop._act as it is (after a controller's step)
+ACT_GIVEN: Any = None      # loop._act, wheel speeds given
+TASK_START: Any = None
+TASK_UPDATE: Any = None
+TASK_TABLE_SENSE: Any = None
+SEES_OBJECT: bool = False
+IS_TARGET: bool = True     # the target task: its start draw is the single env's own
+MODEL: int = MODEL_CURVE
+REAL: Any = np.float32
+HAS_STEP: bool = False
+
+#: ks (start mode per robot): drawn from the robot's generator, or the task's keyed start
+START_DRAWN, START_KEYED = 0, 1
+
+
+class Run(NamedTuple):
+    """What one call reads and writes, robot by robot (arrays over the N robots)."""
+
+    SS: np.ndarray      # REAL [unit, rows * LANES]: the lane buffers
+    TSS: np.ndarray     # int64 [unit, words * LANES]: the task's state
+    P: np.ndarray       # uint64 [N, 4]: each robot's PCG64
+    Z: np.ndarray       # REAL [unit, LANES, 8]: normals drawn for a sense
+    KEEP: np.ndarray    # REAL [unit, rows * LANES]: lanes kept out of a call (copies)
+    KTS: np.ndarray     # int64 [unit, words * LANES]
+    ks: np.ndarray      # int8 [N]: START_DRAWN or START_KEYED
+    sk: np.ndarray      # uint64 [N]: start keys
+    nk: np.ndarray      # uint64 [N]: noise keys (used where keyed_noise)
+    keyed_noise: bool   # noise from the kernel's streams (nk), else from the generators
+    epoch: np.ndarray   # int64 [N]: absolute epoch of the robot's episode (kernel keys)
+    colour: np.ndarray  # int8 [N]: wall colour of the robot's episode
+    begin: np.ndarray   # bool [N]: start an episode in this call
+    keep: np.ndarray    # bool [N]: leave this robot as it is (a partial reset)
+    given: np.ndarray   # bool [N]: the episode starts at start[i] (options["start"])
+    start: np.ndarray   # float64 [N, 5]
+    fit: np.ndarray     # float64 [N]: the task's epoch fitness so far
+    obs_raw: bool       # observation: the 8 readings (else the 4 pair means)
+    max_steps: int      # the time limit (TimeLimit's max_episode_steps)
+    crash_zero: bool    # a crash scores the epoch 0 (task.crash_scores_zero)
+
+
+class Out(NamedTuple):
+    """What one call returns, robot by robot."""
+
+    obs: np.ndarray       # float32 [N, 4 or 8]
+    reward: np.ndarray    # float64 [N]
+    terminated: np.ndarray  # bool [N]
+    truncated: np.ndarray   # bool [N]
+    pose: np.ndarray      # float64 [N, 3]
+    target: np.ndarray    # float64 [N, 2]
+    sensors: np.ndarray   # float64 [N, 8]
+    inputs: np.ndarray    # float64 [N, 4]
+    step: np.ndarray      # int64 [N]
+    outcome: np.ndarray   # int8 [N]: codes.EV_*
+    score: np.ndarray     # float64 [N]
+    error: np.ndarray     # float64 [N]: mean learning error of the episode so far
+
+
+def _begin(S, TS, k, i, r, sc, tp, path):
+    """Start robot i's episode in lane k: the pose and the task's state (the kernel's
+    ``_start_epoch``; or the single env's start draw from the robot's generator)."""
+    S[at(R_SCORE, k)] = 0.0
+    if r.given[i]:
+        S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)] = r.start[i, 0], r.start[i, 1], r.start[i, 2]
+        S[at(R_TX, k)], S[at(R_TY, k)] = r.start[i, 3], r.start[i, 4]
+    elif r.ks[i] == START_KEYED:
+        TASK_START(S, TS, k, r.sk[i], r.epoch[i], sc, tp, path)
+    elif IS_TARGET:  # KheperaArenaEnv._draw_start: 5 uniforms an attempt
+        for _ in range(MAX_START_ATTEMPTS):
+            u0, u1, u2 = pcg_double(r.P, i), pcg_double(r.P, i), pcg_double(r.P, i)
+            u3, u4 = pcg_double(r.P, i), pcg_double(r.P, i)
+            x, y, th = start_pose(u0, u1, u2, sc.width, sc.height, sc.radius, sc.start_margin)
+            tx, ty = target_position(u3, u4, sc.width, sc.height, sc.target_radius)
+            if not in_target(x, y, tx, ty, sc.target_radius):
+                break
+        S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)] = x, y, th
+        S[at(R_TX, k)], S[at(R_TY, k)] = tx, ty
+    else:  # KheperaArenaEnv._task_start: a start key from integers(0, 2**63), epoch 0
+        key = pcg_next64(r.P, i) >> _U1
+        TASK_START(S, TS, k, key, np.int64(0), sc, tp, path)
+    th = np.float64(S[at(R_TH, k)])  # of the heading as stored, as the kernel
+    S[at(R_C, k)] = math.cos(th)
+    S[at(R_S, k)] = math.sin(th)
+    S[at(R_IRHO, k)] = 1.0 / sc.dark_factor if r.colour[i] == DARK else 1.0
+    S[at(R_T, k)] = 0.0
+    S[at(R_EPOCH, k)] = r.epoch[i]
+    S[at(R_ERRSUM, k)] = 0.0
+    r.fit[i] = 0.0
+
+
+def _copy_lanes(A, B, AT, BT, base, n, mask):
+    """Lanes of the robots in ``mask`` from buffers (A, AT) to (B, BT)."""
+    rows = A.size // LANES
+    words = AT.size // LANES
+    for k in range(n):
+        if mask[base + k]:
+            for j in range(rows):
+                B[j * LANES + k] = A[j * LANES + k]
+            for j in range(words):
+                BT[j * LANES + k] = AT[j * LANES + k]
+
+
+def _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, task_first,
+                task_step):
+    """Readings, noise and inputs of every lane of unit u (the kernel's ``_sense``)."""
+    if MODEL != MODEL_CURVE:  # the table model is not vectorised: as the kernel's _run_unit
+        for k in range(n):
+            x, y, th = S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)]
+            for j in range(8):
+                v = table_sensor(j, x, y, th, S[at(R_IRHO, k)], w.width, w.height, w.radius,
+                                 table_values, sc.table_first, sc.table_step)
+                if SEES_OBJECT:
+                    v = min(v + TASK_TABLE_SENSE(j, x, y, th, S[at(R_TX, k)], S[at(R_TY, k)],
+                                                 w.radius, tp, task_table, task_first,
+                                                 task_step), 1.0)
+                S[at(R_RAW + j, k)] = v
+    if r.keyed_noise:
+        nkey = r.nk[base:base + LANES] if base + LANES <= r.nk.size else r.nk[base:]
+        SENSE_KEYED(S, _pad_keys(nkey), 0, w, p, tp)
+    else:
+        Z = r.Z[u]
+        for k in range(n):
+            if not r.keep[base + k]:
+                for j in range(8):  # standard_normal(8), rounded to the env's precision
+                    Z[k, j] = pcg_normal(r.P, base + k)
+        SENSE_DRAWN(S, Z, 0, w, p, tp)
+
+
+def _pad_keys(nkey):
+    """The unit's noise keys, LANES of them (idle lanes: key 0)."""
+    if nkey.size == LANES:
+        return nkey
+    out = np.zeros(LANES, dtype=np.uint64)
+    out[:nkey.size] = nkey
+    return out
+
+
+def _gather(S, k, i, r, o):
+    """Robot i's observation and info values from lane k."""
+    if r.obs_raw:
+        for j in range(8):
+            o.obs[i, j] = np.float32(S[at(R_RAW + j, k)])
+    else:
+        for j in range(4):
+            o.obs[i, j] = np.float32(S[at(R_IN0 + j, k)])
+    o.pose[i, 0], o.pose[i, 1], o.pose[i, 2] = S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)]
+    o.target[i, 0], o.target[i, 1] = S[at(R_TX, k)], S[at(R_TY, k)]
+    for j in range(8):
+        o.sensors[i, j] = S[at(R_RAW + j, k)]
+    for j in range(4):
+        o.inputs[i, j] = S[at(R_IN0 + j, k)]
+    t = np.int64(S[at(R_T, k)]) - 1  # the sense counted the next step already
+    o.step[i] = t
+    o.score[i] = S[at(R_SCORE, k)]
+    o.error[i] = np.float64(S[at(R_ERRSUM, k)]) / t if t > 0 else 0.0
+
+
+def _reset_units(u0, u1, n_robots, r, o, sc, w, p, tp, path, table_values, task_table,
+                 task_first, task_step):
+    """Start an episode for the robots in ``r.begin``; the others (``r.keep``) stay."""
+    for u in range(u0, u1):
+        S, TS, base = r.SS[u], r.TSS[u], u * LANES
+        n = min(LANES, n_robots - base)
+        _copy_lanes(S, r.KEEP[u], TS, r.KTS[u], base, n, r.keep)
+        for k in range(n):
+            if r.begin[base + k]:
+                _begin(S, TS, k, base + k, r, sc, tp, path)
+        _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, task_first,
+                    task_step)
+        _copy_lanes(r.KEEP[u], S, r.KTS[u], TS, base, n, r.keep)
+        for k in range(n):
+            i = base + k
+            _gather(S, k, i, r, o)
+            o.reward[i] = 0.0
+            o.terminated[i] = False
+            o.truncated[i] = False
+            o.outcome[i] = EV_NONE
+
+
+def _step_units(u0, u1, n_robots, r, o, sc, w, p, tp, path, table_values, task_table,
+                task_first, task_step):
+    """One step of every robot: the controller or the given wheel speeds, the move, the
+    task; robots in ``r.begin`` (their episode ended last step) start their next episode
+    instead (Gymnasium's next-step autoreset), untouched by the step."""
+    for u in range(u0, u1):
+        S, TS, base = r.SS[u], r.TSS[u], u * LANES
+        n = min(LANES, n_robots - base)
+        _copy_lanes(S, r.KEEP[u], TS, r.KTS[u], base, n, r.begin)
+        if HAS_STEP:
+            STEP(S, LANES)
+            ACT_STEP(S, w)
+        else:
+            ACT_GIVEN(S, w)
+        TASK_UPDATE(S, TS, LANES, w, tp, path)
+        _copy_lanes(r.KEEP[u], S, r.KTS[u], TS, base, n, r.begin)
+        for k in range(n):
+            i = base + k
+            if r.begin[i]:
+                _begin(S, TS, k, i, r, sc, tp, path)
+                o.reward[i] = 0.0
+                o.terminated[i] = False
+                o.truncated[i] = False
+                o.outcome[i] = EV_NONE
+                continue
+            ev = np.int64(S[at(R_EVENT, k)])
+            t = np.int64(S[at(R_T, k)])
+            reward = 0.0
+            if IS_TARGET:
+                if ev == EV_TARGET:
+                    reward = np.float64(w.steps) - t
+            else:
+                fit = (0.0 if ev == EV_CRASH and r.crash_zero
+                       else np.float64(S[at(R_SCORE, k)]))
+                reward = fit - r.fit[i]
+                r.fit[i] = fit
+            o.reward[i] = reward
+            o.terminated[i] = ev == EV_CRASH or ev == EV_TARGET
+            o.truncated[i] = ev == EV_TIMEOUT or t >= r.max_steps
+            o.outcome[i] = ev
+        _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, task_first,
+                    task_step)
+        for k in range(n):
+            _gather(S, k, base + k, r, o)
+
+
+# ------------------------------------------------------------------------------------------
+# variants
+
+class Compiled(NamedTuple):
+    """The compiled entry points of one variant."""
+
+    reset_units: Any
+    step_units: Any
+
+
+_VARIANTS: dict[tuple, Compiled] = {}
+
+
+def _own_tag() -> str:
+    return hashlib.sha256(inspect.getsource(sys.modules[__name__]).encode()).hexdigest()[:8]
+
+
+def variant(task: str, model: int, precision: str, controller: str | None) -> Compiled:
+    """The compiled step for a task, sensor model, precision and controller (None: motor
+    actions), built once per process and cached on disk by numba."""
+    key = (task, model, precision, controller)
+    if key in _VARIANTS:
+        return _VARIANTS[key]
+    the_task = tasks.get(task)
+    ctrl = controllers.get(controller) if controller else None
+    tag = (f"{controller or 'motors'}_m{model}_{precision}_{task}_"
+           f"{source_tag(ctrl or controllers.get('reactive'), the_task)}{_own_tag()}")
+    jit = _jit.kernel
+    consts = {"MODEL": model, "REAL": PRECISIONS[precision], "FULL": True,
+              "NORMAL_TABLE": NORMAL_TABLES[precision], "TASK_START": the_task.start,
+              "TASK_UPDATE": the_task.update, "TASK_SENSE": the_task.sense,
+              "TASK_TABLE_SENSE": the_task.table_sense, "SEES_OBJECT": the_task.sees_object,
+              "IS_TARGET": task == "target", "HAS_STEP": ctrl is not None,
+              "STEP": ctrl.step if ctrl else None}
+    sense_keyed = jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts))
+    sense_drawn = jit(bind(loop._sense, f"_vsense_drawn_{tag}",
+                           {**consts, "noise_normals": _normals_from}))
+    act_step = jit(bind(loop._act, f"_vact_step_{tag}", consts))
+    act_given = jit(bind(loop._act, f"_vact_given_{tag}",
+                         {**consts, "wheel_speeds": _given_speeds}))
+    parts = {**consts, "SENSE_KEYED": sense_keyed, "SENSE_DRAWN": sense_drawn,
+             "ACT_STEP": act_step, "ACT_GIVEN": act_given}
+    begin = jit(bind(_begin, f"_vbegin_{tag}", parts))
+    pad = jit(bind(_pad_keys, f"_vpad_{tag}", parts))
+    copy = jit(bind(_copy_lanes, f"_vcopy_{tag}", parts))
+    sense = jit(bind(_sense_unit, f"_vsenseu_{tag}", {**parts, "_pad_keys": pad}))
+    gather = jit(bind(_gather, f"_vgather_{tag}", parts))
+    units = {**parts, "_begin": begin, "_copy_lanes": copy, "_sense_unit": sense,
+             "_gather": gather}
+    compiled = Compiled(jit(bind(_reset_units, f"_vreset_{tag}", units)),
+                        jit(bind(_step_units, f"_vstep_{tag}", units)))
+    _VARIANTS[key] = compiled
+    return compiled
+
+
+__all__ = ["Compiled", "Out", "Run", "START_DRAWN", "START_KEYED", "pcg_draws", "pcg_set_state",
+           "pcg_state", "variant"]
