@@ -206,8 +206,8 @@ def test_unknown_key_in_wrong_section_and_unknown_section():
 @pytest.mark.parametrize(
     "toml, key, value, allowed",
     [
-        ("[evolution]\nmu = 2.5\n", "evolution.mu", "2.5", "an integer >= 1"),
-        ("[evolution]\nmu = true\n", "evolution.mu", "True", "an integer >= 1"),
+        ("[evolution]\nmu = 2.5\n", "evolution.mu", "2.5", "an integer in [1, 100000]"),
+        ("[evolution]\nmu = true\n", "evolution.mu", "True", "an integer in [1, 100000]"),
         ('[evolution]\nmutation_rate = "high"\n', "evolution.mutation_rate", "'high'",
          "a finite number in [0, 1]"),
         ("[controller]\nlearning = 1\n", "controller.learning", "1", "a boolean"),
@@ -227,7 +227,7 @@ def test_wrong_type_is_rejected(toml, key, value, allowed):
 @pytest.mark.parametrize(
     "overrides, key, value, allowed",
     [
-        (["evolution.epochs=-1"], "evolution.epochs", "-1", "an integer >= 1"),
+        (["evolution.epochs=-1"], "evolution.epochs", "-1", "an integer in [1, 100000]"),
         (["evolution.mutation_rate=1.5"], "evolution.mutation_rate", "1.5",
          "a finite number in [0, 1]"),
         (["evolution.crossover_rate=-0.1"], "evolution.crossover_rate", "-0.1",

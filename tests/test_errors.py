@@ -93,10 +93,11 @@ def test_missing_config_file(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("setting, parts", [
-    ("evolution.mu='three'", ("invalid type for 'evolution.mu'", "allowed: an integer >= 1")),
+    ("evolution.mu='three'", ("invalid type for 'evolution.mu'",
+                              "allowed: an integer in [1, 100000]")),
     ("controller.learning=1", ("invalid type for 'controller.learning'", "allowed: a boolean")),
     ("evolution.epochs=-5", ("invalid value for 'evolution.epochs': -5",
-                             "allowed: an integer >= 1")),
+                             "allowed: an integer in [1, 100000]")),
     ("evolution.mutation_rate=1.5", ("'evolution.mutation_rate': 1.5",
                                      "allowed: a finite number in [0, 1]")),
     ("controller.aaa_learning_rate=nan", ("'controller.aaa_learning_rate': nan",
@@ -126,7 +127,7 @@ def test_wrong_type_in_a_file(tmp_path, capsys):
     f = tmp_path / "t.toml"
     f.write_text('[evolution]\nmu = "three"\n')
     expect(capsys, ["config", "show", "--config", str(f)], "invalid type for 'evolution.mu'",
-           str(f), "allowed: an integer >= 1")
+           str(f), "allowed: an integer in [1, 100000]")
 
 
 def test_malformed_override(capsys):

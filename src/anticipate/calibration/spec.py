@@ -313,12 +313,8 @@ def load_calibration(path: str | Path, trials: int | None = None,
     from anticipate.config import _toml
 
     src = str(path)
-    try:
-        d = _toml.parse(Path(path).read_text(encoding="utf-8"), src)
-    except OSError as e:
-        raise ConfigError(f"cannot read calibration file ({e.strerror or e})",
-                          "allowed: the path of a readable calibration TOML file",
-                          source=src) from None
+    d = _toml.parse(_toml.read_text(Path(path), "calibration file",
+                                    "the path of a readable calibration TOML file"), src)
     for key in ("grid", "variant", "scenarios"):
         if key in d:
             what = "'scenarios'" if key == "scenarios" else f"[{key}]"

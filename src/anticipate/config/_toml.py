@@ -113,14 +113,22 @@ def parse(text: str, source: str) -> dict[str, Any]:
         raise ConfigError("malformed TOML", msg, source=source, line=line) from None
 
 
-def read_text(path: Path) -> str:
-    """The text of a config file, or a ConfigError saying why it cannot be read."""
+def read_text(path: Path, what: str = "config file",
+              allowed: str = "the path of a readable TOML file") -> str:
+    """The text of a ``what`` (TOML is UTF-8), or a ConfigError saying why it cannot be read:
+    the OS's reason, or the line of the first byte that is not UTF-8."""
     try:
-        return path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as err:
-        raise ConfigError(f"cannot read config file ({err.strerror or err})",
-                          "allowed: the path of a readable TOML file",
+        raise ConfigError(f"cannot read {what} ({err.strerror or err})", f"allowed: {allowed}",
                           source=str(path)) from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        bad = data[err.start:err.end].hex(" ")
+        raise ConfigError(f"cannot read {what} (byte {bad} is not UTF-8)",
+                          "allowed: a TOML file, which is UTF-8 text", source=str(path),
+                          line=data.count(b"\n", 0, err.start) + 1) from None
 
 
 def section_changes(

@@ -22,6 +22,14 @@ from anticipate.config._settings import (
 )
 from anticipate.sim.fitted import CURVE_PARAMS, far_walls_out_of_range
 
+#: the most individuals of a generation (``evolution.mu``, ``lam``, the other optimizers'
+#: popsizes) and final lives: each holds a genome and lives in the kernel's lane buffers
+MAX_POPULATION = 100_000
+#: the most epochs of one life during evolution
+MAX_LIFE_EPOCHS = 100_000
+#: the most cells of the area task's arena (``task.cell_size``)
+MAX_AREA_CELLS = 1_000_000
+
 #: the default of ``controller.aaa_agent_learning_rate`` and ``aaa_model_learning_rate``: the
 #: rate follows ``controller.aaa_learning_rate``
 FOLLOW_RATE = -1.0
@@ -247,8 +255,10 @@ class EvolutionConfig(_Section):
 
     SECTION: ClassVar[str] = "evolution"
 
-    mu: int = _setting(20, "number of parents (paper: 20)", "individuals", ge=1)
-    lam: int = _setting(100, "number of offspring per generation (paper: 100)", "individuals", ge=1)
+    mu: int = _setting(20, "number of parents (paper: 20)", "individuals", ge=1,
+                       le=MAX_POPULATION)
+    lam: int = _setting(100, "number of offspring per generation (paper: 100)", "individuals",
+                        ge=1, le=MAX_POPULATION)
     selection: str = _setting(
         "plus", "'plus': parents compete with offspring; 'comma': only offspring survive",
         choices=("plus", "comma"),
@@ -271,7 +281,8 @@ class EvolutionConfig(_Section):
         "per offspring", ge=0.0, le=1.0,
     )
     generations: int = _setting(200, "number of generations", "generations", ge=0)
-    epochs: int = _setting(10, "epochs per life during evolution (paper: 10)", "epochs", ge=1)
+    epochs: int = _setting(10, "epochs per life during evolution (paper: 10)", "epochs", ge=1,
+                           le=MAX_LIFE_EPOCHS)
     reevaluate_parents: bool = _setting(
         True, "plus selection: re-evaluate parents every generation (no stale lucky fitness)"
     )
@@ -284,7 +295,7 @@ class EvolutionConfig(_Section):
     )
     final_lives: int = _setting(
         10, "final re-evaluation: independent lives per individual of the last population "
-        "(colour alternates by life)", "lives", ge=1,
+        "(colour alternates by life)", "lives", ge=1, le=MAX_POPULATION,
     )
     champion_by: str = _setting(
         "mean", "champion = best 'mean' or best 'max' (as the paper) over the final lives",
@@ -300,7 +311,7 @@ class EvolutionConfig(_Section):
     cmaes_popsize: int = _setting(
         0, "CMA-ES samples per generation (lambda); 0 = the ES's lives per generation (mu + lam "
         "with parent re-evaluation, else lam: 120 in the paper preset; pycma's own default is "
-        "4 + 3 ln G)", "individuals", ge=0, since="0.2",
+        "4 + 3 ln G)", "individuals", ge=0, le=MAX_POPULATION, since="0.2",
     )
     cmaes_sigma0: float = _setting(
         5.0, "CMA-ES initial step size; pycma's rule: a quarter of the search interval "
@@ -314,7 +325,7 @@ class EvolutionConfig(_Section):
     openai_es_popsize: int = _setting(
         0, "OpenAI-ES samples per generation (antithetic: pairs x 2); 0 = the ES's lives per "
         "generation (120 in the paper preset; evorobotpy2's default is 40)", "individuals",
-        ge=0, since="0.2",
+        ge=0, le=MAX_POPULATION, since="0.2",
     )
     openai_es_sigma: float = _setting(
         0.02, "OpenAI-ES noise std of the samples around the centre (evorobotpy2: 0.02)",
@@ -503,6 +514,10 @@ def validate(cfg: Config) -> Config:
             raise _fail("task.object_speed", t.object_speed,
                         "object_speed * time_step <= arena_height / 2 (one step)")
         # the curve model evaluates only the nearer wall of each axis (sensing.curve_sensor)
+    if t.kind == "area" and not (w.arena_width / t.cell_size) * (w.arena_height / t.cell_size) \
+            <= MAX_AREA_CELLS:  # each lane keeps a bit a cell
+        raise _fail("task.cell_size", t.cell_size, f"(arena_width / cell_size) * (arena_height "
+                    f"/ cell_size) <= {MAX_AREA_CELLS:_} cells")
     if cfg.sensors.model == "curve":
 
         d_max = float((cfg.sensors.curve_params or CURVE_PARAMS)[1])

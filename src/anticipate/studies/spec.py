@@ -61,6 +61,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import itertools
+import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -72,20 +73,25 @@ from anticipate import config as config_mod
 from anticipate import data
 from anticipate.config import Config, ConfigError
 
-__all__ = ["MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "data_files", "describe", "format_value",
-           "load_study", "packaged_studies", "study_path"]
+__all__ = ["MAX_CELLS", "MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "data_files", "describe",
+           "format_value", "load_study", "packaged_studies", "study_path"]
 
 #: the most seeds of a study (a run directory is named seedNN)
 MAX_RUNS = 10_000
 #: the most epochs of one long life (as ``anticipate longrun``)
 MAX_EPOCHS = 10_000_000
+#: the most cells of a study (a grid's product, or [[variant]] tables): each is a whole
+#: config, built and checked before any work starts
+MAX_CELLS = 10_000
+#: the largest seed (``run.seed`` is a 64-bit integer)
+MAX_SEED = 2**63 - 1
 #: the top-level keys of a study file, and what each holds
 STUDY_KEYS: dict[str, str] = {
     "name": "a string",
     "base": "a preset name or the path of a config TOML file",
     "archs": "a list of architectures",
     "runs": f"an integer in [1, {MAX_RUNS}]",
-    "first_seed": "an integer >= 1",
+    "first_seed": "an integer >= 1 (the last seed, first_seed + runs - 1, at most 2**63 - 1)",
     "long_epochs": f"an integer in [1, {MAX_EPOCHS}]",
     "switch": "an integer >= 1",
     "frozen_control": "a boolean (true/false)",
@@ -227,13 +233,9 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     (a calibration file's ``trials``, ``[space]``...): the caller reads and checks them."""
     path = study_path(path)
     src = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"cannot read study file ({e.strerror or e})",
-                          "allowed: the path of a readable study TOML file", source=src) from None
     from anticipate.config import _toml
 
+    text = _toml.read_text(path, "study file", "the path of a readable study TOML file")
     d = _toml.parse(text, src)
     allowed_keys = {**STUDY_KEYS, **(extra_keys or {})}
     for key in d:
@@ -258,6 +260,10 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     extended = _int(d, "extended_epochs", 0, MAX_EPOCHS, 0, src)
     scenarios = _get(d, "scenarios", bool, False, src)
     first_seed = _int(d, "first_seed", 1, None, 1, src)
+    if first_seed + n_runs - 1 > MAX_SEED:
+        raise _bad("first_seed", first_seed, f"an integer in [1, {MAX_SEED - n_runs + 1}] "
+                   f"(the last seed, first_seed + runs - 1 with runs = {n_runs}, at most "
+                   "2**63 - 1)", src)
 
     base = _base_config(base_name, src)
     # [set], then --set
@@ -417,15 +423,22 @@ def _grid(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict], lis
     if not grid:
         raise ConfigError("empty [grid]", "allowed: at least one setting with a list of values",
                           key="grid", source=src)
-    lists = []
     for key, values in grid.items():
-        where = f"{src} [grid] {key}"
         if not isinstance(values, list):
             raise ConfigError(f"invalid value for '{key}': {values!r}", "allowed: a list of "
                               "values (one cell each)", key=key, source=f"{src} [grid]")
         if not values:
             raise ConfigError(f"empty list for '{key}'", "allowed: a list of at least one value",
                               key=key, source=f"{src} [grid]")
+    n_cells = math.prod(len(v) for v in grid.values())
+    if n_cells > MAX_CELLS:  # refused before a cell is built
+        sizes = " x ".join(str(len(v)) for v in grid.values())
+        raise ConfigError(f"[grid] of {n_cells} cells ({sizes})", f"allowed: at most "
+                          f"{MAX_CELLS} cells (the product of the lists' lengths)",
+                          key="grid", source=src)
+    lists = []
+    for key, values in grid.items():
+        where = f"{src} [grid] {key}"
         canon = [_canonical(_apply(cfg, {key: v}, where), key) for v in values]
         for i, c in enumerate(canon):
             if c in canon[:i]:
@@ -442,6 +455,9 @@ def _variants(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict],
     if not isinstance(table, list) or not table:
         raise ConfigError(f"invalid value for 'variant': {table!r}", "allowed: one or more "
                           "[[variant]] tables", key="variant", source=src)
+    if len(table) > MAX_CELLS:
+        raise ConfigError(f"{len(table)} [[variant]] tables", f"allowed: at most {MAX_CELLS} "
+                          "cells", key="variant", source=src)
     keys: dict[str, None] = {}
     cells, where = [], []
     for i, t in enumerate(table):
