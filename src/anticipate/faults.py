@@ -3,7 +3,7 @@ its disk exactly where they mean to, instead of guessing a moment on the wall cl
 
 One environment variable arms one fault for the whole process::
 
-    ANTICIPATE_FAULT=POINT[@WHERE]:COUNT:ACTION
+    ANTICIPATE_FAULT=POINT[@WHERE]:COUNT[+]:ACTION
 
 - ``POINT``: a named moment of the code (:data:`POINTS`): ``checkpoint`` (an evolution run's
   generation is on disk: checkpoint.npz, generations.csv, timing.csv), ``segment`` (a long
@@ -13,15 +13,16 @@ One environment variable arms one fault for the whole process::
 - ``@WHERE`` (optional): only where the moment's path ends with these path components (the
   file written, the checkpoint, the long life's table, the job's label ``c00/aaa/seed01``),
   e.g. ``write@checkpoint.npz`` or ``checkpoint@aaa/seed02/checkpoint.npz``.
-- ``COUNT``: the fault fires the COUNT-th time this process reaches the (matching) moment,
-  once.
+- ``COUNT``: the fault fires the COUNT-th time this process reaches the (matching) moment
+  (counted from the process's start: a resumed command counts afresh), once; ``COUNT+``:
+  then every time after it too, as a disk that stays full.
 - ``ACTION``: ``kill`` (SIGKILL: nothing runs after it), ``int`` (SIGINT: Ctrl-C), ``term``
   (SIGTERM: a scheduler's stop), or, at ``write`` only, an errno name (``enospc``, ``efbig``,
   ``eio``, ...): the write fails with that error, as on a full disk.
 
-``ANTICIPATE_FAULT_ONCE=FILE`` makes the fault fire once among all processes that have it (the
-workers of a study, a retried Ray task): the first to reach it creates FILE, and none fires
-while FILE exists.
+``ANTICIPATE_FAULT_ONCE=FILE`` makes the fault fire in one process only, of all that have it
+(the workers of a study, a retried Ray task): the first to reach its COUNT creates FILE, and
+no other fires while FILE exists.
 
 The variable is read once, when this module is imported, and :func:`at` costs one global
 lookup when it is unset.  In-process tests use :func:`injected` instead.  A low module: it
@@ -61,12 +62,14 @@ class FaultSpecError(ValueError):
 
 @dataclass(frozen=True)
 class Fault:
-    """One armed fault: at the ``count``-th ``point`` (whose path ends with ``where``)."""
+    """One armed fault: at the ``count``-th ``point`` (whose path ends with ``where``), and
+    at every one after it when it ``repeats``."""
 
     point: str
     where: str
     count: int
     action: str
+    repeats: bool = False
 
     def matches(self, point: str, where: str) -> bool:
         if point != self.point:
@@ -81,21 +84,24 @@ class Fault:
 
 
 def parse(spec: str) -> Fault:
-    """``POINT[@WHERE]:COUNT:ACTION`` as a :class:`Fault`; :class:`FaultSpecError` otherwise."""
+    """``POINT[@WHERE]:COUNT[+]:ACTION`` as a :class:`Fault`; :class:`FaultSpecError`
+    otherwise."""
     head, _, rest = spec.partition(":")
     count_text, _, action = rest.partition(":")
     point, _, where = head.partition("@")
-    form = f"{ENV}={spec!r}: expected POINT[@WHERE]:COUNT:ACTION"
+    form = f"{ENV}={spec!r}: expected POINT[@WHERE]:COUNT[+]:ACTION"
+    repeats = count_text.endswith("+")
     if point not in POINTS:
         raise FaultSpecError(f"{form}; POINT is one of {', '.join(POINTS)}, not {point!r}")
     if "@" in head and not where:
         raise FaultSpecError(f"{form}; WHERE after '@' is empty")
     try:
-        count = int(count_text)
+        count = int(count_text.removesuffix("+"))
     except ValueError:
         count = 0
     if count < 1:
-        raise FaultSpecError(f"{form}; COUNT is an integer >= 1, not {count_text!r}")
+        raise FaultSpecError(f"{form}; COUNT is an integer >= 1 (COUNT+: and every time "
+                             f"after), not {count_text!r}")
     action = action.lower()
     if action not in SIGNALS:
         code = getattr(errno, action.upper(), None) if action.startswith("e") else None
@@ -105,7 +111,7 @@ def parse(spec: str) -> Fault:
         if point != "write":
             raise FaultSpecError(f"{form}; an errno ({action}) fails a write: only at POINT "
                                  "write")
-    return Fault(point, where, count, action)
+    return Fault(point, where, count, action, repeats)
 
 
 def _armed() -> Fault | None:
@@ -123,6 +129,7 @@ def _armed() -> Fault | None:
 
 _fault: Fault | None = _armed()
 _seen = 0  # how often this process has reached the armed fault's moment
+_lost = False  # another process fired first (ANTICIPATE_FAULT_ONCE): this one never does
 
 
 def at(point: str, where: str | os.PathLike = "") -> None:
@@ -134,12 +141,15 @@ def at(point: str, where: str | os.PathLike = "") -> None:
 
 
 def _reached(point: str, where: str) -> None:
-    global _seen
+    global _seen, _lost
     f = _fault
-    if f is None or not f.matches(point, where):
+    if f is None or _lost or not f.matches(point, where):
         return
     _seen += 1
-    if _seen != f.count or not _first_everywhere():
+    if _seen < f.count or (_seen > f.count and not f.repeats):
+        return
+    if _seen == f.count and not _first_everywhere():
+        _lost = True
         return
     if f.action in SIGNALS:
         os.kill(os.getpid(), SIGNALS[f.action])  # SIGINT/SIGTERM: raised on return, right here
@@ -162,13 +172,13 @@ def _first_everywhere() -> bool:
 
 @contextlib.contextmanager
 def injected(spec: str | None) -> Iterator[Fault | None]:
-    """Arm ``spec`` (``POINT[@WHERE]:COUNT:ACTION``, or None for none) in this process for
+    """Arm ``spec`` (``POINT[@WHERE]:COUNT[+]:ACTION``, or None for none) in this process for
     the block, counting from zero, then put back what was armed before (for tests that run a
     command in-process)."""
-    global _fault, _seen
-    before = (_fault, _seen)
-    _fault, _seen = (parse(spec) if spec else None), 0
+    global _fault, _seen, _lost
+    before = (_fault, _seen, _lost)
+    _fault, _seen, _lost = (parse(spec) if spec else None), 0, False
     try:
         yield _fault
     finally:
-        _fault, _seen = before
+        _fault, _seen, _lost = before

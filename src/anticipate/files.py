@@ -102,6 +102,9 @@ def _fix(e: OSError) -> str:
         return "free some disk space and rerun the command (finished work is kept)"
     if e.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
         return "choose a writable --out"
+    if e.errno == errno.EFBIG:
+        return ("raise the file-size limit (ulimit -f) or use a file system that takes larger "
+                "files, and rerun the command (finished work is kept)")
     return "check the disk and rerun the command (finished work is kept)"
 
 

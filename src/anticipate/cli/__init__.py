@@ -93,12 +93,12 @@ def main(argv: list[str] | None = None) -> int:
         except _user_errors() as e:
             if args.debug:
                 raise
-            print(f"error: {_one_line(str(e))}", file=sys.stderr)
+            print(f"error: {e}", file=sys.stderr)
             rc = EXIT_USAGE
         except OSError as e:  # a disk or permission problem outside the atomic writers
             if args.debug:
                 raise
-            print(f"error: {_one_line(_os_error(e))}", file=sys.stderr)
+            print(f"error: {_os_error(e)}", file=sys.stderr)
             rc = EXIT_USAGE
         except KeyboardInterrupt:
             print("\ninterrupted", file=sys.stderr)
@@ -108,27 +108,25 @@ def main(argv: list[str] | None = None) -> int:
     return rc
 
 
-#: what str.splitlines() breaks a line at, as an escape: a value or path holding one (a --set
-#: item, a file name) still makes a one-line message
-_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
-
-
-def _one_line(message: str) -> str:
-    return message.translate(_LINE_BREAKS)
-
-
 def _os_error(e: OSError) -> str:
     where = f" {e.filename}" if e.filename else ""
     what = e.strerror or str(e)
+    if e.errno in errno.errorcode:  # its name too: ENOSPC: No space left on device
+        what = f"{errno.errorcode[e.errno]}: {what}"
+    verb = "cannot access"
     if e.errno in (errno.ENOSPC, errno.EDQUOT):
-        fix = "free some disk space and rerun the command (finished work is kept)"
+        verb, fix = "could not write", ("free some disk space and rerun the command (finished "
+                                        "work is kept)")
+    elif e.errno == errno.EFBIG:
+        verb, fix = "could not write", ("raise the file-size limit (ulimit -f) and rerun the "
+                                        "command (finished work is kept)")
     elif e.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
         fix = "choose a path you can write (e.g. another --out)"
     elif e.errno in (errno.ENOENT, errno.ENOTDIR):
         fix = "check the path"
     else:
         fix = "check the disk and the path"
-    return f"cannot access{where} ({what}); {fix}"
+    return f"{verb}{where} ({what}); {fix}"
 
 
 class _sigterm_as_interrupt:

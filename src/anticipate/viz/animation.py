@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from anticipate import faults
 from anticipate.sim import codes, sensors
 from anticipate.sim.codes import COLOURS, DARK, EV_NONE
 from anticipate.sim.traces import TRACE_FIELDS
@@ -171,6 +172,7 @@ def write_frames(life: MonitoredLife, cfg, plan: list[tuple[int, int]], out: str
                 a["now_line"].set_data(x, tr[: t + 1, f["weight_norm"]])
                 a["now"].set_data([x[-1]], [r[f["weight_norm"]]])
                 writer.grab_frame()
+        faults.at("write", out)  # a test's full disk or kill, before the rename
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
