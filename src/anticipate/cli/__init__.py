@@ -93,12 +93,12 @@ def main(argv: list[str] | None = None) -> int:
         except _user_errors() as e:
             if args.debug:
                 raise
-            print(f"error: {e}", file=sys.stderr)
+            print(f"error: {_one_line(str(e))}", file=sys.stderr)
             rc = EXIT_USAGE
         except OSError as e:  # a disk or permission problem outside the atomic writers
             if args.debug:
                 raise
-            print(f"error: {_os_error(e)}", file=sys.stderr)
+            print(f"error: {_one_line(_os_error(e))}", file=sys.stderr)
             rc = EXIT_USAGE
         except KeyboardInterrupt:
             print("\ninterrupted", file=sys.stderr)
@@ -106,6 +106,15 @@ def main(argv: list[str] | None = None) -> int:
     if rc == EXIT_INTERRUPTED and term.fired:
         rc = EXIT_TERMINATED
     return rc
+
+
+#: what str.splitlines() breaks a line at, as an escape: a value or path holding one (a --set
+#: item, a file name) still makes a one-line message
+_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
+def _one_line(message: str) -> str:
+    return message.translate(_LINE_BREAKS)
 
 
 def _os_error(e: OSError) -> str:
