@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "anticipate.cli"]
 
 STUDY = """\
+# AAA alone at the paper's settings, short: the study throughput benchmark
 name = "bench-study"
-description = "AAA alone at the paper's settings, short: the study throughput benchmark"
 base = "paper"
 archs = ["aaa"]
 runs = {runs}
@@ -73,7 +73,10 @@ def main() -> int:
         cmd = [*CLI, "study", str(study), "--out", str(d), "--batch", str(b), "--quiet"]
         if args.workers:
             cmd += ["--workers", str(args.workers)]
-        subprocess.run(cmd, check=True, capture_output=True)
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode:
+            print(done.stderr.strip(), file=sys.stderr)
+            return done.returncode
         timings[b] = json.loads((d / "timing.json").read_text())
     b1 = _last_json(bench)["robot_steps_per_s"]
     y1 = _last_json(ystick)["yardstick_robot_steps_per_s"]

@@ -179,7 +179,15 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path, capsys
     assert ph["evolve"]["robot_steps"] > 0 and ph["long_lives"]["robot_steps"] > 0
     assert ph["figures"]["robot_steps"] == 0
     assert timing["total"]["robot_steps"] == sum(p["robot_steps"] for p in ph.values())
-    assert timing["total"]["seconds"] >= sum(p["seconds"] for p in ph.values()) - 0.01
+    # the extended lives run on a thread of their own, beside the other phases
+    assert timing["total"]["seconds"] >= sum(p["seconds"] for k, p in ph.items()
+                                             if k != "extended") - 0.01
+    assert (ph["extended"]["robot_steps"] > 0) == any((out / "extended").glob("*.npz"))
+    by_arch = timing["archs"]
+    assert set(by_arch) == {"aaa", "autoteaching"}
+    for k in ("evolve", "long_lives", "scenarios", "extended"):
+        assert sum(by_arch[a].get(k, {"robot_steps": 0})["robot_steps"]
+                   for a in by_arch) == ph[k]["robot_steps"], k
     per_gen = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
     assert list(per_gen) == ["generation", "seconds", "robot_steps"]
     gens = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")

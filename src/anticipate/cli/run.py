@@ -287,7 +287,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise runs.RunError(f"{d} is not a directory; allowed: a reproduce, longrun or "
                             "trajectories output directory")
     if (d / "reproduce.json").exists():
-        paths = reproduce.plot_study(d)
+        paths = reproduce.plot_study(d, workers=reproduce.FIGURE_WORKERS)
     elif (d / "life.npz").exists():
         t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"),
                           "long-life table")

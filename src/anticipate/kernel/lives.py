@@ -176,13 +176,15 @@ def default_threads() -> int:
     return nb.config.NUMBA_NUM_THREADS
 
 
-_WORK = [0]  # robot-steps simulated by this process (robot_steps_total)
+_WORK = threading.local()  # robot-steps simulated by the calls of each thread (robot_steps_total)
 
 
 def robot_steps_total() -> int:
-    """Robot-steps every :func:`run_lives` of this process has simulated so far: a work
-    meter, for throughput figures of whole protocols (``reproduce``'s timing.json)."""
-    return _WORK[0]
+    """Robot-steps every :func:`run_lives` called from this thread has simulated so far: a
+    work meter, for throughput figures of whole protocols (``reproduce``'s timing.json).  Per
+    thread, so that work done meanwhile on another thread (``reproduce``'s extended lives
+    beside the next evolution) is not counted twice."""
+    return getattr(_WORK, "steps", 0)
 
 
 _POOL: ThreadPoolExecutor | None = None
@@ -327,7 +329,7 @@ def run_lives(
               flush=True)
     fitness = params.epoch_fitness(out.outcome, out.when, out.score)
     steps = int(out.when.sum(dtype=np.int64))
-    _WORK[0] += steps
+    _WORK.steps = robot_steps_total() + steps
     return Lives(out.outcome, out.when, fitness, out.err_mean, out.wnorm, out.final_w,
                  out.traces[: len(trace)], steps, out.score)
 

@@ -94,7 +94,7 @@ class LongLife:
 def long_lives(
     champions: list[runs.Champion], epochs: int, schedule: str, out_npz: str | Path, *,
     seed: int = 0, learning: bool = True, segment: int = 1000, progress: bool = True,
-    label: str = "long life", lived: Lived | None = None,
+    label: str = "long life", lived: Lived | None = None, threads: int | None = None,
 ) -> dict[str, np.ndarray]:
     """Live every champion ``epochs`` epochs; returns and stores (atomically, in ``out_npz``)
     ``outcome``, ``step``, ``fitness``, ``error``, ``weight_norm`` [life, epoch], ``colour``
@@ -104,17 +104,19 @@ def long_lives(
     holds what is done, so an interrupted call resumes where it stopped and gives the same
     bits.  All champions must share an architecture and world/sensor settings (the first
     champion's config is used).  ``lived``: the lives go on from there (:class:`LongLife`).
+    ``threads``: the kernel's threads, instead of the config's ``run.threads`` (the bits do
+    not depend on it).
     """
     job = LongLife(champions, epochs, schedule, Path(out_npz), seed, learning, label,
                    lived=lived)
-    return long_lives_batch([job], segment=segment, progress=progress)[0]
+    return long_lives_batch([job], segment=segment, progress=progress, threads=threads)[0]
 
 
 _FIELDS = ("outcome", "step", "fitness", "error", "weight_norm")
 
 
-def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
-                     progress: bool = True) -> list[dict[str, np.ndarray]]:
+def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000, progress: bool = True,
+                     threads: int | None = None) -> list[dict[str, np.ndarray]]:
     """Several long-life tables (:class:`LongLife`) in shared kernel calls: a segment of every
     unfinished table at the same epoch goes into one call, so more lanes are busy (the
     learning lives and their frozen controls, the adaptation scenarios).  Each table's files
@@ -147,7 +149,8 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000,
                             for st in group]),
             np.concatenate([st.start_keys for st in group]),
             np.concatenate([st.noise_keys for st in group]),
-            params, threads=cfg.run.threads, epoch0=done, learning_rates=rates)
+            params, threads=cfg.run.threads if threads is None else threads, epoch0=done,
+            learning_rates=rates)
         lo = 0
         for st in group:
             sl = slice(lo, lo + st.n)

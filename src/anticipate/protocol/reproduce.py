@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -54,6 +55,10 @@ SCALES = {
     "paper": Scale("paper", "paper", 11, 1000, 50_000, 10, 100, 1000, 4, 50),
     "quick": Scale("quick", "quick", 2, 100, 400, 10, 20, 100, 3, 10),
 }
+
+
+#: processes that draw a reproduction's figures (beside the extended lives' kernel thread)
+FIGURE_WORKERS = 2
 
 
 def scenarios(scale: Scale) -> dict[str, str]:
@@ -118,16 +123,23 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
         kernel.compile_variants(kernel.variants(archs, [base.run.precision],
                                                       [base.sensors.model], [base.task.kind]))
     # 1. evolve every (arch, seed): the unfinished runs of an architecture in lockstep, one
-    # kernel call a generation (byte-identical to evolving each alone); each resumes on its own
+    # kernel call a generation (byte-identical to evolving each alone); each resumes on its own.
+    # 2. then its champions' long lives, learning on and frozen, and 4. the adaptation
+    # scenarios (adaptive architectures only), all in shared kernel calls: up to 5 x n_runs
+    # lives keep more lanes busy.  3. Its crash-free champions' extended lives go on a thread
+    # of their own, beside the next architecture's evolution and the figures: a few lives
+    # fill a few lanes of one core, and the other work fills the rest of the machine.
     champions: dict[str, list[runs.Champion]] = {}
-    with meter.phase("evolve"):
-        for a in archs:
-            cfgs = [run_config(scale, list(overrides), a, seed) for seed in range(1, n_runs + 1)]
-            dirs = [out / "evolve" / a / f"seed{seed:02d}" for seed in range(1, n_runs + 1)]
-            todo = [i for i, d in enumerate(dirs) if not (d / "champion.npz").exists()]
-            for i in range(n_runs):
-                if i not in todo:
-                    say(f"evolve {a} seed {i + 1}: done already")
+    long_schedule = f"alternate:{scale.switch}"
+    extended: list[_Background] = []
+    for a in archs:
+        cfgs = [run_config(scale, list(overrides), a, seed) for seed in range(1, n_runs + 1)]
+        dirs = [out / "evolve" / a / f"seed{seed:02d}" for seed in range(1, n_runs + 1)]
+        todo = [i for i, d in enumerate(dirs) if not (d / "champion.npz").exists()]
+        for i in range(n_runs):
+            if i not in todo:
+                say(f"evolve {a} seed {i + 1}: done already")
+        with meter.phase("evolve", a):
             if todo:
                 say(f"evolve {a}: seeds {', '.join(str(i + 1) for i in todo)} in lockstep",
                     counts=False)
@@ -136,13 +148,8 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
                              progress=progress, label=f"evolve {a} x{len(todo)}")
                 for i in todo:
                     say(f"evolve {a} seed {i + 1}")
-            champions[a] = [runs.load_champion(d, arch=a, config=c)
-                            for d, c in zip(dirs, cfgs, strict=True)]
-    # 2. long lives of every champion, learning on and frozen, and 4. the adaptation scenarios
-    # (adaptive architectures only), all in shared kernel calls: up to 5 x n_runs lives an
-    # architecture keep more lanes busy; 3. then the crash-free champions go on
-    long_schedule = f"alternate:{scale.switch}"
-    for a in archs:
+        champions[a] = [runs.load_champion(d, arch=a, config=c)
+                        for d, c in zip(dirs, cfgs, strict=True)]
         say(f"long lives {a}: {scale.long_epochs} epochs, {long_schedule}")
         jobs = [LongLife(champions[a], scale.long_epochs, long_schedule,
                          out / "longlife" / f"{a}.npz", label=f"long life {a}")]
@@ -160,26 +167,30 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
         # the batch's time goes to the two phases by their share of its robot-steps
         meter.share(time.perf_counter() - batch_t0,
                     {"long_lives": sum(j.robot_steps for j in jobs[:2]),
-                     "scenarios": sum(j.robot_steps for j in jobs[2:])})
+                     "scenarios": sum(j.robot_steps for j in jobs[2:])}, a)
         free = [i for i in range(len(champions[a]))
                 if not (table["outcome"][i] == kernel.CRASH).any()]
-        ext = out / "extended" / f"{a}.npz"
-        say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} epochs")
+        say(f"extended lives {a}: {len(free)} crash-free champions, {scale.extended_epochs} "
+            "epochs" + (", beside the rest" if free else ""))
         if free:  # the same lives, continued from epoch long_epochs: weights, keys, schedule
-            with meter.phase("extended"):
-                long_lives([champions[a][i] for i in free], scale.extended_epochs, long_schedule,
-                           ext, progress=progress, label=f"extended {a}",
-                           lived=continued(table, free))
-            runs.atomic_write_text(out / "extended" / f"{a}.runs.json", json.dumps(free) + "\n")
+            extended.append(_Background(
+                meter, "extended", a, _extended_lives, [champions[a][i] for i in free],
+                scale.extended_epochs, long_schedule, out / "extended" / f"{a}.npz",
+                continued(table, free), free, out / "extended" / f"{a}.runs.json"))
     # 5. trajectories of each architecture's best champion (by re-evaluation score)
-    meter.start("trajectories")
-    for a in archs:
-        best = max(champions[a], key=lambda c: c.score)
-        say(f"trajectories {a}: best champion, {scale.starts} start points")
-        trajectories(best, scale.starts, f"white:{scale.phase}", out / "trajectories" / f"{a}.npz")
+    with meter.phase("trajectories"):
+        for a in archs:
+            best = max(champions[a], key=lambda c: c.score)
+            say(f"trajectories {a}: best champion, {scale.starts} start points")
+            trajectories(best, scale.starts, f"white:{scale.phase}",
+                         out / "trajectories" / f"{a}.npz")
     with meter.phase("figures"):
         say("figures and summary")
-        plot_study(out)
+        drawn = draw_figures(out, workers=FIGURE_WORKERS)
+    for bg in extended:  # the summary reads the extended lives
+        bg.join()
+    with meter.phase("figures"):
+        write_summary(out, drawn)
     timing = meter.as_dict()
     runs.atomic_write_text(out / "timing.json", json.dumps(timing, indent=1) + "\n")
     tot = timing["total"]
@@ -191,41 +202,85 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
     return out
 
 
+def _extended_lives(champions: list[runs.Champion], epochs: int, schedule: str, path: Path,
+                    lived, free: list[int], runs_path: Path) -> None:
+    """The crash-free champions' extended lives (on one kernel thread: a few lives fill a few
+    lanes of one unit), then the list of their runs beside them."""
+    long_lives(champions, epochs, schedule, path, progress=False,
+               label=f"extended {path.stem}", lived=lived, threads=1)
+    runs.atomic_write_text(runs_path, json.dumps(free) + "\n")
+
+
+class _Background:
+    """``fn(*args)`` on a thread of its own, timed into ``meter`` as ``phase`` of ``arch``.
+
+    A daemon thread: a Ctrl-C does not wait for it; what it wrote stays (a long life writes
+    its partial file every segment) and a rerun resumes it.  :meth:`join` waits and raises
+    what ``fn`` raised."""
+
+    def __init__(self, meter: _PhaseMeter, phase: str, arch: str, fn, *args) -> None:
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, args=(meter, phase, arch, fn, args),
+                                       name=f"anticipate-{phase}-{arch}", daemon=True)
+        self.thread.start()
+
+    def _run(self, meter: _PhaseMeter, phase: str, arch: str, fn, args: tuple) -> None:
+        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        try:
+            fn(*args)
+        except BaseException as e:  # noqa: BLE001 - raised again by join()
+            self.error = e
+        finally:
+            meter.add(phase, arch, time.perf_counter() - t0, kernel.robot_steps_total() - n0)
+
+    def join(self) -> None:
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
 class _PhaseMeter:
-    """Wall time and the kernel's robot-steps per phase of ``reproduce`` (timing.json).  A
-    phase may be entered several times (long lives of each architecture, with the extended
-    lives between them); its figures add up.  Only the work of this invocation counts: a
-    rerun that skips finished work reports what it did."""
+    """Wall time and the kernel's robot-steps per phase of ``reproduce`` (timing.json), in all
+    and by architecture.  A phase may be entered several times (long lives of each
+    architecture); its figures add up.  The extended lives run beside the other phases (their
+    own thread, :class:`_Background`): their seconds overlap the others', so the phases' sum
+    exceeds the total.  Only the work of this invocation counts: a rerun that skips finished
+    work reports what it did."""
 
     PHASES = ("evolve", "long_lives", "extended", "scenarios", "trajectories", "figures")
 
     def __init__(self) -> None:
         self.t0 = time.perf_counter()
-        self.acc = {p: [0.0, 0] for p in ("compile", *self.PHASES)}
-        self.current: tuple[str, float, int] | None = None
+        self.acc: dict[tuple[str, str | None], list[float]] = {}
+        self.current: tuple[str, str | None, float, int] | None = None
+        self.lock = threading.Lock()  # add() comes from a background thread too
 
-    def start(self, name: str) -> None:
+    def add(self, name: str, arch: str | None, seconds: float, steps: int) -> None:
+        with self.lock:
+            acc = self.acc.setdefault((name, arch), [0.0, 0])
+            acc[0] += seconds
+            acc[1] += steps
+
+    def start(self, name: str, arch: str | None = None) -> None:
         self.stop()
-        self.current = (name, time.perf_counter(), kernel.robot_steps_total())
+        self.current = (name, arch, time.perf_counter(), kernel.robot_steps_total())
 
-    def share(self, seconds: float, parts: dict[str, int]) -> None:
+    def share(self, seconds: float, parts: dict[str, int], arch: str | None = None) -> None:
         """Work done for several phases at once (one batch of kernel calls): ``parts`` gives
         each phase's robot-steps, and ``seconds`` go to the phases in the same proportions."""
         total = sum(parts.values())
         for name, n in parts.items():
-            self.acc[name][0] += seconds * n / total if total else 0.0
-            self.acc[name][1] += n
+            self.add(name, arch, seconds * n / total if total else 0.0, n)
 
     def stop(self) -> None:
         if self.current is not None:
-            name, t, n = self.current
-            self.acc[name][0] += time.perf_counter() - t
-            self.acc[name][1] += kernel.robot_steps_total() - n
+            name, arch, t, n = self.current
+            self.add(name, arch, time.perf_counter() - t, kernel.robot_steps_total() - n)
             self.current = None
 
     @contextmanager
-    def phase(self, name: str):
-        self.start(name)
+    def phase(self, name: str, arch: str | None = None):
+        self.start(name, arch)
         try:
             yield
         finally:
@@ -238,10 +293,17 @@ class _PhaseMeter:
             return {"seconds": round(seconds, 3), "robot_steps": int(steps),
                     "robot_steps_per_s": round(steps / seconds, 1) if seconds > 0 else 0.0}
 
+        def summed(phase: str, arch: str | None = None) -> list[float]:
+            got = [v for (p, a), v in self.acc.items() if p == phase and arch in (None, a)]
+            return [sum(g[0] for g in got), sum(g[1] for g in got)]
+
+        archs = sorted({a for _, a in self.acc if a is not None})
         total_s = time.perf_counter() - self.t0
         total_n = sum(n for _, n in self.acc.values())
-        return {"compile_s": round(self.acc["compile"][0], 3),
-                "phases": {p: entry(*self.acc[p]) for p in self.PHASES},
+        return {"compile_s": round(summed("compile")[0], 3),
+                "phases": {p: entry(*summed(p)) for p in self.PHASES},
+                "archs": {a: {p: entry(*self.acc[(p, a)]) for p in self.PHASES
+                              if (p, a) in self.acc} for a in archs},
                 "total": entry(total_s, total_n)}
 
 
@@ -252,30 +314,22 @@ def _load_dir(d: Path, pattern: str) -> dict[str, dict[str, np.ndarray]]:
             for p in sorted(d.glob(pattern)) if not p.name.endswith(".partial.npz")}
 
 
-def plot_study(out: str | Path) -> list[Path]:
-    """Every figure and summary.md / summary.csv of a reproduction, from its stored tables."""
-    from anticipate.viz import plots
+#: a figure of a reproduction: (kind, key); :func:`_draw` draws it from the stored tables
+Figure = tuple[str, str]
 
-    out = Path(out)
+
+def _plan(out: Path) -> tuple[dict, Scale, config_mod.Config]:
     if not (out / "reproduce.json").exists():
         raise runs.RunError(f"{out} holds no reproduction (no reproduce.json)")
     plan = json.loads((out / "reproduce.json").read_text())
     scale = Scale(**plan["scale"])
-    base_cfg = config_mod.load_config(scale.preset, overrides=plan["overrides"])
-    world, task = base_cfg.world, base_cfg.task
-    epoch_steps = world.epoch_steps
-    from anticipate import tasks as tasks_mod
+    return plan, scale, config_mod.load_config(scale.preset, overrides=plan["overrides"])
 
-    the_task = tasks_mod.get(task.kind)
-    bars_what = ("target step (+) or crash step (-)" if task.kind == "target"
-                 else f"crash step (-; the {task.kind} task has no target)")
-    fig = out / "figures"
-    written: list[Path] = []
-    captions: list[tuple[str, str]] = []
 
-    # on-line fitness (Fig. 1-left, 4-left)
-    curves, plateau = {}, {}
-    for a in plan["archs"]:
+def _curves(out: Path, archs: list[str]) -> dict[str, dict[str, np.ndarray]]:
+    """On-line fitness of every run with a generations.csv: arch -> best, mean [run, gen]."""
+    curves = {}
+    for a in archs:
         best, mean = [], []
         for d in sorted((out / "evolve" / a).glob("seed*")):
             if (d / "generations.csv").exists():
@@ -286,65 +340,127 @@ def plot_study(out: str | Path) -> list[Path]:
             n = min(len(b) for b in best)
             curves[a] = {"best": np.array([b[:n] for b in best]),
                          "mean": np.array([m[:n] for m in mean])}
-            plateau[a] = float(curves[a]["best"][:, -max(1, n // 10):].mean())
-    if curves:
-        p = plots.plot_online_fitness(curves, fig / "online_fitness",
-                                      title="On-line fitness (mean over runs)")
-        written += p
-        captions.append((str(p[0].relative_to(out)),
-                         "On-line fitness: best (solid) and mean (dotted) fitness per generation, "
-                         "mean over runs with min-max band (paper Fig. 1-left, 4-left)."))
+    return curves
 
-    long = _load_dir(out / "longlife", "*.npz")
-    frozen = _load_dir(out / "frozen", "*.npz")
-    extended = _load_dir(out / "extended", "*.npz")
-    crashes = {a: stats.crashes_per_1000(t["outcome"]) * t["outcome"].shape[1] / 1000.0
-               for a, t in long.items()}
-    # lifetime bars: least disastrous and typical auto-teaching, worst AAA
-    # (Fig. 1-right, 2, 4-right)
-    for a, t in long.items():
+
+def figures(out: str | Path) -> list[Figure]:
+    """The figures of a reproduction, in the summary's order, from what ``out`` holds."""
+    out = Path(out)
+    plan, _, _ = _plan(out)
+    figs: list[Figure] = [("online", "")] if _curves(out, plan["archs"]) else []
+    figs += [("lifetime", k) for k in _table_names(out / "longlife")]
+    figs += [("crash_rate", a) for a in dict.fromkeys(
+        k.split("__")[0] for k in _table_names(out / "scenarios"))]
+    figs += [("trajectories", pth.stem) for pth in sorted((out / "trajectories").glob("*.npz"))]
+    return figs
+
+
+def _table_names(d: Path) -> list[str]:
+    return [p.name[: -len(".npz")] for p in sorted(d.glob("*.npz"))
+            if not p.name.endswith(".partial.npz")]
+
+
+def _draw(out: Path, fig: Figure) -> list[tuple[list[Path], str]]:
+    """Draw one figure of :func:`figures` (a few files for the lifetime bars): its paths and
+    caption, each."""
+    from anticipate import tasks as tasks_mod
+    from anticipate.viz import plots
+
+    plan, scale, base_cfg = _plan(out)
+    world, task = base_cfg.world, base_cfg.task
+    the_task = tasks_mod.get(task.kind)
+    folder = out / "figures"
+    kind, key = fig
+    if kind == "online":  # on-line fitness (Fig. 1-left, 4-left)
+        p = plots.plot_online_fitness(_curves(out, plan["archs"]), folder / "online_fitness",
+                                      title="On-line fitness (mean over runs)")
+        return [(p, "On-line fitness: best (solid) and mean (dotted) fitness per generation, "
+                    "mean over runs with min-max band (paper Fig. 1-left, 4-left).")]
+    if kind == "lifetime":  # least disastrous and typical auto-teaching, worst AAA (Fig. 1-2, 4)
+        bars_what = ("target step (+) or crash step (-)" if task.kind == "target"
+                     else f"crash step (-; the {task.kind} task has no target)")
+        t = runs.load_npz(out / "longlife" / f"{key}.npz", ("outcome",), "table")
         c = (t["outcome"] == kernel.CRASH).sum(axis=1)
         order = np.argsort(c, kind="stable")
         picks = {"least_crashes": int(order[0]), "median": int(order[len(order) // 2]),
                  "most_crashes": int(order[-1])}
+        drawn = []
         for what, i in picks.items():
-            stem = fig / f"lifetime_{a}_{what}"
-            title = f"{a}, run {i + 1} ({what.replace('_', ' ')}: {int(c[i])} crashes)"
-            p = plots.plot_lifetime_bars(t["outcome"][i], t["step"][i], t["colour"], stem, title,
-                                         epoch_steps=epoch_steps)
-            written += p
-            captions.append((str(p[0].relative_to(out)),
-                             f"Long life of the {a} champion with the {what.replace('_', ' ')}: "
-                             f"{bars_what} per epoch, "
-                             "wall colour along the axis (paper Fig. 1-right, 2, 4-right)."))
-    # crash rate in the scenarios (Fig. 5)
-    scen = _load_dir(out / "scenarios", "*.npz")
-    by_arch: dict[str, dict[str, np.ndarray]] = {}
-    for key, t in scen.items():
-        a, name = key.split("__")
-        by_arch.setdefault(a, {})[name] = stats.crash_rate(t["outcome"], scale.window)
-    for a, rates in by_arch.items():
+            title = f"{key}, run {i + 1} ({what.replace('_', ' ')}: {int(c[i])} crashes)"
+            p = plots.plot_lifetime_bars(t["outcome"][i], t["step"][i], t["colour"],
+                                         folder / f"lifetime_{key}_{what}", title,
+                                         epoch_steps=world.epoch_steps)
+            drawn.append((p, f"Long life of the {key} champion with the "
+                             f"{what.replace('_', ' ')}: {bars_what} per epoch, wall colour "
+                             "along the axis (paper Fig. 1-right, 2, 4-right)."))
+        return drawn
+    if kind == "crash_rate":  # crash rate in the scenarios (Fig. 5)
+        rates = {k.split("__")[1]: stats.crash_rate(t["outcome"], scale.window)
+                 for k, t in _load_dir(out / "scenarios", f"{key}__*.npz").items()}
         p = plots.plot_crash_rate(
-            rates, scale.window, fig / f"crash_rate_{a}",
-            title=f"Crash rate of the {a} champions in the adaptation scenarios")
-        written += p
-        captions.append((str(p[0].relative_to(out)),
-                         f"Crash rate per {scale.window} epochs, mean over "
-                         f"{a} champions, in each adaptation scenario (paper Fig. 5)."))
-    # trajectories (Fig. 6)
-    for pth in sorted((out / "trajectories").glob("*.npz")):
-        t = runs.load_npz(pth, ("traces_initial_dark",), "trajectories")
+            rates, scale.window, folder / f"crash_rate_{key}",
+            title=f"Crash rate of the {key} champions in the adaptation scenarios")
+        return [(p, f"Crash rate per {scale.window} epochs, mean over {key} champions, in "
+                    "each adaptation scenario (paper Fig. 5).")]
+    if kind == "trajectories":  # Fig. 6
+        t = runs.load_npz(out / "trajectories" / f"{key}.npz", ("traces_initial_dark",),
+                          "trajectories")
         p = plots.plot_trajectories(trajectory_panels(t, str(t["adapt"]), the_task.sees_object),
-                                    fig / f"trajectories_{pth.stem}",
-                                    title=f"{pth.stem}: best champion, same start points",
+                                    folder / f"trajectories_{key}",
+                                    title=f"{key}: best champion, same start points",
                                     object_radius=task.object_radius)
-        written += p
-        captions.append((str(p[0].relative_to(out)),
-                         f"Trajectories of the best {pth.stem} champion from the same start "
-                         "points, dark walls thick, white thin, red cross at a crash "
-                         + ("(the moving cylinder's path dotted, the cylinder where it was "
-                            "at the trajectory's end) " if the_task.sees_object else "")
-                         + "(paper Fig. 6)."))
+        return [(p, f"Trajectories of the best {key} champion from the same start points, "
+                    "dark walls thick, white thin, red cross at a crash "
+                    + ("(the moving cylinder's path dotted, the cylinder where it was at the "
+                       "trajectory's end) " if the_task.sees_object else "")
+                    + "(paper Fig. 6).")]
+    raise ValueError(f"unknown figure kind {kind!r}")
+
+
+def _draw_at(args: tuple[str, Figure]) -> list[tuple[list[Path], str]]:
+    return _draw(Path(args[0]), args[1])
+
+
+def draw_figures(out: str | Path, workers: int = 1) -> list[tuple[list[Path], str]]:
+    """Every figure of :func:`figures`, on ``workers`` processes (1: here); the (paths,
+    caption) of each, in order.  A figure's files do not depend on where it is drawn."""
+    out = Path(out)
+    figs = figures(out)
+    if workers <= 1 or len(figs) <= 1:
+        return [d for f in figs for d in _draw(out, f)]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process with kernel threads
+    with ProcessPoolExecutor(max_workers=min(workers, len(figs)), mp_context=ctx) as pool:
+        return [d for got in pool.map(_draw_at, [(str(out), f) for f in figs]) for d in got]
+
+
+def plot_study(out: str | Path, workers: int = 1) -> list[Path]:
+    """Every figure and summary.md / summary.csv of a reproduction, from its stored tables."""
+    drawn = draw_figures(out, workers)
+    return write_summary(out, drawn)
+
+
+def write_summary(out: str | Path, drawn: list[tuple[list[Path], str]]) -> list[Path]:
+    """summary.md, summary.csv and longlife/ARCH.csv of a reproduction, from its stored
+    tables and the figures ``drawn`` (:func:`draw_figures`); every path written."""
+    out = Path(out)
+    plan, scale, base_cfg = _plan(out)
+    world, task = base_cfg.world, base_cfg.task
+    from anticipate import tasks as tasks_mod
+
+    the_task = tasks_mod.get(task.kind)
+    written = [p for paths, _ in drawn for p in paths]
+    captions = [(str(paths[0].relative_to(out)), caption) for paths, caption in drawn]
+    plateau = {a: float(c["best"][:, -max(1, c["best"].shape[1] // 10):].mean())
+               for a, c in _curves(out, plan["archs"]).items()}
+    long = _load_dir(out / "longlife", "*.npz")
+    frozen = _load_dir(out / "frozen", "*.npz")
+    extended = _load_dir(out / "extended", "*.npz")
+    scen = _load_dir(out / "scenarios", "*.npz")
+    crashes = {a: stats.crashes_per_1000(t["outcome"]) * t["outcome"].shape[1] / 1000.0
+               for a, t in long.items()}
 
     # the summary
     rows = stats.architecture_table(crashes)

@@ -26,9 +26,16 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from scipy import stats as _sps
 
 from anticipate.sim.codes import CRASH, DARK, OUTCOMES, TARGET, TIMEOUT, WHITE
+
+
+def _sps():
+    """scipy.stats, imported when a test needs it (1.5 s): not by every worker and command
+    that only counts crashes."""
+    from scipy import stats
+
+    return stats
 
 __all__ = [
     "CRASH",
@@ -228,7 +235,7 @@ def mann_whitney(a, b) -> tuple[float, float]:
     both = np.concatenate([x, y])
     if (both == both[0]).all():
         return x.size * y.size / 2.0, 1.0
-    res = _sps.mannwhitneyu(x, y, alternative="two-sided")
+    res = _sps().mannwhitneyu(x, y, alternative="two-sided")
     return float(res.statistic), float(res.pvalue)
 
 
@@ -283,7 +290,7 @@ def _check_level(level: float, n_resamples: int) -> None:
 
 def _percentile_bootstrap(samples: tuple[np.ndarray, ...], statistic, level: float,
                           n_resamples: int, seed) -> tuple[float, float]:
-    res = _sps.bootstrap(samples, statistic, n_resamples=int(n_resamples),
+    res = _sps().bootstrap(samples, statistic, n_resamples=int(n_resamples),
                          batch=BOOTSTRAP_BATCH, vectorized=True, paired=False, axis=-1,
                          confidence_level=float(level), method="percentile",
                          rng=np.random.default_rng(seed))
@@ -360,7 +367,7 @@ def wilson_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]
     _check_level(level, 1)
     if n == 0:
         return math.nan, math.nan, math.nan
-    ci = _sps.binomtest(int(k), int(n)).proportion_ci(float(level), method="wilson")
+    ci = _sps().binomtest(int(k), int(n)).proportion_ci(float(level), method="wilson")
     return k / n, float(ci.low), float(ci.high)
 
 
@@ -393,7 +400,7 @@ def _cliffs_delta_axis(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarr
     shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
     both = np.concatenate([np.broadcast_to(a, (*shape, n)), np.broadcast_to(b, (*shape, m))],
                           axis=-1)
-    ranks_a = _sps.rankdata(both, axis=-1)[..., :n].sum(axis=-1)
+    ranks_a = _sps().rankdata(both, axis=-1)[..., :n].sum(axis=-1)
     return (2.0 * ranks_a - n * (n + 1) - n * m) / (n * m)
 
 
@@ -441,7 +448,7 @@ def paired_wilcoxon(x, y) -> tuple[float, float]:
     d = _paired(x, y)
     if (d == 0).all():
         return 0.0, 1.0
-    res = _sps.wilcoxon(d, zero_method="wilcox", alternative="two-sided")
+    res = _sps().wilcoxon(d, zero_method="wilcox", alternative="two-sided")
     return float(res.statistic), float(res.pvalue)
 
 

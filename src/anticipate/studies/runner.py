@@ -40,6 +40,7 @@ import io
 import json
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -299,6 +300,7 @@ class StudyRun:
         self.timing = None
         if todo:
             t0 = time.perf_counter()
+            _import_summary_meanwhile()
             if self.executor.compiles_up_front:
                 say("study: compiling the kernels (cached after the first time)",
                     file=sys.stderr, flush=True)
@@ -498,6 +500,15 @@ def write_scenarios(rows: list[Row], results: dict[tuple[str, int], dict], path:
                 w.writerow([row.cell.id, row.arch, row.seed, name, start,
                             min(s["window"], s["epochs"] - start), c])
     runs.atomic_write_text(path, buf.getvalue())
+
+
+def _import_summary_meanwhile() -> None:
+    """Import the summary's modules (scipy.stats, matplotlib: seconds) on a thread while the
+    workers run the jobs, not after them; and the summary that runs is then the code of the
+    study's start, even when the source changes meanwhile."""
+    if importlib.util.find_spec("anticipate.studies.summary") is not None:
+        threading.Thread(target=importlib.import_module, args=("anticipate.studies.summary",),
+                         name="anticipate-import-summary", daemon=True).start()
 
 
 def summarize(out: str | Path) -> Any:
