@@ -170,8 +170,9 @@ def pcg_set_state(bit_generator: np.random.PCG64, row: np.ndarray) -> None:
 @helper
 def _normals_from(z, epoch, step, table):
     """In place of ``sensing.noise_normals``: the 8 normals drawn for this lane beforehand
-    (``z`` is its row of the unit's draws)."""
-    return z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7]
+    (``z`` is its record of the unit's draws: a record, not an array view, keeps the kernel's
+    loop SIMD)."""
+    return z.z0, z.z1, z.z2, z.z3, z.z4, z.z5, z.z6, z.z7
 
 
 @helper
@@ -201,13 +202,18 @@ HAS_STEP: bool = False
 START_DRAWN, START_KEYED = 0, 1
 
 
+def normals_dtype(real: Any) -> np.dtype:
+    """The record of a lane's 8 drawn normals."""
+    return np.dtype([(f"z{j}", real) for j in range(8)])
+
+
 class Run(NamedTuple):
     """What one call reads and writes, robot by robot (arrays over the N robots)."""
 
     SS: np.ndarray      # REAL [unit, rows * LANES]: the lane buffers
     TSS: np.ndarray     # int64 [unit, words * LANES]: the task's state
     P: np.ndarray       # uint64 [N, 4]: each robot's PCG64
-    Z: np.ndarray       # REAL [unit, LANES, 8]: normals drawn for a sense
+    Z: np.ndarray       # [unit, LANES] records of 8 REAL (normals_dtype): drawn for a sense
     KEEP: np.ndarray    # REAL [unit, rows * LANES]: lanes kept out of a call (copies)
     KTS: np.ndarray     # int64 [unit, words * LANES]
     ks: np.ndarray      # int8 [N]: START_DRAWN or START_KEYED
@@ -307,9 +313,16 @@ def _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, ta
     else:
         Z = r.Z[u]
         for k in range(n):
-            if not r.keep[base + k]:
-                for j in range(8):  # standard_normal(8), rounded to the env's precision
-                    Z[k, j] = pcg_normal(r.P, base + k)
+            if not r.keep[base + k]:  # standard_normal(8), rounded to the env's precision
+                z, i = Z[k], base + k
+                z.z0 = pcg_normal(r.P, i)
+                z.z1 = pcg_normal(r.P, i)
+                z.z2 = pcg_normal(r.P, i)
+                z.z3 = pcg_normal(r.P, i)
+                z.z4 = pcg_normal(r.P, i)
+                z.z5 = pcg_normal(r.P, i)
+                z.z6 = pcg_normal(r.P, i)
+                z.z7 = pcg_normal(r.P, i)
         SENSE_DRAWN(S, Z, 0, w, p, tp)
 
 
@@ -452,11 +465,12 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
                          {**consts, "wheel_speeds": _given_speeds}))
     parts = {**consts, "SENSE_KEYED": sense_keyed, "SENSE_DRAWN": sense_drawn,
              "ACT_STEP": act_step, "ACT_GIVEN": act_given}
-    begin = jit(bind(_begin, f"_vbegin_{tag}", parts))
-    pad = jit(bind(_pad_keys, f"_vpad_{tag}", parts))
-    copy = jit(bind(_copy_lanes, f"_vcopy_{tag}", parts))
-    sense = jit(bind(_sense_unit, f"_vsenseu_{tag}", {**parts, "_pad_keys": pad}))
-    gather = jit(bind(_gather, f"_vgather_{tag}", parts))
+    inline = _jit.helper  # inlined into the units' loops: no call passing the Run per robot
+    begin = inline(bind(_begin, f"_vbegin_{tag}", parts))
+    pad = inline(bind(_pad_keys, f"_vpad_{tag}", parts))
+    copy = inline(bind(_copy_lanes, f"_vcopy_{tag}", parts))
+    sense = inline(bind(_sense_unit, f"_vsenseu_{tag}", {**parts, "_pad_keys": pad}))
+    gather = inline(bind(_gather, f"_vgather_{tag}", parts))
     units = {**parts, "_begin": begin, "_copy_lanes": copy, "_sense_unit": sense,
              "_gather": gather}
     compiled = Compiled(jit(bind(_reset_units, f"_vreset_{tag}", units)),
@@ -465,5 +479,5 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
     return compiled
 
 
-__all__ = ["Compiled", "Out", "Run", "START_DRAWN", "START_KEYED", "pcg_draws", "pcg_set_state",
-           "pcg_state", "variant"]
+__all__ = ["START_DRAWN", "START_KEYED", "Compiled", "Out", "Run", "normals_dtype", "pcg_draws",
+           "pcg_set_state", "pcg_state", "variant"]

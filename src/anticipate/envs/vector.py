@@ -136,7 +136,7 @@ class KheperaArenaVectorEnv(VectorEnv):
             SS=np.zeros((self._units, self._rows * LANES), dtype=self.real),
             TSS=np.zeros((self._units, words * LANES), dtype=np.int64),
             P=np.zeros((n, 4), dtype=np.uint64),
-            Z=np.zeros((self._units, LANES, 8), dtype=self.real),
+            Z=np.zeros((self._units, LANES), dtype=_lanes.normals_dtype(self.real)),
             KEEP=np.zeros((self._units, self._rows * LANES), dtype=self.real),
             KTS=np.zeros((self._units, words * LANES), dtype=np.int64),
             ks=np.zeros(n, dtype=np.int8), sk=np.zeros(n, dtype=np.uint64),
@@ -164,6 +164,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=bool)
         self._genomes: np.ndarray | None = None
         self._rates = np.zeros((n, 2))
+        self._task_names = np.full(n, self.task.name, dtype=object)
         self._was_reset = False
         self._pool: ThreadPoolExecutor | None = None
         self._render_envs = self._check_render_envs(render_envs)
@@ -489,7 +490,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         values = {"pose": o.pose.copy(), "target": o.target.copy(), "sensors": o.sensors.copy(),
                   "inputs": o.inputs.copy(), "step": o.step.copy(),
                   "outcome": _EVENTS[o.outcome], "wall_colour": _COLOURS[self._run.colour],
-                  "task": np.full(n, self.task.name, dtype=object),
+                  "task": self._task_names.copy(),
                   "score": score, "fitness": fitness}
         if self.controller is not None:
             values["epoch"] = self._episode.copy()
