@@ -135,14 +135,14 @@ def pcg_normal(P, i):
 @_jit.kernel
 def pcg_draws(P, i, n, kind, out):
     """``n`` draws of generator i into ``out`` (kind 0: random, 1: standard_normal, 2:
-    integers(0, 2**63)): for the tests against NumPy."""
+    integers(0, 2**63), into a uint64 ``out``): for the tests against NumPy."""
     for j in range(n):
         if kind == 0:
             out[j] = pcg_double(P, i)
         elif kind == 1:
             out[j] = pcg_normal(P, i)
         else:
-            out[j] = np.float64(pcg_next64(P, i) >> _U1)
+            out[j] = pcg_next64(P, i) >> _U1
 
 
 def pcg_state(bit_generator: np.random.PCG64) -> tuple[int, int, int, int]:
