@@ -8,6 +8,7 @@ this: at the end of the session every shared run must hold the bytes it was evol
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -15,6 +16,10 @@ import pytest
 
 from anticipate import config as config_mod
 from anticipate.protocol import experiments
+
+# Ray reads this at import, and test modules import ray before the executor could set it: a
+# local Ray instance (and a test cluster) then listens on 127.0.0.1 only
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 #: the shared champions' budget: the quick preset with 200-step epochs (short long lives)
 CHAMPION_OVERRIDES = ("run.seed=4", "world.epoch_steps=200")

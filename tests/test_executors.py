@@ -49,9 +49,10 @@ def _study(argv: list[str]) -> int:
 
 
 def _tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` by relative path, timing.csv (wall-clock seconds) left out."""
+    """Every file under ``d`` by relative path, timing.csv and timing.json (wall-clock
+    seconds, the executor's name) and Ray's own log (executors.RAY_LOG) left out."""
     return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name != "timing.csv"}
+            if p.is_file() and p.name not in ("timing.csv", "timing.json", executors.RAY_LOG)}
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +118,58 @@ def test_the_local_ray_instance_listens_on_localhost_only(ray_instance):
     127.0.0.1 (its node address, which its servers listen on)."""
     assert ray.util.get_node_ip_address() == "127.0.0.1"
     assert {n["NodeManagerAddress"] for n in ray.nodes() if n["Alive"]} == {"127.0.0.1"}
+
+
+def _running_jobs(out: Path) -> list[Path]:
+    """The jobs of a study under way: a checkpoint (a generation done), no result.json."""
+    return [c.parent for c in out.glob("jobs/*/*/seed*/checkpoint.npz")
+            if not (c.parent / "result.json").exists()]
+
+
+def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
+    """A cluster (ray.cluster_utils.Cluster) of a head with no CPU and two worker nodes of
+    one CPU each; the study driver joins it (--address) in its own process.  While both
+    nodes run a job of the study (two jobs have a checkpoint and no result: one job a CPU),
+    one node is removed.  Ray retries the lost task on the other node, where the job resumes
+    from its checkpoint: the study finishes with the local executor's results.csv, Ray's
+    report of the retry is in DIR/ray.log, and the driver's stdout and stderr hold its own
+    lines only (progress, the line naming ray.log, the files written)."""
+    from ray.cluster_utils import Cluster
+
+    argv = [SMOKE, "--runs", "1", *GENS]  # 4 jobs of 40 generations: one task each
+    ref = tmp_path / "local"
+    assert _study([*argv, "--out", str(ref), "--workers", "2"]) == 0
+    small = {"object_store_memory": 80 * 2**20}
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0, **small,
+                                                            "include_dashboard": False})
+    try:
+        lost = cluster.add_node(num_cpus=1, **small)
+        cluster.add_node(num_cpus=1, **small)
+        cluster.wait_for_nodes()
+        out = tmp_path / "ray"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "anticipate.cli", "study", *argv, "--out", str(out),
+             "--executor", "ray", "--address", cluster.address, "--workers", "2"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 300
+        while len(_running_jobs(out)) < 2:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "two jobs never ran at once"
+            time.sleep(0.02)
+        cluster.remove_node(lost)
+        stdout, stderr = proc.communicate(timeout=600)
+    finally:
+        cluster.shutdown()
+    assert proc.returncode == 0, stderr
+    assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
+    assert _tree(out / "jobs") == _tree(ref / "jobs")
+    log = (out / executors.RAY_LOG).read_text()
+    assert "retried" in log, log  # the lost task, retried
+    ours = ("study ", "study: ", f"ray: Ray's own log lines -> {out / executors.RAY_LOG}")
+    assert all(line.startswith(ours) for line in stderr.splitlines()), stderr
+    assert stderr.count("ray: ") == 1, stderr
+    assert all(line.startswith(("results -> ", str(out))) for line in stdout.splitlines()), \
+        stdout
 
 
 def test_the_executor_module_loads_no_numba():

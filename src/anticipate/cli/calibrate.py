@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from anticipate.cli.common import (
     UserError,
@@ -33,6 +34,7 @@ def _run(args: argparse.Namespace) -> int:
 
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
+        ex.log_dir = Path(args.out)  # Ray's own lines: DIR/ray.log, not the terminal
         with CalibrationRun(cal, args.out, ex, progress=not args.quiet,
                             batch=args.batch) as run:
             try:

@@ -40,6 +40,7 @@ def _run(args: argparse.Namespace) -> int:
     study = spec.load_study(args.file, runs=args.runs, overrides=args.overrides)
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
+        ex.log_dir = Path(args.out)  # Ray's own lines: DIR/ray.log, not the terminal
         with runner.StudyRun(study, args.out, ex, progress=not args.quiet,
                              batch=args.batch) as run:
             try:

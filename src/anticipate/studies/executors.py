@@ -20,8 +20,9 @@ one thread, and the config, which ``run.threads`` is part of, stays as it is).
            checkpoint.  The workers die with this process (Linux: ``PR_SET_PDEATHSIG``).
 ``ray``    Ray tasks (``pip install "anticipate[ray]"``).  ``address`` (``auto``,
            ``ray://host:10001``) joins a running cluster; without it a local Ray instance of
-           ``workers`` CPUs is started, listening on 127.0.0.1 only, and stopped at the end.
-           A task whose worker dies is retried (``max_retries``); each node compiles its
+           ``workers`` CPUs is started, listening on 127.0.0.1 only, and stopped at
+           :meth:`~Executor.close`.  A task whose worker or node dies is retried
+           (``max_retries``); each node compiles its
            kernels once, in the first job that needs them (a lock in numba's cache
            directory).  Ray itself must be installed on every node with this package.
 =========  ==================================================================================
@@ -35,11 +36,18 @@ driver's ``ANTICIPATE_DATA``, which Ray workers are given.  Each node's numba ca
 (``NUMBA_CACHE_DIR`` in the environment of ``ray start``, or the package's ``__pycache__``):
 share one only between machines whose CPU model and features match exactly.
 
-The local Ray instance: ``ray.init(address="local", _node_ip_address="127.0.0.1")`` with
+The local Ray instance: ``ray.init(address="local")`` with
 ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` set before Ray is imported (Ray's single-machine mode:
-without it Ray resolves 127.0.0.1 to the machine's address and its servers listen on every
-interface); no dashboard.  A SIGKILL of the driver leaves two Ray agent processes running
-(Ray's doing); Ctrl-C and SIGTERM stop the instance.
+without it Ray takes the machine's address and its servers listen on every interface; a
+process that imported Ray before is refused a local instance); no dashboard.  A SIGKILL of
+the driver leaves two Ray agent processes running (Ray's doing); Ctrl-C and SIGTERM stop the
+instance.
+
+Ray on the driver says nothing on the terminal: with :attr:`Executor.log_dir` set (the
+study's DIR), Ray's own lines go to ``DIR/ray.log`` (the ``ray`` logger, and the cluster's
+error reports Ray's threads print on the driver whatever ``log_to_driver`` says: "Task ...
+failed ... will be retried"), and one line names the file; the workers' output stays in
+Ray's session logs (``log_to_driver=False``).  Public Ray API only.
 
 A new executor is a class with ``name``, ``prepare``, ``map`` and ``running``, and one line:
 ``EXECUTORS["mine"] = MyExecutor``.
@@ -50,15 +58,18 @@ before it may import numba.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from pathlib import Path
+from typing import Any, ClassVar, TextIO
 
 __all__ = ["EXECUTORS", "Executor", "ExecutorError", "JobFailed", "LocalExecutor", "RayExecutor",
            "WORKER_ENV", "default_workers", "get_executor", "start_local_ray"]
@@ -100,6 +111,9 @@ class Executor:
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         self.workers = workers
         self.address = address
+        #: the directory an executor writes its own log in (the study's DIR; Ray's lines go
+        #: to DIR/ray.log); None: it keeps to its defaults
+        self.log_dir: Path | None = None
 
     def prepare(self, variants: list) -> None:
         """Compile the kernel ``variants`` (:class:`anticipate.kernel.lives.Variant`) the jobs
@@ -157,6 +171,7 @@ class LocalExecutor(Executor):
         # one pool for every map() call until close(): a calibration's trials, each a map(),
         # then reuse the workers with their imports and loaded kernels
         self._pool: ProcessPoolExecutor | None = None
+        self._ctx = _SpawnContext()
 
     def prepare(self, variants: list) -> None:
         from anticipate import kernel
@@ -169,11 +184,11 @@ class LocalExecutor(Executor):
 
     def map(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[Any]:
         todo = dict(enumerate(jobs))
-        ctx = multiprocessing.get_context("spawn")
         restarts = 0
         while todo:
             if self._pool is None:
-                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                self._ctx = _SpawnContext()
+                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
                                                  initializer=_init_worker,
                                                  initargs=(os.getpid(), dict(WORKER_ENV)))
             pool = self._pool
@@ -193,7 +208,7 @@ class LocalExecutor(Executor):
                         yield result
             finally:
                 if todo and not broken:  # stopped early (Ctrl-C, an error): stop the workers
-                    _kill_workers(pool)
+                    _kill_workers(pool, self._ctx)
                 if todo or broken:  # else the pool stays for the next map()
                     pool.shutdown(wait=True, cancel_futures=True)
                     self._pool = None
@@ -212,20 +227,48 @@ class LocalExecutor(Executor):
             self._pool = None
 
 
-def _kill_workers(pool: ProcessPoolExecutor) -> None:
-    for p in list(getattr(pool, "_processes", {}).values()):
-        try:
+class _SpawnContext:
+    """The ``spawn`` multiprocessing context, keeping the processes it starts: a pool's
+    workers, which :class:`ProcessPoolExecutor` has no public handle on before Python 3.14
+    (``kill_workers``).  Anything else is the context's own."""
+
+    def __init__(self) -> None:
+        self._ctx = multiprocessing.get_context("spawn")
+        self.processes: list[multiprocessing.process.BaseProcess] = []
+
+    def Process(self, *args: Any, **kwargs: Any) -> multiprocessing.process.BaseProcess:  # noqa: N802
+        p = self._ctx.Process(*args, **kwargs)
+        self.processes.append(p)
+        return p
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._ctx, name)
+
+
+def _kill_workers(pool: ProcessPoolExecutor, ctx: _SpawnContext) -> None:
+    """SIGKILL the pool's workers (their jobs resume from their checkpoints): a running job
+    would otherwise hold a Ctrl-C until it ends."""
+    kill = getattr(pool, "kill_workers", None)  # Python >= 3.14
+    if kill is not None:
+        kill()
+        return
+    for p in ctx.processes:
+        if p.is_alive():
             p.kill()
-        except (OSError, AttributeError):  # pragma: no cover - gone already
-            pass
 
 
 # -------------------------------------------------------------------------------------- ray
 
+#: Ray reads this once, at import: "0" makes a local instance whose node address is 127.0.0.1
+#: bind its servers to 127.0.0.1 instead of every interface
+RAY_LOCAL_ONLY_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+#: Ray's own lines on the driver, in the study directory (:attr:`Executor.log_dir`)
+RAY_LOG = "ray.log"
+
+
 def _import_ray():
-    # ray reads this once, at import: with it, a local instance whose node address is
-    # 127.0.0.1 binds its servers to 127.0.0.1 instead of every interface
-    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    if "ray" not in sys.modules:
+        os.environ.setdefault(RAY_LOCAL_ONLY_ENV, "0")
     try:
         import ray
     except ImportError:
@@ -236,19 +279,18 @@ def _import_ray():
 def start_local_ray(workers: int) -> None:
     """Start a local Ray instance of ``workers`` CPUs in this process, listening on 127.0.0.1
     only, no dashboard (what ``--executor ray`` without ``--address`` does; the tests share
-    one)."""
-    import logging
-
+    one).  Refused when Ray was imported before :data:`RAY_LOCAL_ONLY_ENV` was set to 0 (its
+    servers would listen on every interface)."""
     ray = _import_ray()
-    consts = getattr(getattr(ray, "_private", None), "ray_constants", None)
-    if consts is not None and getattr(consts, "ENABLE_RAY_CLUSTER", False):
-        consts.ENABLE_RAY_CLUSTER = False  # ray was imported before _import_ray set it
+    if os.environ.get(RAY_LOCAL_ONLY_ENV) != "0":
+        raise ExecutorError(f"a local Ray instance would listen on every interface: Ray was "
+                            f"imported before {RAY_LOCAL_ONLY_ENV}=0 was set; set it before "
+                            "Ray is imported, or join a cluster (--address)")
     # "local": a new instance, not one found on this machine (ray start) or in RAY_ADDRESS
     env_address = os.environ.pop("RAY_ADDRESS", None)
     try:
         ray.init(address="local", num_cpus=workers, include_dashboard=False,
-                 _node_ip_address="127.0.0.1", log_to_driver=False,
-                 logging_level=logging.WARNING)
+                 log_to_driver=False, logging_level=logging.WARNING)
     finally:
         if env_address is not None:
             os.environ["RAY_ADDRESS"] = env_address
@@ -260,41 +302,105 @@ def start_local_ray(workers: int) -> None:
                             "(--address)")
 
 
+class _ByThread:
+    """A text stream that sends what other threads write to ``log`` and the rest on to
+    ``stream``: Ray's driver threads print the cluster's errors ("(raylet) Task ... failed
+    ... will be retried") on sys.stdout whatever ``log_to_driver`` says."""
+
+    def __init__(self, stream: TextIO, log: TextIO, owner: threading.Thread) -> None:
+        self.stream, self.log, self.owner = stream, log, owner
+
+    def write(self, text: str) -> int:
+        to = self.stream if threading.current_thread() is self.owner else self.log
+        return to.write(text)
+
+    def writelines(self, lines: Iterable[str]) -> None:
+        for line in lines:
+            self.write(line)
+
+    def flush(self) -> None:
+        self.stream.flush()
+        self.log.flush()
+
+    def __getattr__(self, name: str) -> Any:  # isatty, fileno, encoding: the stream's
+        return getattr(self.stream, name)
+
+
+class _RayLines:
+    """Ray's own lines on the driver, to ``path`` while open: the ``ray`` logger's handlers
+    (Ray's documented way to configure its driver logging) and what Ray's threads print.
+    The command's own lines (its thread's) stay on stdout and stderr."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.log = open(path, "a", encoding="utf-8", buffering=1)  # noqa: SIM115 - until close
+        self.owner = threading.current_thread()
+        self.handlers = [(h, h.setStream(self.log)) for h in logging.getLogger("ray").handlers
+                         if isinstance(h, logging.StreamHandler)
+                         and not isinstance(h, logging.FileHandler)]
+        self.streams = (sys.stdout, sys.stderr)
+        sys.stdout = _ByThread(sys.stdout, self.log, self.owner)  # type: ignore[assignment]
+        sys.stderr = _ByThread(sys.stderr, self.log, self.owner)  # type: ignore[assignment]
+
+    def close(self) -> None:
+        for h, stream in self.handlers:
+            h.setStream(stream)
+        if isinstance(sys.stdout, _ByThread) and sys.stdout.log is self.log:
+            sys.stdout = self.streams[0]
+        if isinstance(sys.stderr, _ByThread) and sys.stderr.log is self.log:
+            sys.stderr = self.streams[1]
+        self.log.close()
+
+
 class RayExecutor(Executor):
-    """Ray tasks on a local instance or a cluster (see the module docstring)."""
+    """Ray tasks on a local instance or a cluster (see the module docstring).
+
+    Only Ray's public API: ``ray.init``, ``ray.remote``, ``ray.wait``, ``ray.get``,
+    ``ray.cancel``, ``ray.cluster_resources``, ``ray.shutdown``.  The instance this executor
+    starts or joins stays until :meth:`close` (a calibration maps once a trial); one found
+    already running in this process is used and left running."""
 
     name = "ray"
-    #: retries of a task whose worker died
+    #: retries of a task whose worker or node died
     max_retries = 3
 
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         super().__init__(workers, address)
         self._in_flight = 0
         self._cpus = 0
+        self._ours = False  # whether this executor started or joined the instance
+        self._lines: _RayLines | None = None
 
     @property
     def running(self) -> int:
         return min(self._in_flight, self._cpus or self._in_flight)
 
+    def _connect(self, ray: Any) -> None:
+        """Join ``address``, or start a local instance, unless Ray is running here already;
+        send Ray's own lines to ``log_dir/ray.log`` and say so in one line."""
+        if self.log_dir is not None and self._lines is None:
+            self._lines = _RayLines(Path(self.log_dir) / RAY_LOG)
+            print(f"ray: Ray's own log lines -> {self._lines.path}", file=sys.stderr,
+                  flush=True)
+        if ray.is_initialized():
+            return
+        level = logging.INFO if self._lines is not None else logging.WARNING
+        if self.address:
+            try:
+                ray.init(address=self.address, log_to_driver=False, logging_level=level)
+            except Exception as e:  # noqa: BLE001 - no cluster there, ray[client] missing
+                why = (str(e).strip().splitlines() or [type(e).__name__])[0]
+                raise ExecutorError(f"cannot join the Ray cluster at --address "
+                                    f"{self.address} ({why}); start it with `ray start "
+                                    "--head`, or leave --address out for a local "
+                                    "instance") from None
+        else:
+            start_local_ray(self.workers or default_workers())
+        self._ours = True
+
     def map(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[Any]:
         ray = _import_ray()
-        started = False
-        if not ray.is_initialized():
-            if self.address:
-                import logging
-
-                try:
-                    ray.init(address=self.address, log_to_driver=False,
-                             logging_level=logging.WARNING)
-                except Exception as e:  # noqa: BLE001 - no cluster there, ray[client] missing
-                    why = (str(e).strip().splitlines() or [type(e).__name__])[0]
-                    raise ExecutorError(f"cannot join the Ray cluster at --address "
-                                        f"{self.address} ({why}); start it with `ray start "
-                                        "--head`, or leave --address out for a local "
-                                        "instance") from None
-            else:
-                start_local_ray(self.workers or default_workers())
-                started = True
+        self._connect(ray)
         env = dict(WORKER_ENV)
         env.update({k: os.environ[k] for k in FORWARDED_ENV if k in os.environ})
         task = ray.remote(fn).options(max_retries=self.max_retries, num_cpus=1,
@@ -327,8 +433,20 @@ class RayExecutor(Executor):
             for ref in pending:
                 ray.cancel(ref, force=True)
             self._in_flight = 0
-            if started:
+
+    def close(self) -> None:
+        """Stop the local instance this executor started, or leave the cluster it joined;
+        Ray's lines go back to the driver's streams."""
+        try:
+            if self._ours:
+                import ray
+
                 ray.shutdown()
+                self._ours = False
+        finally:
+            if self._lines is not None:
+                self._lines.close()
+                self._lines = None
 
 
 #: executor name -> class (``--executor``)
