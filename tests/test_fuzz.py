@@ -349,6 +349,8 @@ def test_config_files_and_set_values(raw, overrides):
 @given(overrides=st.lists(override_item(), min_size=1, max_size=4),
        arch=st.one_of(st.none(), st.sampled_from(["aaa", "reactive", "lstm", ""])),
        seed=st.one_of(st.none(), st.sampled_from(["-1", "0", "7", str(2**63), "x", "1e3"])))
+@example(overrides=["evolution.generations=5\n[run]\nseed = 3"], arch=None, seed=None).via(
+    "a --set value with more TOML after it: refused, not cut to its first value")
 def test_set_values_on_the_command_line(overrides, arch, seed):
     """``evolve --preset quick --set ...`` (and --arch, --seed): the same property."""
     argv = ["evolve", "--preset", "quick", "--out", "out", "--quiet"]
@@ -357,6 +359,13 @@ def test_set_values_on_the_command_line(overrides, arch, seed):
     argv += ["--seed", seed] if seed is not None else []
     with workdir() as d:
         check_command(d, argv)
+
+
+def test_a_set_value_is_one_toml_value():
+    """More TOML after a --set value is refused, not cut to its first value (a fuzz find)."""
+    with workdir() as d:
+        assert check_command(d, ["config", "show", "--set",
+                                 "evolution.generations=5\n[run]\nseed = 3"]) == 2
 
 
 @FUZZ

@@ -166,7 +166,9 @@ def parse_override(item: str, sections: Mapping[str, type]) -> tuple[str, Any]:
             f"malformed override {item!r}", "allowed: section.key=value", source="--set"
         )
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
+        parsed = tomllib.loads(f"v = {raw}")
+        # one value: `5\n[run]\nseed = 3` is not the TOML value 5 (the rest silently lost)
+        value = parsed["v"] if len(parsed) == 1 else raw
     except tomllib.TOMLDecodeError:
         value = raw
     section, _, name = key.partition(".")
