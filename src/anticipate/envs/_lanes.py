@@ -37,7 +37,7 @@ from anticipate.kernel import loop
 from anticipate.kernel.build import bind, source_tag
 from anticipate.sim import _jit
 from anticipate.sim._jit import helper
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim._math import PRECISIONS, like
 from anticipate.sim.codes import DARK, EV_CRASH, EV_NONE, EV_TARGET, EV_TIMEOUT
 from anticipate.sim.lanes import (
     LANES,
@@ -162,6 +162,23 @@ def pcg_set_state(bit_generator: np.random.PCG64, row: np.ndarray) -> None:
     st["state"]["inc"] = (int(row[2]) << 64) | int(row[3])
     st["has_uint32"], st["uinteger"] = 0, 0
     bit_generator.state = st
+
+
+@_jit.kernel
+def wheel_rows(a, max_speed, SS, r_left, r_right):
+    """Motor actions (N, 2) -> wheel speeds ``max_speed * clip(a, -1, 1)`` in the motor rows
+    of the lane buffers, rounded as the single env rounds them (the action to the kernel's
+    type, then one multiply: called from Python, so it fuses with nothing).  Returns the
+    first robot whose action is not finite, or -1."""
+    for i in range(a.shape[0]):
+        u, k = i // LANES, i % LANES
+        for j in range(2):
+            v = np.float64(a[i, j])
+            if not math.isfinite(v):
+                return i
+            v = min(max(v, -1.0), 1.0)
+            SS[u, (r_left if j == 0 else r_right) * LANES + k] = like(max_speed, v) * max_speed
+    return -1
 
 
 # ------------------------------------------------------------------------------------------
@@ -480,4 +497,4 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
 
 
 __all__ = ["START_DRAWN", "START_KEYED", "Compiled", "Out", "Run", "normals_dtype", "pcg_draws",
-           "pcg_set_state", "pcg_state", "variant"]
+           "pcg_set_state", "pcg_state", "variant", "wheel_rows"]

@@ -165,6 +165,9 @@ class KheperaArenaVectorEnv(VectorEnv):
         self._genomes: np.ndarray | None = None
         self._rates = np.zeros((n, 2))
         self._task_names = np.full(n, self.task.name, dtype=object)
+        self._running = np.full(n, codes.EVENTS[codes.EV_NONE], dtype=object)
+        self._colour_names = np.full(n, wall_colour, dtype=object)
+        self._all = np.ones(n, dtype=bool)
         self._was_reset = False
         self._pool: ThreadPoolExecutor | None = None
         self._render_envs = self._check_render_envs(render_envs)
@@ -209,6 +212,7 @@ class KheperaArenaVectorEnv(VectorEnv):
             _check_colour(colour)
         self._episode[mask] = 0
         r.colour[mask] = self._colours(np.zeros(n, np.int64), colour)[mask]
+        self._colour_names[mask] = _COLOURS[r.colour[mask]]
         r.epoch[:] = self._epoch0 + self._episode
         self._starts(options, mask)
         r.begin[:] = mask
@@ -226,7 +230,7 @@ class KheperaArenaVectorEnv(VectorEnv):
     def step(self, actions=None):
         if not self._was_reset:
             raise RuntimeError("step() before reset(); call reset() first")
-        n, r = self.num_envs, self._run
+        r = self._run
         if self.controller is not None:
             if actions is not None:
                 raise ValueError("this env's controller acts: pass step(None) (made with "
@@ -235,7 +239,9 @@ class KheperaArenaVectorEnv(VectorEnv):
             self._motors(actions)
         begin = self._autoreset.copy()
         self._episode[begin] += 1
-        r.colour[begin] = self._colours(self._episode, None)[begin]
+        if begin.any():
+            r.colour[begin] = self._colours(self._episode, None)[begin]
+            self._colour_names[begin] = _COLOURS[r.colour[begin]]
         r.epoch[:] = self._epoch0 + self._episode
         r.begin[:] = begin
         r.keep[:] = False
@@ -244,7 +250,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         self._autoreset = o.terminated | o.truncated
         self._trace_render(begin)
         return (o.obs.copy(), o.reward.copy(), o.terminated.copy(), o.truncated.copy(),
-                self._infos(np.ones(n, dtype=bool)))
+                self._infos(self._all))
 
     def render(self):
         if self.render_mode is None:
@@ -335,15 +341,11 @@ class KheperaArenaVectorEnv(VectorEnv):
         a = np.asarray(actions)
         if a.shape != (n, 2):
             raise ValueError(f"actions of shape {a.shape}; expected ({n}, 2)")
-        a = np.clip(a.astype(np.float64), -1.0, 1.0)
-        if not np.all(np.isfinite(a)):
-            bad = int(np.flatnonzero(~np.isfinite(a).all(axis=1))[0])
+        if a.dtype not in (np.float32, np.float64):
+            a = a.astype(np.float64)
+        bad = _lanes.wheel_rows(a, self.real(self._one.max_speed), self._run.SS, R_OUT0, R_OUT1)
+        if bad >= 0:
             raise ValueError(f"actions[{bad}] = {a[bad].tolist()} is not finite")
-        R = self.real
-        speeds = np.zeros((self._units * LANES, 2), dtype=R)
-        speeds[:n] = a.astype(R) * R(self._one.max_speed)
-        self._lanes[:, R_OUT0, :] = speeds[:, 0].reshape(self._units, LANES)
-        self._lanes[:, R_OUT1, :] = speeds[:, 1].reshape(self._units, LANES)
 
     def _reset_mask(self, mask) -> np.ndarray:
         n = self.num_envs
@@ -487,9 +489,12 @@ class KheperaArenaVectorEnv(VectorEnv):
             score = np.zeros(n)
         else:
             fitness, score = self._run.fit.copy(), o.score.copy()
+        outcome = self._running.copy()  # names (object arrays) only where they change
+        ended = np.flatnonzero(o.outcome)
+        outcome[ended] = _EVENTS[o.outcome[ended]]
         values = {"pose": o.pose.copy(), "target": o.target.copy(), "sensors": o.sensors.copy(),
                   "inputs": o.inputs.copy(), "step": o.step.copy(),
-                  "outcome": _EVENTS[o.outcome], "wall_colour": _COLOURS[self._run.colour],
+                  "outcome": outcome, "wall_colour": self._colour_names.copy(),
                   "task": self._task_names.copy(),
                   "score": score, "fitness": fitness}
         if self.controller is not None:
