@@ -136,7 +136,7 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
     lines only (progress, the line naming ray.log, the files written)."""
     from ray.cluster_utils import Cluster
 
-    argv = [SMOKE, "--runs", "1", *GENS]  # 4 jobs of 40 generations: one task each
+    argv = [SMOKE, "--runs", "1", *GENS]  # 4 jobs of 40 generations
     ref = tmp_path / "local"
     assert _study([*argv, "--out", str(ref), "--workers", "2"]) == 0
     small = {"object_store_memory": 80 * 2**20}
@@ -149,7 +149,8 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
         out = tmp_path / "ray"
         proc = subprocess.Popen(
             [sys.executable, "-m", "anticipate.cli", "study", *argv, "--out", str(out),
-             "--executor", "ray", "--address", cluster.address, "--workers", "2"],
+             "--executor", "ray", "--address", cluster.address, "--workers", "2",
+             "--batch", "1"],  # one job a task: two jobs under way are on two nodes
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 300
         while len(_running_jobs(out)) < 2:

@@ -379,7 +379,7 @@ class RayExecutor(Executor):
         """Join ``address``, or start a local instance, unless Ray is running here already;
         send Ray's own lines to ``log_dir/ray.log`` and say so in one line."""
         if self.log_dir is not None and self._lines is None:
-            self._lines = _RayLines(Path(self.log_dir) / RAY_LOG)
+            self._lines = _RayLines(Path(self.log_dir).resolve() / RAY_LOG)
             print(f"ray: Ray's own log lines -> {self._lines.path}", file=sys.stderr,
                   flush=True)
         if ray.is_initialized():
