@@ -200,6 +200,12 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path, capsys
     assert main(["reproduce", "--scale", "quick", "--out", str(out), "--runs", "2",
                  "--archs", "autoteaching,aaa", "--quiet"]) == 0
     assert (out / "longlife" / "aaa.npz").stat().st_mtime_ns == before
+    # the figures drawn by worker processes are the bytes drawn here
+    pooled = {f: f.read_bytes() for f in (out / "figures").iterdir()}
+    from anticipate.protocol import reproduce
+    drawn = reproduce.draw_figures(out, workers=1)
+    assert sorted(p for paths, _ in drawn for p in paths) == sorted(pooled)
+    assert all(f.read_bytes() == b for f, b in pooled.items())
     # plot from the tables alone
     shutil.rmtree(out / "figures")
     (out / "summary.md").unlink()

@@ -270,7 +270,8 @@ class _PhaseMeter:
         each phase's robot-steps, and ``seconds`` go to the phases in the same proportions."""
         total = sum(parts.values())
         for name, n in parts.items():
-            self.add(name, arch, seconds * n / total if total else 0.0, n)
+            if n:  # a phase this architecture has no part in (reactive's scenarios) stays out
+                self.add(name, arch, seconds * n / total, n)
 
     def stop(self) -> None:
         if self.current is not None:
