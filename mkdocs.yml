@@ -33,6 +33,7 @@ nav:
       - Studies, locally and on a cluster: studies.md
       - Calibration, a search over readings: calibration.md
       - From Python and Gymnasium: python.md
+      - The vector env, many robots a call: vector-env.md
       - Commands: commands.md
   - Results:
       - results/index.md

@@ -36,8 +36,8 @@ N_LINEAR = 2 * 5
 
 
 def returns(env, thetas: np.ndarray, episodes: int, seed: int, policy: str) -> np.ndarray:
-    """Each candidate's mean return over ``episodes`` first episodes (robot c * episodes + e
-    is candidate c in episode e, seeded ``seed + e``)."""
+    """Each candidate's return in each of ``episodes`` first episodes, [candidate, episode]
+    (robot c * episodes + e is candidate c in episode e, seeded ``seed + e``)."""
     n_cand = len(thetas)
     n = n_cand * episodes
     seeds = [seed + e for _ in range(n_cand) for e in range(episodes)]
@@ -55,7 +55,7 @@ def returns(env, thetas: np.ndarray, episodes: int, seed: int, policy: str) -> n
         obs, reward, terminated, truncated, _ = env.step(actions)
         total += np.where(running, reward, 0.0)
         running &= ~(terminated | truncated)
-    return total.reshape(n_cand, episodes).mean(axis=1)
+    return total.reshape(n_cand, episodes)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,24 +66,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=16, help="episodes a candidate, a generation")
     p.add_argument("--final-episodes", type=int, default=256,
                    help="fresh episodes that judge CMA-ES's final mean")
-    p.add_argument("--sigma", type=float, default=0.5, help="CMA-ES's initial step size")
+    p.add_argument("--sigma", type=float, default=None,
+                   help="CMA-ES's initial step size (default: 0.5 linear, 2 reactive: the "
+                        "sigmoid network needs larger weights to move at all)")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args(argv)
     for name in ("generations", "popsize", "episodes", "final_episodes"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
 
+    sigma = args.sigma if args.sigma is not None else 0.5 if args.policy == "linear" else 2.0
     dim = N_LINEAR if args.policy == "linear" else controllers.get("reactive").n_genes
     extra = {"controller": "reactive"} if args.policy == "reactive" else {}
     env = gym.make_vec(anticipate.envs.ENV_ID, num_envs=args.popsize * args.episodes,
                        vectorization_mode="vector_entry_point", **extra)
-    es = cma.CMAEvolutionStrategy(np.zeros(dim), args.sigma,
+    es = cma.CMAEvolutionStrategy(np.zeros(dim), sigma,
                                   {"popsize": args.popsize, "seed": args.seed, "verbose": -9})
     t0 = time.perf_counter()
     for g in range(args.generations):
         X = np.array(es.ask())
         fit = returns(env, X, args.episodes, seed=10_000 * (args.seed + 1) + g * args.episodes,
-                      policy=args.policy)
+                      policy=args.policy).mean(axis=1)
         es.tell(list(X), list(-fit))  # CMA-ES minimises
         print(f"generation {g}: best {fit.max():6.1f}  mean {fit.mean():6.1f}", flush=True)
     env.close()
@@ -95,8 +98,9 @@ def main(argv: list[str] | None = None) -> int:
                          vectorization_mode="vector_entry_point", **extra)
     final = returns(judge, best[None, :], k, seed=2**30, policy=args.policy)[0]
     judge.close()
-    print(f"final: mean return {final:.1f} over {k} fresh episodes ({args.policy} policy, "
-          f"{args.generations} generations, {time.perf_counter() - t0:.1f} s)")
+    print(f"final: mean return {final.mean():.1f} over {k} fresh episodes, the target reached "
+          f"in {int((final > 0).sum())} ({args.policy} policy, {args.generations} generations, "
+          f"{time.perf_counter() - t0:.1f} s)")
     return 0
 
 

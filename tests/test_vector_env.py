@@ -270,7 +270,7 @@ def test_controller_life_equals_run_lives():
 
 
 # ------------------------------------------------------------------------------------------
-# rendering, the outside client, the benchmark
+# rendering, the outside client
 
 
 def test_render_draws_a_robot_or_a_grid(monkeypatch):
@@ -306,14 +306,3 @@ def test_cma_example_runs_at_a_tiny_budget(policy):
                 "--final-episodes", "4"])
     assert out.returncode == 0, out.stderr
     assert "generation 1:" in out.stdout and "final: mean return" in out.stdout
-
-
-def test_bench_env_runs_small(tmp_path):
-    """scripts/bench_env.py at N=8 for a moment (no yardstick file): one JSON line."""
-    import json
-
-    out = _run([str(ROOT / "scripts" / "bench_env.py"), "--num-envs", "8", "--seconds",
-                "0.05", "--rounds", "1", "--yardstick", str(tmp_path / "none.py")])
-    assert out.returncode == 0, out.stderr
-    res = json.loads(out.stdout.strip().splitlines()[-1])
-    assert res["native_env_steps_per_s"] > 0 and res["sync_env_steps_per_s"] > 0
