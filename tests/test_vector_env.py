@@ -205,7 +205,7 @@ def test_equals_sync_under_gymnasiums_vector_wrappers():
 
 def test_threads_do_not_change_results():
     """Units of lanes on 2 threads: the same bits as on one."""
-    a, b = _native(130), _native(130, threads=2)
+    a, b = _native(130, threads=1), _native(130, threads=2)
     _same(a.reset(seed=5), b.reset(seed=5), "reset")
     rng = np.random.default_rng(2)
     for t in range(120):

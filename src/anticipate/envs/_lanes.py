@@ -231,6 +231,7 @@ class Run(NamedTuple):
     TSS: np.ndarray     # int64 [unit, words * LANES]: the task's state
     P: np.ndarray       # uint64 [N, 4]: each robot's PCG64
     Z: np.ndarray       # [unit, LANES] records of 8 REAL (normals_dtype): drawn for a sense
+    ZS: np.ndarray      # REAL [unit, 8 * LANES]: the kernel's sense's own scratch
     KEEP: np.ndarray    # REAL [unit, rows * LANES]: lanes kept out of a call (copies)
     KTS: np.ndarray     # int64 [unit, words * LANES]
     ks: np.ndarray      # int8 [N]: START_DRAWN or START_KEYED
@@ -326,7 +327,7 @@ def _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, ta
                 S[at(R_RAW + j, k)] = v
     if r.keyed_noise:
         nkey = r.nk[base:base + LANES] if base + LANES <= r.nk.size else r.nk[base:]
-        SENSE_KEYED(S, _pad_keys(nkey), 0, w, p, tp)
+        SENSE_KEYED(S, r.ZS[u], _pad_keys(nkey), 0, w, p, tp)
     else:
         Z = r.Z[u]
         for k in range(n):
@@ -340,7 +341,7 @@ def _sense_unit(S, TS, u, base, n, r, sc, w, p, tp, table_values, task_table, ta
                 z.z5 = pcg_normal(r.P, i)
                 z.z6 = pcg_normal(r.P, i)
                 z.z7 = pcg_normal(r.P, i)
-        SENSE_DRAWN(S, Z, 0, w, p, tp)
+        SENSE_DRAWN(S, r.ZS[u], Z, 0, w, p, tp)
 
 
 def _pad_keys(nkey):
@@ -443,6 +444,27 @@ def _step_units(u0, u1, n_robots, r, o, sc, w, p, tp, path, table_values, task_t
 # ------------------------------------------------------------------------------------------
 # variants
 
+SENSE: Any = None  # the compiled loop._sense an adapter calls
+
+
+def _sense_with_scratch(S, ZS, nkey, epoch0, w, p, tp):
+    """The kernel's sense, which takes a scratch array for the step's normals."""
+    SENSE(S, ZS, nkey, epoch0, w, p, tp)
+
+
+def _sense_without_scratch(S, ZS, nkey, epoch0, w, p, tp):
+    """The kernel's sense, which draws its normals inside its loop."""
+    SENSE(S, nkey, epoch0, w, p, tp)
+
+
+def _sense_adapter(compiled, name: str, consts: dict) -> Any:
+    """``compiled`` (a bound ``loop._sense``) behind one signature, whichever of the kernel's
+    two it has: with or without its scratch of normals."""
+    takes_scratch = "Z" in inspect.signature(loop._sense).parameters
+    template = _sense_with_scratch if takes_scratch else _sense_without_scratch
+    return _jit.helper(bind(template, name, {**consts, "SENSE": compiled}))
+
+
 class Compiled(NamedTuple):
     """The compiled entry points of one variant."""
 
@@ -474,9 +496,11 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
               "TASK_TABLE_SENSE": the_task.table_sense, "SEES_OBJECT": the_task.sees_object,
               "IS_TARGET": task == "target", "HAS_STEP": ctrl is not None,
               "STEP": ctrl.step if ctrl else None}
-    sense_keyed = jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts))
-    sense_drawn = jit(bind(loop._sense, f"_vsense_drawn_{tag}",
-                           {**consts, "noise_normals": _normals_from}))
+    sense_keyed = _sense_adapter(jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts)),
+                                 f"_vsense_keyed_a_{tag}", consts)
+    sense_drawn = _sense_adapter(jit(bind(loop._sense, f"_vsense_drawn_{tag}",
+                                          {**consts, "noise_normals": _normals_from})),
+                                 f"_vsense_drawn_a_{tag}", consts)
     act_step = jit(bind(loop._act, f"_vact_step_{tag}", consts))
     act_given = jit(bind(loop._act, f"_vact_given_{tag}",
                          {**consts, "wheel_speeds": _given_speeds}))

@@ -24,6 +24,7 @@ from anticipate import controllers
 from anticipate.config import Config, ControllerConfig
 from anticipate.envs import _lanes
 from anticipate.envs.khepera import KheperaArenaEnv, _check_colour
+from anticipate.kernel import default_threads
 from anticipate.sim import codes
 from anticipate.sim.lanes import LANES, R_LANES, R_LR, R_LR2, R_OUT0, R_OUT1, R_X, R_Y, W0
 from anticipate.sim.schedule import Schedule, parse_schedule
@@ -57,8 +58,9 @@ class KheperaArenaVectorEnv(VectorEnv):
       ``reset(options={"genomes": G})`` the controller acts (``step(None)``) and learns
       inside the compiled call, its weights carrying over from episode to episode of a life
       as in the kernel; ``weights`` holds them;
-    * ``threads``: units of 64 robots run on this many threads (the call releases the GIL);
-      results do not depend on it;
+    * ``threads``: units of 64 robots run on this many threads (the call releases the GIL;
+      0, the default: numba's thread count, every core, as ``run_lives``); results do not
+      depend on it;
     * ``render_envs``: the robot drawn by ``render()`` (an int), or a list of robots drawn
       as a grid.
 
@@ -89,14 +91,14 @@ class KheperaArenaVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         schedule: str | None = None,
         controller: str | None = None,
-        threads: int = 1,
+        threads: int = 0,
         render_envs: int | list[int] = 0,
     ) -> None:
         super().__init__()
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs {num_envs!r}; allowed: an integer >= 1")
-        if not (isinstance(threads, (int, np.integer)) and threads >= 1):
-            raise ValueError(f"threads {threads!r}; allowed: an integer >= 1")
+        if not (isinstance(threads, (int, np.integer)) and threads >= 0):
+            raise ValueError(f"threads {threads!r}; allowed: an integer >= 0 (0: every core)")
         # the single env checks the arguments and holds every constant of the world
         one = KheperaArenaEnv(render_mode=None, observation=observation,
                               wall_colour=wall_colour, noise_sigma=noise_sigma, config=config)
@@ -111,7 +113,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         self.max_episode_steps = int(max_episode_steps or self.epoch_steps)
         if self.max_episode_steps < 1:
             raise ValueError(f"max_episode_steps {max_episode_steps!r}; allowed: >= 1")
-        self.threads = int(threads)
+        self.threads = int(threads) or default_threads()
         self.single_observation_space = one.observation_space
         self.single_action_space = one.action_space
         self.observation_space = batch_space(one.observation_space, n)
@@ -137,6 +139,7 @@ class KheperaArenaVectorEnv(VectorEnv):
             TSS=np.zeros((self._units, words * LANES), dtype=np.int64),
             P=np.zeros((n, 4), dtype=np.uint64),
             Z=np.zeros((self._units, LANES), dtype=_lanes.normals_dtype(self.real)),
+            ZS=np.zeros((self._units, 8 * LANES), dtype=self.real),
             KEEP=np.zeros((self._units, self._rows * LANES), dtype=self.real),
             KTS=np.zeros((self._units, words * LANES), dtype=np.int64),
             ks=np.zeros(n, dtype=np.int8), sk=np.zeros(n, dtype=np.uint64),
