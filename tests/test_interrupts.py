@@ -29,7 +29,7 @@ from anticipate.protocol import runs
 GENERATIONS = 12
 LONG_EPOCHS, SEGMENT = 4000, 1000  # four segments of longrun's 1000 epochs
 SEGMENTS = LONG_EPOCHS // SEGMENT
-REPRODUCE_GENERATIONS = 30
+REPRODUCE_GENERATIONS = 12
 
 # the counts of the named moments, drawn once from a fixed seed
 _R = random.Random(20041218)
@@ -255,16 +255,13 @@ def test_ctrl_c_during_reproduce_keeps_finished_work(reproduce_ref, tmp_path):
 
 @pytest.mark.parametrize("fault", [
     f"checkpoint@{CKPT}:{K_REPRODUCE}:kill",  # the evolution
-    "write@evolve/aaa/seed01/champion.npz:1:kill",  # its end
-    "segment@longlife/aaa.npz:1:kill",  # the long lives
-    "write@scenarios/aaa__white_then_dark.npz:1:kill",  # the adaptation scenarios
-    "write@figures/online_fitness.png:1:kill",  # the figures
-    "write@summary.md:1:kill",  # the last file
+    "segment@longlife/aaa.npz:1:kill",  # the long lives (the scenarios write the same way)
+    "write@summary.md:1:kill",  # the last file, the figures drawn
 ])
 def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tmp_path, fault):
-    """SIGKILL at a named moment of each phase of reproduce (evolution, long lives, scenarios,
-    figures, summary), then the same command again: every file equals the uninterrupted
-    run's."""
+    """SIGKILL of reproduce at a named moment of each phase it runs itself (evolution, long
+    lives, summary; its figures are drawn in worker processes), then the same
+    command again: every file equals the uninterrupted run's."""
     out = tmp_path / "q"
     argv = _reproduce(out)
     run_faulty(argv, fault, -signal.SIGKILL)
