@@ -348,17 +348,18 @@ def test_config_files_and_set_values(raw, overrides):
 @FUZZ
 @given(overrides=st.lists(override_item(), min_size=1, max_size=4),
        arch=st.one_of(st.none(), st.sampled_from(["aaa", "reactive", "lstm", ""])),
-       seed=st.one_of(st.none(), st.sampled_from(["-1", "0", "7", str(2**63), "x", "1e3"])))
-@example(overrides=["evolution.generations=5\n[run]\nseed = 3"], arch=None, seed=None).via(
-    "a --set value with more TOML after it: refused, not cut to its first value")
-def test_set_values_on_the_command_line(overrides, arch, seed):
-    """``evolve --preset quick --set ...`` (and --arch, --seed): the same property."""
-    argv = ["evolve", "--preset", "quick", "--out", "out", "--quiet"]
+       seed=st.one_of(st.none(), st.sampled_from(["-1", "0", "7", str(2**63), "x", "1e3"])),
+       out=st.one_of(st.just("out"), TEXT.filter(
+           lambda t: t.strip() and "/" not in t and "\x00" not in t and t not in (".", ".."))))
+def test_set_values_on_the_command_line(overrides, arch, seed, out):
+    """``evolve --preset quick --set ... --out NAME`` (and --arch, --seed; NAME odd unicode
+    too): the same property."""
+    argv = ["evolve", "--preset", "quick", "--out", out, "--quiet"]
     argv += [a for o in overrides for a in ("--set", o)]
     argv += ["--arch", arch] if arch is not None else []
     argv += ["--seed", seed] if seed is not None else []
     with workdir() as d:
-        check_command(d, argv)
+        check_command(d, argv, d / out)
 
 
 def test_a_set_value_is_one_toml_value():
