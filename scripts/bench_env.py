@@ -6,8 +6,8 @@
 
 Both step ``anticipate/KheperaArena-v0`` with random actions (uniform in [-1, 1], drawn in
 the timed loop) at the same N: ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
-(:class:`anticipate.envs.KheperaArenaVectorEnv`, once per ``--threads`` value: 0 is its
-default, every core) and ``vectorization_mode="sync"`` (N single envs).  Rounds alternate
+(:class:`anticipate.envs.KheperaArenaVectorEnv`, once per ``--threads`` value: 1 is its
+default, 0 every core) and ``vectorization_mode="sync"`` (N single envs).  Rounds alternate
 them (the machine is shared and noisy); the yardstick (``shared/bench/yardstick.py``, never
 modified) runs before and after.  The native variant is
 compiled first in a child process (code loaded from numba's cache runs faster than code
@@ -80,7 +80,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=3.0, help="timed seconds a round and env")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", default="1,0",
-                    help="threads of the native env, comma-separated (0, its default: every core)")
+                    help="threads of the native env, comma-separated (0: every core)")
     ap.add_argument("--yardstick", type=Path, default=ROOT.parent / "shared/bench/yardstick.py")
     a = ap.parse_args()
     try:

@@ -59,8 +59,9 @@ class KheperaArenaVectorEnv(VectorEnv):
       inside the compiled call, its weights carrying over from episode to episode of a life
       as in the kernel; ``weights`` holds them;
     * ``threads``: units of 64 robots run on this many threads (the call releases the GIL;
-      0, the default: numba's thread count, every core, as ``run_lives``); results do not
-      depend on it;
+      0: numba's thread count, every core); results do not depend on it.  Default 1: a step
+      of 1024 robots is a fraction of a millisecond, and on a shared 2-core machine a second
+      thread cost more than it gave (``scripts/bench_env.py``);
     * ``render_envs``: the robot drawn by ``render()`` (an int), or a list of robots drawn
       as a grid.
 
@@ -91,7 +92,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         schedule: str | None = None,
         controller: str | None = None,
-        threads: int = 0,
+        threads: int = 1,
         render_envs: int | list[int] = 0,
     ) -> None:
         super().__init__()
