@@ -213,6 +213,32 @@ def test_threads_do_not_change_results():
         _same(a.step(act), b.step(act), f"step {t}")
 
 
+def test_a_schedule_colours_each_episode_of_a_life():
+    """``schedule``: episode e of a robot's life (from its reset on, autoresets its next
+    epochs) has the schedule's e-th wall colour; a schedule of fixed segments refuses an
+    episode past its end, naming itself."""
+    from anticipate.sim.schedule import ScheduleError
+
+    n, text = 6, "white:1,alternate:2"
+    env = _native(n, schedule=text)
+    _, info = env.reset(seed=1)
+    seen = [[c] for c in info["wall_colour"]]
+    rng = np.random.default_rng(3)
+    while min(map(len, seen)) < 6:
+        _, _, _, _, info = env.step(_actions(rng, n, 0.5))
+        for i in np.flatnonzero(info["step"] == 0):  # the first observation of an episode
+            seen[i].append(info["wall_colour"][i])
+    want = [codes.COLOURS[c] for c in parse_schedule(text).colours(6)]
+    assert all(s[:6] == want for s in seen), seen
+    short = _native(2, schedule="dark:1")
+    short.reset(seed=0)
+    with pytest.raises(ScheduleError, match="covers 1 epochs"):
+        for _ in range(600):
+            short.step(_actions(rng, 2, 0.5))
+    obs, info = short.reset(seed=0)  # a new life: the schedule's first colour again
+    assert list(info["wall_colour"]) == ["dark", "dark"]
+
+
 # ------------------------------------------------------------------------------------------
 # a controller on the lanes equals the kernel
 

@@ -235,17 +235,20 @@ class KheperaArenaVectorEnv(VectorEnv):
         if not self._was_reset:
             raise RuntimeError("step() before reset(); call reset() first")
         r = self._run
+        begin = self._autoreset.copy()
+        episode = self._episode + begin
+        # the new episodes' colours first: a schedule that ends refuses before anything moves
+        colour = self._colours(episode, None)[begin] if begin.any() else None
         if self.controller is not None:
             if actions is not None:
                 raise ValueError("this env's controller acts: pass step(None) (made with "
                                  f"controller={self.controller.name!r})")
         else:
             self._motors(actions)
-        begin = self._autoreset.copy()
-        self._episode[begin] += 1
-        if begin.any():
-            r.colour[begin] = self._colours(self._episode, None)[begin]
-            self._colour_names[begin] = _COLOURS[r.colour[begin]]
+        self._episode = episode
+        if colour is not None:
+            r.colour[begin] = colour
+            self._colour_names[begin] = _COLOURS[colour]
         r.epoch[:] = self._epoch0 + self._episode
         r.begin[:] = begin
         r.keep[:] = False
