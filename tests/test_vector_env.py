@@ -177,6 +177,13 @@ def test_equals_sync_vector_env_other_tasks(task, extra):
     _compare_with_sync(24, 260, 0.3, config=cfg, **kw)
 
 
+def test_equals_sync_vector_env_table_sensor_model(data_file):
+    """The sampled EvoRobot table as the sensor model (scalar code, not the curve's SIMD)."""
+    cfg = replace(preset("paper"), **{"sensors.model": "table", "world.epoch_steps": 100,
+                                      "sensors.table_file": str(data_file("khepera-wall.sample"))})
+    _compare_with_sync(16, 220, 0.3, config=cfg)
+
+
 def test_equals_sync_under_gymnasiums_vector_wrappers():
     """RecordEpisodeStatistics and NormalizeObservation over the native env give what they
     give over SyncVectorEnv (episode returns and lengths; normalized observations)."""
