@@ -219,14 +219,25 @@ def _weight_norm(S, k, n_genes):
     return math.sqrt(acc)
 
 
-def _sense(S, nkey, epoch0, w, p, tp):
-    """Sensors, noise and pair means of every robot: a SIMD loop (22 rows: flat ``at``
-    indexing, see :mod:`anticipate.sim.lanes`)."""
+def _sense(S, Z, nkey, epoch0, w, p, tp):
+    """Sensors, noise and pair means of every robot: two loops over the lanes.
+
+    The first draws the 8 standard normals of each robot into ``Z`` (row i at
+    ``Z[i * LANES + k]``): integer hashing and table look-ups.  The second, pure floating
+    point, is SIMD code (22 rows: flat ``at`` indexing, see :mod:`anticipate.sim.lanes`).
+    One loop would be scalar: the hash's 64-bit multiplies and its float-to-int64 step
+    counters have no AVX2 form."""
     # the lanes to compute: the constant LANES in the all-lanes variant (a compile-time trip
     # count: straight SIMD code), the active lanes in the other; each loop function computes
     # it itself so that it stays a constant there
     n = LANES if FULL else active_lanes(S)
     zero, one = like(S, 0.0), like(S, 1.0)
+    for k in range(n):
+        t = S[at(R_T, k)] + one
+        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(
+            nkey[k], epoch0 + np.int64(S[at(R_EPOCH, k)]), np.int64(t), NORMAL_TABLE)
+        Z[k], Z[LANES + k], Z[2 * LANES + k], Z[3 * LANES + k] = z0, z1, z2, z3
+        Z[4 * LANES + k], Z[5 * LANES + k], Z[6 * LANES + k], Z[7 * LANES + k] = z4, z5, z6, z7
     width, height, radius, sigma = w.width, w.height, w.radius, w.noise_sigma
     for k in range(n):
         t = S[at(R_T, k)] + one
@@ -256,16 +267,14 @@ def _sense(S, nkey, epoch0, w, p, tp):
             r5 = min(r5 + TASK_SENSE(5, x, y, c, s, ox, oy, radius, tp), one)
             r6 = min(r6 + TASK_SENSE(6, x, y, c, s, ox, oy, radius, tp), one)
             r7 = min(r7 + TASK_SENSE(7, x, y, c, s, ox, oy, radius, tp), one)
-        z0, z1, z2, z3, z4, z5, z6, z7 = noise_normals(
-            nkey[k], epoch0 + np.int64(S[at(R_EPOCH, k)]), np.int64(t), NORMAL_TABLE)
-        r0 = add_noise(r0, z0, sigma)
-        r1 = add_noise(r1, z1, sigma)
-        r2 = add_noise(r2, z2, sigma)
-        r3 = add_noise(r3, z3, sigma)
-        r4 = add_noise(r4, z4, sigma)
-        r5 = add_noise(r5, z5, sigma)
-        r6 = add_noise(r6, z6, sigma)
-        r7 = add_noise(r7, z7, sigma)
+        r0 = add_noise(r0, Z[k], sigma)
+        r1 = add_noise(r1, Z[LANES + k], sigma)
+        r2 = add_noise(r2, Z[2 * LANES + k], sigma)
+        r3 = add_noise(r3, Z[3 * LANES + k], sigma)
+        r4 = add_noise(r4, Z[4 * LANES + k], sigma)
+        r5 = add_noise(r5, Z[5 * LANES + k], sigma)
+        r6 = add_noise(r6, Z[6 * LANES + k], sigma)
+        r7 = add_noise(r7, Z[7 * LANES + k], sigma)
         s0, s1, s2, s3 = pair_means(r0, r1, r2, r3, r4, r5, r6, r7)
         (S[at(R_RAW, k)], S[at(R_RAW + 1, k)],
          S[at(R_RAW + 2, k)], S[at(R_RAW + 3, k)]) = r0, r1, r2, r3
@@ -282,22 +291,24 @@ def _act(S, w):
     own tests follow, TASK_UPDATE).  Returns how many robots had an event (a crash or the
     epoch's last step)."""
     n = LANES if FULL else active_lanes(S)
-    n_events = 0
+    # the event codes as floats: an int64 event stored to a float row (or counted in the same
+    # loop as the wall test) kept this loop scalar, as AVX2 has no int64-to-float conversion
+    none, timeout, crash = like(S, EV_NONE), like(S, EV_TIMEOUT), like(S, EV_CRASH)
     for k in range(n):
         vl, vr = wheel_speeds(S[at(R_OUT0, k)], S[at(R_OUT1, k)], w.max_speed)
         x, y, th, c, s = move(S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)], S[at(R_C, k)],
                               S[at(R_S, k)], vl, vr, w.dt, w.wheel_base)
-        ev = EV_TIMEOUT if S[at(R_T, k)] >= w.steps else EV_NONE
-        if touches_wall(x, y, w.radius, w.width, w.height):
-            ev = EV_CRASH
-        n_events += ev != EV_NONE
+        ev = timeout if S[at(R_T, k)] >= w.steps else none
         S[at(R_X, k)] = x
         S[at(R_Y, k)] = y
         S[at(R_TH, k)] = th
         S[at(R_C, k)] = c
         S[at(R_S, k)] = s
         S[at(R_ERRSUM, k)] += S[at(R_ERR, k)]
-        S[at(R_EVENT, k)] = ev
+        S[at(R_EVENT, k)] = crash if touches_wall(x, y, w.radius, w.width, w.height) else ev
+    n_events = 0
+    for k in range(n):
+        n_events += S[at(R_EVENT, k)] != none
     return n_events
 
 
@@ -334,6 +345,7 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
     TS = np.zeros(words * LANES, dtype=np.int64)  # the task's per-lane state
     path = task.path
     nkey = np.zeros(LANES, dtype=np.uint64)
+    Z = np.zeros(8 * LANES, dtype=REAL)  # this step's sensor noise (_sense)
     life = np.full(LANES, -1, dtype=np.int64)
     slot = np.full(LANES, -1, dtype=np.int64)
     x_, y_, c_, ir_, t_ = row(S, R_X), row(S, R_Y), row(S, R_C), row(S, R_IRHO), row(S, R_T)
@@ -372,7 +384,7 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
                             i, x_[k], y_[k], row(S, R_TH)[k], row(S, R_TX)[k], row(S, R_TY)[k],
                             w.radius, tp, task.table, task.first, task.step), 1.0)
                     row(S, R_RAW + i)[k] = v
-        SENSE(S, nkey, epoch0, w, p, tp)
+        SENSE(S, Z, nkey, epoch0, w, p, tp)
         STEP(S, LANES if FULL else active_lanes(S))  # the controller: learn and act
         n_events = ACT(S, w)
         n_events += TASK_UPDATE(S, TS, LANES if FULL else active_lanes(S), w, tp, path)
