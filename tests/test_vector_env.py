@@ -125,6 +125,26 @@ def test_bad_input_is_one_clear_error():
         env.reset(options={"wall_colour": "grey"})
 
 
+def test_a_refused_reset_changes_nothing():
+    """A reset refused for a bad option leaves every robot as it was: the env goes on as its
+    twin that never saw the call."""
+    a, b = _native(5), _native(5)
+    a.reset(seed=2)
+    b.reset(seed=2)
+    rng = np.random.default_rng(0)
+    acts = [_actions(rng, 5, 0.3) for _ in range(40)]
+    for act in acts[:10]:
+        a.step(act)
+        b.step(act)
+    for bad in ({"start": np.zeros(4)}, {"start": (0.01, 0.1, 0.0, 0.3, 0.1)},
+                {"schedule": "grey:3"}, {"wall_colour": "grey"}, {"start_keys": "x"},
+                {"genomes": np.zeros((5, 37))}):
+        with pytest.raises(ValueError):
+            a.reset(seed=99, options=bad)
+    for t, act in enumerate(acts[10:]):
+        _same(a.step(act), b.step(act), f"step {t}")
+
+
 # ------------------------------------------------------------------------------------------
 # the same world as N single envs
 

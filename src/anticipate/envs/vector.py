@@ -184,41 +184,50 @@ class KheperaArenaVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None):
-        n, r = self.num_envs, self._run
+        n = self.num_envs
         options = dict(options or {})
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: "
                              + ", ".join(map(repr, RESET_OPTIONS)))
         mask = self._reset_mask(options.pop("reset_mask", None))
+        first_seed = None
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            super().reset(seed=int(seed))
-            seed = [int(seed) + i for i in range(n)]
+            first_seed = int(seed)
+            seed = [first_seed + i for i in range(n)]
         elif seed is None:
             seed = [None] * n
         if len(seed) != n:
             raise ValueError(f"reset(seed=...) lists {len(seed)} seeds for {n} robots")
+        # every option checked before anything changes
+        colour = options.get("wall_colour")
+        if colour is not None:
+            _check_colour(colour)
+        schedule = (self._parse_schedule(options["schedule"]) if "schedule" in options
+                    else self._schedule)
+        start = self._checked_starts(options, mask)
+        if self.controller is None and ("genomes" in options or "learning_rates" in options):
+            raise ValueError("options['genomes'] need a controller: make the env with "
+                             "controller='reactive' (or another registered architecture)")
+        if self.controller is not None:
+            self._load_genomes(options, mask)
+        self._keys(options, mask)
+        r = self._run
+        if first_seed is not None:
+            super().reset(seed=first_seed)
         for i in np.flatnonzero(mask):
             if seed[i] is not None or not self._seeded[i]:
                 gen, _ = seeding.np_random(seed[i])
                 r.P[i] = _lanes.pcg_state(gen.bit_generator)
                 self._seeded[i] = True
-        if self.controller is not None:
-            self._load_genomes(options, mask)
-        elif "genomes" in options or "learning_rates" in options:
-            raise ValueError("options['genomes'] need a controller: make the env with "
-                             "controller='reactive' (or another registered architecture)")
-        if "schedule" in options:
-            self._schedule = self._parse_schedule(options["schedule"])
-        self._keys(options, mask)
-        colour = options.get("wall_colour")
-        if colour is not None:
-            _check_colour(colour)
+        self._schedule = schedule
         self._episode[mask] = 0
         r.colour[mask] = self._colours(np.zeros(n, np.int64), colour)[mask]
         self._colour_names[mask] = _COLOURS[r.colour[mask]]
         r.epoch[:] = self._epoch0 + self._episode
-        self._starts(options, mask)
+        if start is not None:
+            r.start[mask] = start[mask]
+            r.given[:] = mask
         r.begin[:] = mask
         r.keep[:] = ~mask
         self._call(self._compiled.reset_units)
@@ -411,10 +420,10 @@ class KheperaArenaVectorEnv(VectorEnv):
             raise ValueError("a partial reset of lives with the kernel's noise needs their "
                              "options['noise_keys']")
 
-    def _starts(self, options: dict, mask: np.ndarray) -> None:
-        r = self._run
+    def _checked_starts(self, options: dict, mask: np.ndarray) -> np.ndarray | None:
+        """options['start'] as (N, 5), each masked robot's checked as the single env checks it."""
         if options.get("start") is None:
-            return
+            return None
         if self.task.name != "target":
             raise ValueError(f"options['start'] is for the target task; the {self.task.name!r} "
                              "task starts from options['start_key'] (and 'epoch')")
@@ -422,10 +431,10 @@ class KheperaArenaVectorEnv(VectorEnv):
         if start.shape not in ((5,), (self.num_envs, 5)):
             raise ValueError(f"options['start'] of shape {start.shape}; expected (5,) or "
                              f"({self.num_envs}, 5): x, y, th, target_x, target_y")
-        start = np.broadcast_to(start, (self.num_envs, 5))
+        start = np.broadcast_to(start, (self.num_envs, 5)).copy()
         for i in np.flatnonzero(mask):
-            r.start[i] = self._one._checked_start(start[i])
-        r.given[:] = mask
+            start[i] = self._one._checked_start(start[i])
+        return start
 
     def _load_genomes(self, options: dict, mask: np.ndarray) -> None:
         ctrl, r = self.controller, self._run
