@@ -4,9 +4,7 @@ on the lanes equal to run_lives, and an outside optimizer driving it."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
+import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -342,20 +340,17 @@ def test_render_draws_a_robot_or_a_grid(monkeypatch):
     grid.close()
 
 
-def _run(args, timeout=600):
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "src"), env.get("PYTHONPATH"))
-                                        if p)
-    env["MPLBACKEND"] = "Agg"
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env,
-                          timeout=timeout)
-
-
 @pytest.mark.parametrize("policy", ["linear", "reactive"])
-def test_cma_example_runs_at_a_tiny_budget(policy):
-    """examples/cma_vector_env.py: pycma's ask/tell loop on the vector env, 2 generations."""
-    out = _run([str(ROOT / "examples" / "cma_vector_env.py"), "--policy", policy,
-                "--generations", "2", "--popsize", "4", "--episodes", "2",
-                "--final-episodes", "4"])
-    assert out.returncode == 0, out.stderr
-    assert "generation 1:" in out.stdout and "final: mean return" in out.stdout
+def test_cma_example_runs_at_a_tiny_budget(policy, capsys):
+    """examples/cma_vector_env.py: pycma's ask/tell loop on the vector env, 2 generations
+    (run in this process, as ``python examples/cma_vector_env.py ...`` runs it: its
+    ``main`` with the command line's arguments)."""
+    pytest.importorskip("cma")
+    spec = importlib.util.spec_from_file_location("cma_vector_env",
+                                                  ROOT / "examples" / "cma_vector_env.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    assert example.main(["--policy", policy, "--generations", "2", "--popsize", "4",
+                         "--episodes", "2", "--final-episodes", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "generation 1:" in out and "final: mean return" in out
