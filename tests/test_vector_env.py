@@ -98,6 +98,8 @@ def test_make_vec_gives_the_native_env_with_the_spaces_and_metadata():
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
     assert list(info["outcome"]) == ["running"] * 3 and info["_outcome"].all()
     assert _native(2, observation="raw").single_observation_space.shape == (8,)
+    assert isinstance(gym.make_vec(ENV_ID, num_envs=2).unwrapped, KheperaArenaVectorEnv)
+    assert isinstance(_sync(2), gym.vector.SyncVectorEnv)  # sync and async stay Gymnasium's
     env.close()
 
 
