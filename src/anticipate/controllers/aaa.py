@@ -39,15 +39,11 @@ from anticipate.controllers.base import (
     W0,
     Block,
     Controller,
-    backprop,
-    backprop_add,
-    descend,
+    at,
     layout,
-    row,
-    sigmoid_layer,
 )
 from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid_reference
+from anticipate.sim._math import like, sigmoid, sigmoid_reference
 
 NI, NH, NM, NZ, NP = 4, 5, 2, 5, 4  # inputs, agent hidden, motors, model hidden, predictions
 
@@ -68,7 +64,7 @@ DP = P + NP
 DZ = DP + NP
 DA = DZ + NZ
 DH = DA + NM
-ACC = DH + NH  # two accumulator rows
+ACC = DH + NH  # two rows: the step sizes of the model and of the agent
 N_STATE = ACC + 2
 SB = W0 + N_GENES  # first scratch row in the lane buffer
 # rows feeding each layer (absolute rows of the lane buffer)
@@ -78,26 +74,67 @@ ROWS_HA = ROWS_H + tuple(SB + A + m for m in range(NM))
 ROWS_Z = tuple(SB + Z + q for q in range(NZ))
 
 
+# How the step is laid out (docs/performance.md): a loop over the robots computes a whole
+# layer (all its units, unrolled inside), and a weight row's step size stays in a register
+# while its inputs' weights move; learn and forward then run 12 loops over the lanes, not ~80
+# (a unit, a weight row, a copy each), 1.25x faster than the generic layers of
+# controllers.base, measured.  Each value is computed by the same operations in the same
+# order as there, so the bits are the same (scripts/kernel_fingerprint.py).  Two loops stay
+# apart for the bits: an agent hidden unit's delta adds the model's path to the motors',
+# which must come back from the lane buffer; in one loop the compiler could fuse the other
+# product of that sum into a multiply-add, and round differently.
+
+
+@helper
+def _fan_in(S, k, n_from, d_from, w_row, n_cols, col, j):
+    """``sum_r W[r, col + j] d_r`` of robot k: what unit j of a layer's inputs gets back from
+    the layer's deltas ``d`` (rows ``d_from ..``; ``W``: ``n_from`` rows of ``n_cols``)."""
+    g = like(S, 0.0)
+    for r in range(n_from):
+        g += S[at(w_row + r * n_cols + col + j, k)] * S[at(d_from + r, k)]
+    return g
+
+
+@helper
+def _layer(S, n, n_out, w_row, n_cols, in_rows, out_row):
+    """:func:`~anticipate.controllers.base.sigmoid_layer`, all units in one loop over the
+    robots."""
+    for k in range(n):
+        for j in range(n_out):
+            o = w_row + j * n_cols
+            acc = S[at(o + n_cols - 1, k)]
+            for i in range(n_cols - 1):
+                acc += S[at(o + i, k)] * S[at(in_rows[i], k)]
+            S[at(out_row + j, k)] = sigmoid(acc)
+
+
+@helper
+def _descend(S, n, n_out, d_row, w_row, n_cols, in_rows, eta_row):
+    """:func:`~anticipate.controllers.base.descend` (``W[j, i] -= eta d_j in_i``), a unit's
+    whole weight row in one loop over the robots; the step sizes are row ``eta_row``."""
+    for j in range(n_out):
+        o = w_row + j * n_cols
+        for k in range(n):
+            e = S[at(eta_row, k)] * S[at(d_row + j, k)]
+            for i in range(n_cols - 1):
+                S[at(o + i, k)] -= e * S[at(in_rows[i], k)]
+            S[at(o + n_cols - 1, k)] -= e
+
+
 @helper
 def forward(S, n):
     """Agent and model forward pass on the inputs; every activation stays in the scratch rows
     (the inputs are copied there: the next step learns from them)."""
-    for i in range(NI):
-        src = row(S, R_IN0 + i)
-        dst = row(S, SB + X + i)
-        for k in range(n):
-            dst[k] = src[k]
-    sigmoid_layer(S, n, NH, W0 + O1, C1, ROWS_X, SB + H)    # arrow 1
-    sigmoid_layer(S, n, NM, W0 + O2, C2, ROWS_H, SB + A)    # arrow 2
-    sigmoid_layer(S, n, NZ, W0 + O3, C3, ROWS_HA, SB + Z)   # arrows 3 and 4
-    sigmoid_layer(S, n, NP, W0 + O5, C5, ROWS_Z, SB + P)    # arrow 5
-    a0 = row(S, SB + A)
-    a1 = row(S, SB + A + 1)
-    o0 = row(S, R_OUT0)
-    o1 = row(S, R_OUT1)
     for k in range(n):
-        o0[k] = a0[k]
-        o1[k] = a1[k]
+        for i in range(NI):
+            S[at(SB + X + i, k)] = S[at(R_IN0 + i, k)]
+    _layer(S, n, NH, W0 + O1, C1, ROWS_X, SB + H)    # arrow 1
+    _layer(S, n, NM, W0 + O2, C2, ROWS_H, SB + A)    # arrow 2
+    for k in range(n):
+        S[at(R_OUT0, k)] = S[at(SB + A, k)]
+        S[at(R_OUT1, k)] = S[at(SB + A + 1, k)]
+    _layer(S, n, NZ, W0 + O3, C3, ROWS_HA, SB + Z)   # arrows 3 and 4
+    _layer(S, n, NP, W0 + O5, C5, ROWS_Z, SB + P)    # arrow 5
 
 
 @helper
@@ -108,37 +145,38 @@ def learn(S, n):
     model's rate ``R_LR2`` for W5 and W3, the agent's ``R_LR`` for W2 and W1
     (tests/test_controllers.py checks this against finite differences for all 101 weights).
     Writes E to ``R_ERR`` (0 on a first step)."""
-    err = row(S, R_ERR)
-    first = row(S, R_FIRST)
-    lr = row(S, R_LR)
-    lr2 = row(S, R_LR2)
     zero, half, one = like(S, 0.0), like(S, 0.5), like(S, 1.0)
-    for k in range(n):
-        err[k] = zero
-    for r in range(NP):  # output deltas (arrow 5)
-        s = row(S, R_IN0 + r)
-        p = row(S, SB + P + r)
-        d = row(S, SB + DP + r)
-        for k in range(n):
-            e = p[k] - s[k]
-            err[k] += half * e * e
-            d[k] = e * p[k] * (one - p[k])
-    # model hidden deltas (arrows 3, 4), motor deltas (arrow 2), agent hidden (arrow 1)
-    backprop(S, n, NP, SB + DP, W0 + O5, C5, 0, NZ, SB + Z, SB + DZ)
-    backprop(S, n, NZ, SB + DZ, W0 + O3, C3, NH, NM, SB + A, SB + DA)
-    backprop(S, n, NM, SB + DA, W0 + O2, C2, 0, NH, SB + H, SB + DH)  # via the motors
-    # ... plus the direct path through the model's hidden-layer inputs
-    backprop_add(S, n, NZ, SB + DZ, W0 + O3, C3, 0, NH, SB + H, SB + DH)
-    eta = row(S, SB + ACC)
-    for k in range(n):  # the model's step first (arrows 5, 3, 4) ...
-        eta[k] = lr2[k] * (one - first[k])
-        err[k] *= one - first[k]
-    descend(S, n, NP, SB + DP, W0 + O5, C5, ROWS_Z, eta, SB + ACC + 1)
-    descend(S, n, NZ, SB + DZ, W0 + O3, C3, ROWS_HA, eta, SB + ACC + 1)
-    for k in range(n):  # ... then the agent's (arrows 2, 1)
-        eta[k] = lr[k] * (one - first[k])
-    descend(S, n, NM, SB + DA, W0 + O2, C2, ROWS_H, eta, SB + ACC + 1)
-    descend(S, n, NH, SB + DH, W0 + O1, C1, ROWS_X, eta, SB + ACC + 1)
+    for k in range(n):  # output deltas (arrow 5), E, and the two step sizes
+        keep = one - S[at(R_FIRST, k)]
+        err = zero
+        for r in range(NP):
+            p = S[at(SB + P + r, k)]
+            e = p - S[at(R_IN0 + r, k)]
+            err += half * e * e
+            S[at(SB + DP + r, k)] = e * p * (one - p)
+        S[at(R_ERR, k)] = err * keep
+        S[at(SB + ACC, k)] = S[at(R_LR2, k)] * keep    # the model's
+        S[at(SB + ACC + 1, k)] = S[at(R_LR, k)] * keep  # the agent's
+    for k in range(n):  # model hidden deltas (arrow 5 back)
+        for j in range(NZ):
+            y = S[at(SB + Z + j, k)]
+            S[at(SB + DZ + j, k)] = _fan_in(S, k, NP, SB + DP, W0 + O5, C5, 0, j) * y * (one - y)
+    for k in range(n):  # motor deltas (arrow 4 back)
+        for j in range(NM):
+            y = S[at(SB + A + j, k)]
+            S[at(SB + DA + j, k)] = _fan_in(S, k, NZ, SB + DZ, W0 + O3, C3, NH, j) * y * (one - y)
+    for k in range(n):  # agent hidden deltas via the motors (arrow 2 back) ...
+        for j in range(NH):
+            y = S[at(SB + H + j, k)]
+            S[at(SB + DH + j, k)] = _fan_in(S, k, NM, SB + DA, W0 + O2, C2, 0, j) * y * (one - y)
+    for k in range(n):  # ... plus the direct path through the model's inputs (arrow 3 back)
+        for j in range(NH):
+            y = S[at(SB + H + j, k)]
+            S[at(SB + DH + j, k)] += _fan_in(S, k, NZ, SB + DZ, W0 + O3, C3, 0, j) * y * (one - y)
+    _descend(S, n, NP, SB + DP, W0 + O5, C5, ROWS_Z, SB + ACC)        # the model's step ...
+    _descend(S, n, NZ, SB + DZ, W0 + O3, C3, ROWS_HA, SB + ACC)
+    _descend(S, n, NM, SB + DA, W0 + O2, C2, ROWS_H, SB + ACC + 1)    # ... then the agent's
+    _descend(S, n, NH, SB + DH, W0 + O1, C1, ROWS_X, SB + ACC + 1)
 
 
 @helper
