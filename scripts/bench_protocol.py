@@ -37,6 +37,24 @@ def _benches(archs: list[str]) -> dict[str, float]:
             for a in archs}
 
 
+def _by_generations(d: Path, edges: tuple[int, ...] = (0, 10, 50, 200)) -> list:
+    """(first, end, robot-steps/s) of an architecture's runs over generation spans, from their
+    timing.csv (each run's share of its lockstep batch's seconds, by robot-steps)."""
+    seconds: dict[int, float] = {}
+    steps: dict[int, int] = {}
+    for f in sorted(d.glob("seed*/timing.csv")):
+        for line in f.read_text().splitlines()[1:]:
+            g, sec, n = line.split(",")
+            seconds[int(g)] = seconds.get(int(g), 0.0) + float(sec)
+            steps[int(g)] = steps.get(int(g), 0) + int(n)
+    out = []
+    for lo, hi in zip(edges, edges[1:], strict=False):
+        sec = sum(v for g, v in seconds.items() if lo <= g < hi)
+        if sec > 0:
+            out.append((lo, hi, sum(v for g, v in steps.items() if lo <= g < hi) / sec))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench_protocol")
@@ -73,6 +91,10 @@ def main() -> int:
     for name, ph in timing["phases"].items():
         if not ph["robot_steps"] and ph["seconds"]:
             print(f"{'':13s} {name:12s} {ph['seconds']:8.1f} s")
+    for a in archs:  # lockstep by generation: early lives are short and unequal
+        spans = _by_generations(args.out / "evolve" / a)
+        print(f"{a:13s} evolve by generation: " + ", ".join(
+            f"{lo}-{hi - 1}: {r / 1e6:.2f} M/s = {r / bench[a]:.2f} x" for lo, hi, r in spans))
     tot, ev = timing["total"], timing["phases"]["evolve"]
     print(f"total {tot['seconds']:.1f} s ({timing['compile_s']:.1f} s compiling) = "
           f"{tot['seconds'] / ev['seconds']:.2f} x the evolve phase ({ev['seconds']:.1f} s); "
