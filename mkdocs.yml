@@ -47,6 +47,7 @@ nav:
       - Other tasks: results/tasks.md
       - Other optimizers: results/optimizers.md
   - How it is fast: speed.md
+  - The kernels against the machine: performance.md
   - Determinism and resume: determinism.md
   - Extending:
       - extending/index.md

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import platform
 import subprocess
 import sys
 import tempfile
@@ -27,6 +28,18 @@ ROOT = Path(__file__).resolve().parents[1]
 def yardstick(path: Path) -> float:
     out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])["yardstick_robot_steps_per_s"]
+
+
+def cpu_model() -> str:
+    """The CPU's model name, as lscpu prints it (the ratio to the yardstick depends on it)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def main() -> int:
@@ -52,6 +65,7 @@ def main() -> int:
         results += [json.loads(line) for line in out.stdout.strip().splitlines()]
     y1 = yardstick(args.yardstick)
     y = 0.5 * (y0 + y1)
+    print(f"cpu: {cpu_model()}")
     print(f"yardstick: {y / 1e6:.2f} M robot-steps/s (runs: {y0 / 1e6:.2f}, {y1 / 1e6:.2f})")
     for r in results:
         print(f"{r['arch']:13s} {r.get('task', 'target'):9s} "
@@ -65,7 +79,7 @@ def main() -> int:
                             "--seed", "1", "--out", f"{d}/run", "--quiet"], check=True)
             print(f"evolve aaa, 200 generations (paper scale): {time.perf_counter() - t0:.1f} s "
                   "(incl. start-up and the final re-evaluation)")
-    print(json.dumps({"yardstick": y, "kernels": results}))
+    print(json.dumps({"cpu": cpu_model(), "yardstick": y, "kernels": results}))
     return 0
 
 

@@ -15,11 +15,24 @@ scripts/bench.py.
 from __future__ import annotations
 
 import argparse
+import platform
 
 import numpy as np
 
 from anticipate import controllers, kernel
 from anticipate.config import ControllerConfig
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo, as lscpu prints it)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def main() -> None:
@@ -38,7 +51,8 @@ def main() -> None:
     genomes = np.random.default_rng(0).uniform(-1, 1, (a.lives, ctrl.n_genes))
     full = {"auto": None, "full": True, "lanes": False}[a.variant]
     _, wall, cpu = kernel.throughput(ctrl, genomes, params, a.repeats, a.threads, full)
-    print(f"{a.arch} {a.precision} variant={a.variant} threads={a.threads}: wall best "
+    print(f"{a.arch} {a.precision} variant={a.variant} threads={a.threads} on {cpu_model()}: "
+          "wall best "
           f"{max(wall) / 1e6:.2f} median {np.median(wall) / 1e6:.2f}, "
           f"cpu best {max(cpu) / 1e6:.2f} median {np.median(cpu) / 1e6:.2f} M robot-steps/s")
 
