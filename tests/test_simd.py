@@ -3,9 +3,9 @@
 A loop over the lanes that the compiler leaves scalar still gives the right bits, so no other
 test notices it; it only runs several times slower.  These tests compile the all-lanes float32
 sensing loop, the move and wall test, and AAA's step, and count the packed 256-bit (ymm)
-floating-point instructions in each.  Measured on an AVX2 machine (AMD EPYC): sensing 820, move
-170, AAA's step 1,500; the sensing loop with the noise inside and the move loop with int64
-event codes were scalar: 0 and 9.
+floating-point instructions in each.  Measured on an AVX2 machine (AMD EPYC): sensing 838, move
+127, AAA's step 2,572; the sensing loop with the noise inside and the move loop with int64
+event codes were scalar: 6 and 3.
 """
 
 from __future__ import annotations
