@@ -1,7 +1,7 @@
 """Executors: `anticipate study smoke` (the packaged study) gives byte-identical results.csv
 on the local executor and on Ray; a worker killed in the middle of a job (Ray: the task is
 retried; local: a new pool takes the unfinished jobs) changes nothing; SIGKILL of the study
-process at a random moment, then the same command again, gives the uninterrupted study's
+process at a named moment, then the same command again, gives the uninterrupted study's
 files; Ctrl-C exits 130 with the command that resumes.  Workers run one kernel thread; the
 kernels are compiled once per machine; the local Ray instance listens on 127.0.0.1 only.
 
@@ -11,7 +11,6 @@ it run in this process and find it there."""
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -29,11 +28,10 @@ ray = pytest.importorskip("ray")
 
 SMOKE = "smoke"  # the packaged study (src/anticipate/studies/files/smoke.toml)
 
-# the random moments of the kills, as fractions of the reference study's time; drawn once from
-# a fixed seed, so that a failure can be replayed
-_R = random.Random(20041115)
-KILL_AT = [_R.uniform(0.15, 0.45), _R.uniform(0.45, 0.8)]
-INT_AT = _R.uniform(0.2, 0.6)
+# the moments of the stops, named: the driver has taken in its K-th finished job of the 12
+# (they come in batches of 3: a cell's and architecture's runs go together)
+KILL_AT = ["result:1:kill", "result:7:kill"]
+INT_AT = "result:4:int"
 
 
 @pytest.fixture(scope="module")
@@ -214,9 +212,10 @@ def test_the_compile_lock_lives_in_the_numba_cache(monkeypatch, tmp_path):
 GENS = ["--set", "evolution.generations=40"]  # the smoke study, long enough to stop inside
 
 
-def _start(argv: list[str]) -> subprocess.Popen:
+def _start(argv: list[str], env: dict[str, str]) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "anticipate.cli", "study", *argv, "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **env},
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
@@ -241,38 +240,37 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _stop(argv: list[str], out: Path, delay: float, sig: int) -> tuple[int, str, list[int]]:
-    """Start the study, wait until its cells.json exists and ``delay`` s more, send ``sig``."""
-    proc = _start(argv)
-    deadline = time.time() + 120
-    while not (out / "cells.json").exists():
-        assert proc.poll() is None, proc.communicate()
+def _stop(argv: list[str], fault: str) -> tuple[int, str, list[int]]:
+    """Start the study with ``ANTICIPATE_FAULT=fault`` (a moment of the driver: ``result:K``,
+    when it has taken in its K-th finished job), note its two workers once they run, and
+    wait for it to end: (exit code, stderr, the workers' pids)."""
+    proc = _start(argv, {faults.ENV: fault})
+    deadline = time.time() + 120  # a bound on a hang, not a moment
+    workers: list[int] = []
+    while len(workers) < 2 and proc.poll() is None:
         assert time.time() < deadline
-        time.sleep(0.005)
-    time.sleep(delay)
-    workers = _workers_of(proc.pid)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
+        workers = _workers_of(proc.pid)
+        time.sleep(0.01)
+    _, err = proc.communicate(timeout=300)
     return proc.returncode, err, workers
 
 
 @pytest.fixture(scope="module")
-def long_smoke(tmp_path_factory) -> tuple[Path, float]:
-    """The longer smoke study, uninterrupted, and its wall time (warm: kernels cached)."""
+def long_smoke(tmp_path_factory) -> Path:
+    """The longer smoke study, uninterrupted: the reference."""
     out = tmp_path_factory.mktemp("long") / "ref"
-    t0 = time.perf_counter()
     assert _study([SMOKE, "--out", str(out), "--workers", "2", *GENS]) == 0
-    return out, time.perf_counter() - t0
+    return out
 
 
 @pytest.mark.parametrize("moment", KILL_AT, ids=["early", "late"])
 def test_sigkill_of_the_study_then_rerun_is_byte_identical(long_smoke, tmp_path, moment):
-    """SIGKILL of `anticipate study` at a random moment (its workers die with it), then the
+    """SIGKILL of `anticipate study` at a named moment (its workers die with it), then the
     same command again: results.csv, and every job's files, equal the uninterrupted study's."""
-    ref, seconds = long_smoke
+    ref = long_smoke
     out = tmp_path / "out"
     argv = [SMOKE, "--out", str(out), "--workers", "2", *GENS]
-    rc, _, workers = _stop(argv, out, moment * seconds, signal.SIGKILL)
+    rc, _, workers = _stop(argv, moment)
     assert rc == -signal.SIGKILL
     assert not (out / "results.csv").exists(), "the study finished before the kill"
     deadline = time.time() + 10
@@ -288,13 +286,13 @@ def test_sigkill_of_the_study_then_rerun_is_byte_identical(long_smoke, tmp_path,
 def test_ctrl_c_keeps_the_finished_jobs_and_says_how_to_resume(long_smoke, tmp_path):
     """Ctrl-C: exit 130, stderr says how many jobs are finished and the command that resumes;
     that command finishes the study, byte-identical."""
-    ref, seconds = long_smoke
+    ref = long_smoke
     out = tmp_path / "out"
     argv = [SMOKE, "--out", str(out), "--workers", "2", *GENS]
-    rc, err, _ = _stop(argv, out, INT_AT * seconds, signal.SIGINT)
+    rc, err, _ = _stop(argv, INT_AT)
     assert rc == 130, err
     assert "Traceback" not in err
-    assert "of 12 jobs finished" in err and "resume with: anticipate study" in err
+    assert "4 of 12 jobs finished" in err and "resume with: anticipate study" in err
     assert not (out / "results.csv").exists()
     assert _study(argv) == 0
     assert _tree(out) == _tree(ref)

@@ -8,8 +8,9 @@ One environment variable arms one fault for the whole process::
 - ``POINT``: a named moment of the code (:data:`POINTS`): ``checkpoint`` (an evolution run's
   generation is on disk: checkpoint.npz, generations.csv, timing.csv), ``segment`` (a long
   life's segment is lived, its partial file not yet written), ``job`` (a study job's
-  result.json is written, the next job not started), ``write`` (inside an atomic write: the
-  data is in the temporary file, not yet renamed to its final name).
+  result.json is written, the next job not started), ``result`` (a study's driver has taken
+  in a finished job: the moment to stop the driver itself), ``write`` (inside an atomic
+  write: the data is in the temporary file, not yet renamed to its final name).
 - ``@WHERE`` (optional): only where the moment's path ends with these path components (the
   file written, the checkpoint, the long life's table, the job's label ``c00/aaa/seed01``),
   e.g. ``write@checkpoint.npz`` or ``checkpoint@aaa/seed02/checkpoint.npz``.
@@ -50,6 +51,7 @@ POINTS = {
     "checkpoint": "an evolution run's generation is written (checkpoint.npz and its rows)",
     "segment": "a long life's segment is lived, its partial file not yet written",
     "job": "a study job's result.json is written, the next job not yet started",
+    "result": "a study's driver has taken in a finished job (its result.json on disk)",
     "write": "an atomic write's data is in its temporary file, not yet renamed",
 }
 #: the signal actions

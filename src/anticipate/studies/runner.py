@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import data
+from anticipate import data, faults
 from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import (
@@ -447,6 +447,8 @@ def _run_batches(executor: Executor, jobs: dict[tuple[str, int], Job],
                         p.parent.mkdir(parents=True, exist_ok=True)
                         runs.atomic_write_text(p, result_text(r))
                 yield r
+                if "error" not in r:  # the caller has taken it in: a test's stop of the driver
+                    faults.at("result", jobs[(r["config_hash"], r["seed"])].label)
     finally:
         out.close()
 
