@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import random
 import signal
 import sqlite3
@@ -19,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from anticipate import config as config_mod
+from anticipate import faults
 from anticipate.calibration import spec
 from anticipate.calibration.search import trial_seed
 from anticipate.cli import main
@@ -57,7 +59,7 @@ confirm_runs = 2
 # second (drawn once from a fixed seed, so that a failure can be replayed; counted in jobs,
 # not in seconds, so that a loaded machine does not move it past the end)
 _R = random.Random(20041217)
-KILL_AFTER_JOBS, KILL_DELAY = _R.randint(1, 6), _R.uniform(0.0, 0.5)
+KILL_AFTER_JOBS = _R.randint(1, 6)
 
 
 def tiny(d: Path, name: str = "tiny.toml", *, extra_set: str = "", extra_space: str = "",
@@ -268,24 +270,19 @@ def _default_sigint() -> None:
 
 
 def test_a_killed_calibration_resumes_with_no_trial_lost_or_counted_twice(reference, tmp_path):
-    """SIGKILL at a random moment (seeded: after a number of finished jobs) of the
-    calibration, then the same command: every
+    """SIGKILL of the calibration at a named moment (its driver has taken in a seeded number
+    of finished jobs), then the same command: every
     finished trial is kept, none is in the storage twice, and trials.csv equals the
     uninterrupted calibration's byte for byte."""
     f, ref, _ = reference
     out = tmp_path / "killed"
     argv = ["calibrate", str(f), "--out", str(out), "--workers", "2", "--quiet"]
+    # the driver kills itself once it has taken in its KILL_AFTER_JOBS-th finished job
     proc = subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, faults.ENV: f"result:{KILL_AFTER_JOBS}:kill"},
                             preexec_fn=_default_sigint)
-    deadline = time.time() + 300
-    while len(list((out / "jobs").rglob("result.json"))) < KILL_AFTER_JOBS:
-        assert proc.poll() is None, proc.communicate()
-        assert time.time() < deadline
-        time.sleep(0.01)
-    time.sleep(KILL_DELAY)
-    proc.send_signal(signal.SIGKILL)
-    proc.communicate(timeout=60)
+    proc.communicate(timeout=600)
     assert proc.returncode == -signal.SIGKILL
     assert not (out / "summary.md").exists(), "it finished before the kill"
     before = [k for k, s in _trials_in_db(out) if s == "COMPLETE"]

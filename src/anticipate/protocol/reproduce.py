@@ -431,10 +431,16 @@ def draw_figures(out: str | Path, workers: int = 1) -> list[tuple[list[Path], st
         return [d for f in figs for d in _draw(out, f)]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
     ctx = multiprocessing.get_context("spawn")  # no fork of a process with kernel threads
-    with ProcessPoolExecutor(max_workers=min(workers, len(figs)), mp_context=ctx) as pool:
-        return [d for got in pool.map(_draw_at, [(str(out), f) for f in figs]) for d in got]
+    try:
+        with ProcessPoolExecutor(max_workers=min(workers, len(figs)), mp_context=ctx) as pool:
+            return [d for got in pool.map(_draw_at, [(str(out), f) for f in figs]) for d in got]
+    except BrokenProcessPool:
+        raise runs.RunError(f"a process drawing the figures of {out} died (out of memory, or "
+                            f"killed); the tables are kept: `anticipate plot {out}` draws "
+                            "them again") from None
 
 
 def plot_study(out: str | Path, workers: int = 1) -> list[Path]:

@@ -312,7 +312,11 @@ def _job_result(job: Job, cfg: Any, champ: Any, tables: list[dict]) -> dict[str,
 
 
 def _error(job: Job, e: BaseException) -> dict[str, Any]:
-    last = traceback.format_exception_only(type(e), e)[-1].strip()
+    from anticipate.protocol.runs import RunError
+
+    # a RunError is already the user's line; anything else says what it is
+    last = (str(e) if isinstance(e, RunError)
+            else traceback.format_exception_only(type(e), e)[-1].strip())
     return {"error": last, "job": job.label, "config_hash": job.config_hash, "seed": job.seed}
 
 
