@@ -309,8 +309,10 @@ def run_lives(
         # one unit: its lanes take every next life, so they drain once, at the call's end
         # (2x the rate of four units on the unequal lives of early generations, measured)
         unit = max(n, 1)
-    elif unit <= 0:  # enough tasks to balance the threads, each filling its lanes
-        unit = max(-(-n // (4 * threads)), min(LANES, -(-n // threads)))
+    elif unit <= 0:  # two units a thread: enough to balance the threads, few drains
+        # (n/(2 threads) lives a unit: 1.15x the rate of n/(4 threads) on early generations'
+        # unequal lives, 11 AAA runs in lockstep on 2 threads, measured)
+        unit = max(-(-n // (2 * threads)), min(LANES, -(-n // threads)))
     if full is None:
         full = min(unit, n) >= FULL_MIN_LIVES
     kernel = compiled_kernel(controller, params.model, params.precision, full, params.task)
