@@ -30,7 +30,8 @@ def test_a_spec_names_a_point_a_place_a_count_and_an_action(spec, want):
 
 
 @pytest.mark.parametrize("spec, needle", [
-    ("chekpoint:1:kill", "POINT is one of checkpoint, segment, job, result, write, not 'chekpoint'"),
+    ("chekpoint:1:kill",
+     "POINT is one of checkpoint, segment, job, result, write, not 'chekpoint'"),
     ("write@:1:kill", "WHERE after '@' is empty"),
     ("write:0:kill", "COUNT is an integer >= 1"),
     ("write:x:kill", "COUNT is an integer >= 1"),
