@@ -120,3 +120,28 @@ def made_up_data(tmp_path, monkeypatch) -> Path:
     monkeypatch.setenv(data.ENV_VAR, str(folder))
     monkeypatch.setattr(data, "fallback_dirs", lambda: [])
     return folder
+
+
+@pytest.fixture(scope="session")
+def longrun_ref(champion, tmp_path_factory) -> Path:
+    """The fault tests' long life (fault_runs.longrun_argv), uninterrupted: read-only."""
+    from anticipate.cli import main
+    from fault_runs import longrun_argv
+
+    ref = tmp_path_factory.mktemp("longrun") / "ref"
+    assert main(longrun_argv(champion, ref)) == 0
+    return ref
+
+
+@pytest.fixture(scope="session")
+def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
+    """The fault tests' tiny study (fault_runs.TINY_STUDY): (its file, its uninterrupted
+    directory), read-only."""
+    from anticipate.cli import main
+    from fault_runs import TINY_STUDY, study_argv
+
+    d = tmp_path_factory.mktemp("tiny-study")
+    f = d / "tiny.toml"
+    f.write_text(TINY_STUDY)
+    assert main([*study_argv(f), "--out", str(d / "ref")]) == 0
+    return f, d / "ref"

@@ -15,6 +15,7 @@ import pytest
 
 from anticipate import faults
 from anticipate.cli import main
+from fault_runs import study_argv
 
 
 @pytest.mark.parametrize("spec, want", [
@@ -124,31 +125,15 @@ def test_a_signal_is_raised_at_the_moment(action, sig):
         signal.signal(sig, old)
 
 
-STUDY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = false
-extended_epochs = 0
-
-[set]
-"evolution.generations" = 3
-"world.epoch_steps" = 50
-"""
 
 
-def test_a_worker_killed_between_two_jobs_loses_nothing(tmp_path, monkeypatch):
+def test_a_worker_killed_between_two_jobs_loses_nothing(tiny_study, tmp_path, monkeypatch):
     """The study's worker is killed right after the first job's result.json, before the next
     job's (``job:1:kill``, once): a new worker finishes the other job from its files, and the
     study's files equal those of a study never killed."""
-    f = tmp_path / "tiny.toml"
-    f.write_text(STUDY)
-    ref, out = tmp_path / "ref", tmp_path / "s"
-    study = ["study", str(f), "--workers", "1", "--quiet"]
-    assert main([*study, "--out", str(ref)]) == 0
+    f, ref = tiny_study
+    out = tmp_path / "s"
+    study = study_argv(f)
     marker = tmp_path / "killed"
     monkeypatch.setenv(faults.ENV, "job:1:kill")
     monkeypatch.setenv(faults.ONCE_ENV, str(marker))

@@ -28,6 +28,7 @@ import pytest
 from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
+from fault_runs import longrun_argv, study_argv
 
 GENERATIONS = 12
 
@@ -108,38 +109,25 @@ def test_evolve(evolve_ref, tmp_path, capsys, fault, kept):
 
 # ------------------------------------------------------------------------------------ longrun
 
-LONG_EPOCHS = 4000  # four segments of 1000 epochs
-
-
-def _longrun(champion: Path, out: Path) -> list[str]:
-    return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS), "--schedule",
-            "white:100,alternate:10", "--seed", "2", "--out", str(out), "--quiet"]
-
-
-@pytest.fixture(scope="module")
-def longrun_ref(champion, tmp_path_factory) -> Path:
-    ref = tmp_path_factory.mktemp("longrun") / "ref"
-    assert main(_longrun(champion, ref)) == 0
-    return ref
-
+# longrun_ref: conftest.py's session fixture, the long life of fault_runs.longrun_argv
 
 @pytest.mark.parametrize("fault, segments", [
     ("write@life.npz.partial.npz:3:enospc", 2),  # the third segment's partial file
     ("write@life.npz:1:efbig", 4),  # the table, every segment lived
     ("write@life.csv:1:eio", None),  # after the table
 ], ids=["partial", "table", "csv"])
-def test_longrun(champion, longrun_ref, tmp_path, capsys, fault, segments):
+def testlongrun_argv(champion, longrun_ref, tmp_path, capsys, fault, segments):
     """longrun on a full disk: one line, exit 2; the partial file keeps the segments written
     before (or the table is whole); the same command again ends byte-identical."""
     out = tmp_path / "life"
     file = fault.split("@")[1].split(":")[0]
-    fails_in_one_line(capsys, _longrun(champion, out), fault, str(out / file))
+    fails_in_one_line(capsys, longrun_argv(champion, out), fault, str(out / file))
     nothing_partial(out)
     if segments is not None:
         partial = runs.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
         assert int(partial["done"]) == segments * 1000 and not (out / "life.npz").exists()
     assert not (out / "summary.json").exists()
-    assert main(_longrun(champion, out)) == 0
+    assert main(longrun_argv(champion, out)) == 0
     assert tree(out) == tree(longrun_ref)
 
 
@@ -168,32 +156,16 @@ def test_reproduce(tmp_path, capsys):
 
 # -------------------------------------------------------------------------------------- study
 
-STUDY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = false
-extended_epochs = 0
-
-[set]
-"evolution.generations" = 3
-"world.epoch_steps" = 50
-"""
 
 
-def test_study(tmp_path, capsys, monkeypatch):
+def test_study(tiny_study, tmp_path, capsys, monkeypatch):
     """A study whose jobs cannot write their long lives (in the workers), then whose
     results.csv cannot be written (in the driver): each time one line naming the file and the
     errno, exit 2, finished jobs kept; then the same command ends byte-identical to a study
     that never failed."""
-    f = tmp_path / "tiny.toml"
-    f.write_text(STUDY)
-    ref, out = tmp_path / "ref", tmp_path / "s"
-    study = ["study", str(f), "--workers", "1", "--quiet"]
-    assert main([*study, "--out", str(ref)]) == 0
+    f, ref = tiny_study
+    out = tmp_path / "s"
+    study = study_argv(f)
     with monkeypatch.context() as m:
         m.setenv(faults.ENV, "write@long.npz:1+:enospc")  # every long life, in the workers
         line = fails_in_one_line(capsys, [*study, "--out", str(out)], None, "long.npz")
@@ -357,10 +329,10 @@ def test_longrun_under_a_real_file_size_limit(fsize_limit_works, champion, longr
     three (~78 kB) does not: one line naming it, exit 2, the partial file of two segments
     intact (its previous version); rerun without the limit, byte-identical."""
     out = tmp_path / "life"
-    line = run_limited(_longrun(champion, out), 60_000)
+    line = run_limited(longrun_argv(champion, out), 60_000)
     assert str(out / "life.npz.partial.npz") in line and "its previous version is intact" in line
     nothing_partial(out)
     partial = runs.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
     assert int(partial["done"]) == 2000
-    assert main(_longrun(champion, out)) == 0
+    assert main(longrun_argv(champion, out)) == 0
     assert tree(out) == tree(longrun_ref)

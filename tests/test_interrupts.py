@@ -25,9 +25,9 @@ import pytest
 from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
+from fault_runs import LONG_EPOCHS, SEGMENT, longrun_argv
 
 GENERATIONS = 12
-LONG_EPOCHS, SEGMENT = 4000, 1000  # four segments of longrun's 1000 epochs
 SEGMENTS = LONG_EPOCHS // SEGMENT
 REPRODUCE_GENERATIONS = 12
 
@@ -164,17 +164,7 @@ def test_sigkill_during_evolve_then_resume_is_byte_identical(evolve_refs, tmp_pa
 
 # ------------------------------------------------------------------------------------ longrun
 
-def _longrun(champion: Path, out: Path) -> list[str]:
-    return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS),
-            "--schedule", "white:100,alternate:10", "--seed", "2", "--out", str(out), "--quiet"]
-
-
-@pytest.fixture(scope="module")
-def longrun_ref(champion, tmp_path_factory) -> Path:
-    ref = tmp_path_factory.mktemp("longrun") / "ref"
-    assert main(_longrun(champion, ref)) == 0
-    return ref
-
+# longrun_ref: conftest.py's session fixture, the long life of fault_runs.longrun_argv
 
 @pytest.mark.parametrize("fault, code, segments", [
     # the k-th segment lived, not yet written: k - 1 segments kept
@@ -188,7 +178,7 @@ def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref
     life.npz.partial.npz (stderr says how many epochs); rerunning the same command finishes
     it, byte-identical."""
     out = tmp_path / "life"
-    argv = _longrun(champion, out)
+    argv = longrun_argv(champion, out)
     err = run_faulty(argv, fault, code)
     partial = runs.load_npz(out / "life.npz.partial.npz", ("done", "outcome"), "partial")
     done = int(partial["done"])
@@ -213,7 +203,7 @@ def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_r
     """SIGKILL at a named moment of a long life (inside a segment, inside a write), then the
     same command again: the files equal the uninterrupted run's."""
     out = tmp_path / "life"
-    argv = _longrun(champion, out)
+    argv = longrun_argv(champion, out)
     run_faulty(argv, fault, -signal.SIGKILL)
     assert not (out / "summary.json").exists()
     assert main(argv) == 0

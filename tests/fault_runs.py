@@ -1,0 +1,38 @@
+"""What the fault tests (test_interrupts.py, test_full_disk.py, test_faults.py) stop and
+resume: one long life of ``longrun`` in four segments, and a tiny study.  Their uninterrupted
+references are the session fixtures ``longrun_ref`` and ``tiny_study`` of conftest.py, lived
+once for all three files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: the long life: four segments of longrun's 1000 epochs
+LONG_EPOCHS, SEGMENT = 4000, 1000
+
+#: a tiny study: AAA, two runs of three generations, on one worker
+TINY_STUDY = """\
+name = "tiny"
+base = "quick"
+archs = ["aaa"]
+runs = 2
+long_epochs = 20
+switch = 10
+frozen_control = false
+extended_epochs = 0
+
+[set]
+"evolution.generations" = 3
+"world.epoch_steps" = 50
+"""
+
+
+def longrun_argv(champion: Path, out: Path) -> list[str]:
+    """``anticipate longrun`` of ``champion``'s long life into ``out``."""
+    return ["longrun", str(champion), "--epochs", str(LONG_EPOCHS),
+            "--schedule", "white:100,alternate:10", "--seed", "2", "--out", str(out), "--quiet"]
+
+
+def study_argv(study_file: Path) -> list[str]:
+    """``anticipate study`` of ``study_file`` on one worker, ``--out`` still to add."""
+    return ["study", str(study_file), "--workers", "1", "--quiet"]
