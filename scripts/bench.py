@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from _machine import cpu_model  # scripts/_machine.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,18 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 def yardstick(path: Path) -> float:
     out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])["yardstick_robot_steps_per_s"]
-
-
-def cpu_model() -> str:
-    """The CPU's model name, as lscpu prints it (the ratio to the yardstick depends on it)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> int:

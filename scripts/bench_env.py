@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -28,20 +27,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _machine import cpu_model  # scripts/_machine.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "anticipate/KheperaArena-v0"
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor() or "unknown"
 
 
 def yardstick(path: Path) -> float | None:

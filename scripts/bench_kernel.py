@@ -15,24 +15,12 @@ scripts/bench.py.
 from __future__ import annotations
 
 import argparse
-import platform
 
 import numpy as np
+from _machine import cpu_model  # scripts/_machine.py, beside this script
 
 from anticipate import controllers, kernel
 from anticipate.config import ControllerConfig
-
-
-def cpu_model() -> str:
-    """The CPU's model name (/proc/cpuinfo, as lscpu prints it)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> None:
