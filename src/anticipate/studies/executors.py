@@ -129,6 +129,11 @@ class Executor:
         """Jobs started and not finished (for the progress line)."""
         return 0
 
+    @property
+    def slots(self) -> int:
+        """How many jobs run at once (a study cuts its jobs into at least this many batches)."""
+        return max(1, self.workers or 1)
+
     def close(self) -> None:
         """Let go of what the executor keeps between :meth:`map` calls (worker processes);
         :meth:`map` may still be called after it."""
@@ -374,6 +379,15 @@ class RayExecutor(Executor):
     @property
     def running(self) -> int:
         return min(self._in_flight, self._cpus or self._in_flight)
+
+    @property
+    def slots(self) -> int:
+        """``workers`` when given, else the CPUs of the instance (joined or started here)."""
+        if self.workers:
+            return self.workers
+        ray = _import_ray()
+        self._connect(ray)
+        return max(1, int(ray.cluster_resources().get("CPU", 0)))
 
     def _connect(self, ray: Any) -> None:
         """Join ``address``, or start a local instance, unless Ray is running here already;

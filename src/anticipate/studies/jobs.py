@@ -221,9 +221,11 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
             raise runs.RunError(f"job {job.label}: its config does not match its hash")
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
 
+    keys = {i: experiments.batch_key(cfgs[i]) for i in todo}  # which jobs share kernel calls
+
     # 1. evolution, in lockstep by batch key (a job whose champion exists has evolved)
     evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
-    for group in _groups(evolving, lambda i: experiments.batch_key(cfgs[i])):
+    for group in _groups(evolving, keys.__getitem__):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
         experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
                                  resume=True, progress=False, options=False)
@@ -234,7 +236,7 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     # 2. the long lives, frozen controls and scenarios of every job, in shared kernel calls
     lives = {i: _job_lives(jobs[i], champs[i]) for i in todo}
     tables: dict[int, list[dict]] = {}
-    for group in _groups(todo, lambda i: experiments.batch_key(cfgs[i])):
+    for group in _groups(todo, keys.__getitem__):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
         got = longlife.long_lives_batch([lv for i in group for lv in lives[i]], progress=False)
         _meter(timing, jobs[group[0]].arch, "long_lives", t0, n0)
@@ -244,7 +246,7 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
 
     # 3. the crash-free champions' extended lives, together
     ext = [i for i in todo if rows[i]["crashes"] == 0 and jobs[i].extended_epochs > 0]
-    for group in _groups(ext, lambda i: experiments.batch_key(cfgs[i])):
+    for group in _groups(ext, keys.__getitem__):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
         got = longlife.long_lives_batch(
             [longlife.LongLife([champs[i]], jobs[i].extended_epochs, jobs[i].schedule,

@@ -330,6 +330,7 @@ class StudyRun:
         else:  # a study that turned them off: no table of lives it no longer asks for
             scenarios.unlink(missing_ok=True)
         if self.timing is not None:
+            self.timing.wall_s = time.perf_counter() - self.timing.t0
             self.timing.write(self.out / TIMING)
         return path
 
@@ -355,12 +356,9 @@ class StudyTiming:
         self.compile_s = time.perf_counter() - t0
         self.by_arch: dict[str, dict[str, list[float]]] = {}
         self.summary_s = 0.0
-        self.wall_s = 0.0
+        self.wall_s = 0.0  # from compiling to results.csv, set when the jobs are done
 
     def as_dict(self) -> dict[str, Any]:
-        if not self.summary_s:
-            self.wall_s = time.perf_counter() - self.t0
-
         def entry(sec: float, steps: float) -> dict[str, Any]:
             return {"worker_seconds": round(sec, 3), "robot_steps": int(steps),
                     "robot_steps_per_worker_s": round(steps / sec, 1) if sec > 0 else 0.0}
@@ -412,7 +410,7 @@ def run_jobs(executor: Executor, jobs: dict[tuple[str, int], Job], todo: list[Jo
     crash-free champions, pooled across the jobs (a lone extended life fills one lane of 64).
     A job yields once, when it is whole.  ``timing`` (``{}``) collects the workers' seconds and
     robot-steps by architecture and phase (:data:`~anticipate.studies.jobs.PHASES`)."""
-    workers = max(1, executor.workers or 1)
+    workers = executor.slots
     first = [dataclasses.replace(j, extended_epochs=0) for j in todo]
     failed = set()
     for r in _run_batches(executor, jobs, batches(first, workers, batch), timing):
@@ -440,15 +438,14 @@ def _run_batches(executor: Executor, jobs: dict[tuple[str, int], Job],
             if timing is not None:
                 add_timing(timing, got["timing"])
             for r in got["results"]:
-                if "error" not in r:
-                    job = jobs[(r["config_hash"], r["seed"])]
-                    if read_result(job.run_dir) != r:  # a worker elsewhere: write it here
-                        p = Path(job.run_dir) / "result.json"
-                        p.parent.mkdir(parents=True, exist_ok=True)
-                        runs.atomic_write_text(p, result_text(r))
+                job = None if "error" in r else jobs[(r["config_hash"], r["seed"])]
+                if job is not None and read_result(job.run_dir) != r:  # a worker elsewhere
+                    p = Path(job.run_dir) / "result.json"
+                    p.parent.mkdir(parents=True, exist_ok=True)
+                    runs.atomic_write_text(p, result_text(r))
                 yield r
-                if "error" not in r:  # the caller has taken it in: a test's stop of the driver
-                    faults.at("result", jobs[(r["config_hash"], r["seed"])].label)
+                if job is not None:  # the caller has taken it in: a test's stop of the driver
+                    faults.at("result", job.label)
     finally:
         out.close()
 
