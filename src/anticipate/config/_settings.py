@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import numbers
 import typing
@@ -235,13 +236,21 @@ def _fail(key: str, value: Any, allowed: str) -> ConfigError:
     return ConfigError(f"invalid value for '{key}': {value!r}", f"allowed: {allowed}", key=key)
 
 
+@functools.cache
+def type_hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints`` of a section class, resolved once: a config is built and
+    written many times a run (each job's config.toml, hash and champion), and resolving the
+    string annotations was a tenth of a small study's worker time."""
+    return typing.get_type_hints(cls)
+
+
 class _Section:
     """Mixin: type-checks, canonicalises and range-checks every field on construction."""
 
     SECTION: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
+        hints = type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             key = f"{self.SECTION}.{f.name}"
             tp = hints[f.name]

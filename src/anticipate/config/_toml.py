@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import re
 import tomllib
-import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from anticipate.config._settings import (
     _field_names,
     _suggest,
     _unknown_key,
+    type_hints,
 )
 
 # ---------------------------------------------------------------------------------------------
@@ -79,7 +79,7 @@ def render(sections: Mapping[str, Any], comments: bool) -> list[str]:
         for f in fields:
             if comments:
                 unit = f.metadata["unit"]
-                allowed = _allowed(typing.get_type_hints(type(section))[f.name], f.metadata)
+                allowed = _allowed(type_hints(type(section))[f.name], f.metadata)
                 allowed = allowed.replace("an array of finite numbers", "array of numbers")
                 lines.append(f"# {f.metadata['doc']}" + (f" [{unit}]" if unit else ""))
                 lines.append(f"#   allowed: {allowed}")
@@ -173,7 +173,7 @@ def parse_override(item: str, sections: Mapping[str, type]) -> tuple[str, Any]:
         value = raw
     section, _, name = key.partition(".")
     cls = sections.get(section)
-    is_str_field = cls is not None and typing.get_type_hints(cls).get(name) is str
+    is_str_field = cls is not None and type_hints(cls).get(name) is str
     if is_str_field and not isinstance(value, str):
         value = raw  # a string field: `sensors.table_file=2024` means the text "2024"
     return key, value
