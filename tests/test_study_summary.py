@@ -18,7 +18,7 @@ from anticipate.protocol import stats
 from anticipate.protocol.runs import RunError
 from anticipate.studies import tables
 from anticipate.studies.summary import summarize
-from anticipate.viz import plots
+from anticipate.viz import plots, study_figures
 
 KEY = "controller.aaa_learning_rate"
 HEADER = ["cell", KEY, "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
@@ -354,18 +354,18 @@ def test_study_plots_handle_empty_cells_and_check_shapes(tmp_path):
                         "crashes": np.array([[0.0, np.nan], [0.0, np.nan], [4.0, np.nan]])},
                 "autoteaching": {"crash_free": np.vstack([nan] * 3),
                                  "crashes": np.vstack([nan] * 3)}}
-    paths = plots.plot_study_forest(labels, per_arch, tmp_path / "f",
-                                    paper_crash_free=("paper", 8 / 11), max_crashes=1000)
+    paths = study_figures.plot_study_forest(labels, per_arch, tmp_path / "f",
+                                            paper_crash_free=("paper", 8 / 11), max_crashes=1000)
     assert all(p.stat().st_size > 1000 for p in paths)
-    paths = plots.plot_crash_distribution(labels, {"aaa": [np.array([0, 3, 900]), np.array([])],
-                                                   "x": [np.array([]), np.array([])]},
-                                          tmp_path / "c")
+    runs_of = {"aaa": [np.array([0, 3, 900]), np.array([])], "x": [np.array([]), np.array([])]}
+    paths = study_figures.plot_crash_distribution(labels, runs_of, tmp_path / "c")
     assert all(p.stat().st_size > 1000 for p in paths)
     with pytest.raises(ValueError, match=r"array\[3, 2\]"):
-        plots.plot_study_forest(labels, {"aaa": {"crash_free": np.zeros((3, 3)),
-                                                 "crashes": np.zeros((3, 2))}}, tmp_path / "g")
+        study_figures.plot_study_forest(labels, {"aaa": {"crash_free": np.zeros((3, 3)),
+                                                         "crashes": np.zeros((3, 2))}},
+                                        tmp_path / "g")
     with pytest.raises(ValueError, match="one array per cell"):
-        plots.plot_crash_distribution(labels, {"aaa": [np.zeros(3)]}, tmp_path / "h")
+        study_figures.plot_crash_distribution(labels, {"aaa": [np.zeros(3)]}, tmp_path / "h")
 
 
 def test_summary_imports_no_kernel():

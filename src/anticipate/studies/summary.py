@@ -54,7 +54,7 @@ from anticipate.studies.tables import (
     read_study,
     summary_columns,
 )
-from anticipate.viz import plots
+from anticipate.viz import study_figures
 
 __all__ = ["summarize"]
 
@@ -375,11 +375,11 @@ def _figures(study: Study, rows: list[dict], fig_dir: Path) -> tuple[list[Path],
     k, n = PAPER_AAA_CRASH_FREE
     paper = (f"paper: AAA {k} of {n} crash-free (§4.2)", k / n) if "aaa" in study.archs else None
     life = f" in {study.long_epochs} epochs" if study.long_epochs else ""
-    written = plots.plot_study_forest(
+    written = study_figures.plot_study_forest(
         labels, per_arch, fig_dir / "forest", paper_crash_free=paper,
         max_crashes=study.long_epochs,
         title=f"Study {study.name}: crash-free runs and median crashes{life}, 95 % CIs")
-    written += plots.plot_crash_distribution(
+    written += study_figures.plot_crash_distribution(
         labels, crashes, fig_dir / "crashes", max_crashes=study.long_epochs,
         title=f"Study {study.name}: crashes per run{life}")
     captions = [
