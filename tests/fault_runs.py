@@ -34,5 +34,6 @@ def longrun_argv(champion: Path, out: Path) -> list[str]:
 
 
 def study_argv(study_file: Path) -> list[str]:
-    """``anticipate study`` of ``study_file`` on one worker, ``--out`` still to add."""
-    return ["study", str(study_file), "--workers", "1", "--quiet"]
+    """``anticipate study`` of ``study_file`` on one worker, a checkpoint every generation
+    (the tests count them), ``--out`` still to add."""
+    return ["study", str(study_file), "--workers", "1", "--quiet", "--checkpoint-seconds", "0"]

@@ -87,7 +87,8 @@ def test_a_ray_worker_killed_mid_job_is_retried(smoke_local, ray_instance, tmp_p
     monkeypatch.setenv(faults.ENV, "checkpoint:1:kill")
     monkeypatch.setenv(faults.ONCE_ENV, str(marker))
     out = tmp_path / "ray"
-    assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
+    assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2",
+                   "--checkpoint-seconds", "0"]) == 0
     assert marker.exists(), "no worker was killed"
     assert _tree(out) == _tree(smoke_local)
 
@@ -99,7 +100,7 @@ def test_a_local_worker_killed_mid_job_gets_a_new_pool(smoke_local, tmp_path, mo
     monkeypatch.setenv(faults.ENV, "checkpoint:1:kill")
     monkeypatch.setenv(faults.ONCE_ENV, str(marker))
     out = tmp_path / "local"
-    assert _study([SMOKE, "--out", str(out), "--workers", "2"]) == 0
+    assert _study([SMOKE, "--out", str(out), "--workers", "2", "--checkpoint-seconds", "0"]) == 0
     assert marker.exists(), "no worker was killed"
     assert _tree(out) == _tree(smoke_local)
 
@@ -148,7 +149,8 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
         proc = subprocess.Popen(
             [sys.executable, "-m", "anticipate.cli", "study", *argv, "--out", str(out),
              "--executor", "ray", "--address", cluster.address, "--workers", "2",
-             "--batch", "1"],  # one job a task: two jobs under way are on two nodes
+             "--batch", "1",  # one job a task: two jobs under way are on two nodes
+             "--checkpoint-seconds", "0"],  # a checkpoint a generation: jobs seen under way
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 300
         while len(_running_jobs(out)) < 2:

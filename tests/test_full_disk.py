@@ -76,8 +76,9 @@ def nothing_partial(d: Path) -> None:
 
 # ------------------------------------------------------------------------------------- evolve
 
+# a checkpoint every generation: the tests count them
 EVOLVE = ["evolve", "--arch", "aaa", "--seed", "3", "--preset", "quick", "--quiet",
-          "--set", f"evolution.generations={GENERATIONS}"]
+          "--set", f"evolution.generations={GENERATIONS}", "--checkpoint-seconds", "0"]
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +136,7 @@ def testlongrun_argv(champion, longrun_ref, tmp_path, capsys, fault, segments):
 
 def _reproduce(out: Path) -> list[str]:
     return ["reproduce", "--scale", "quick", "--runs", "1", "--archs", "aaa", "--out", str(out),
-            "--set", "evolution.generations=8", "--quiet"]
+            "--set", "evolution.generations=8", "--quiet", "--checkpoint-seconds", "0"]
 
 
 def test_reproduce(tmp_path, capsys):

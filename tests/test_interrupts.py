@@ -70,8 +70,9 @@ def generations_in(ckpt: Path) -> int:
 
 # ------------------------------------------------------------------------------------- evolve
 
+# a checkpoint every generation: the tests count them
 EVOLVE = ["evolve", "--arch", "aaa", "--seed", "3", "--preset", "quick", "--quiet",
-          "--set", f"evolution.generations={GENERATIONS}"]
+          "--set", f"evolution.generations={GENERATIONS}", "--checkpoint-seconds", "0"]
 ALGORITHMS = ["es", "cmaes", "openai_es"]
 
 
@@ -162,6 +163,46 @@ def test_sigkill_during_evolve_then_resume_is_byte_identical(evolve_refs, tmp_pa
     assert not temp_files(out)
 
 
+def _rarely(argv: list[str]) -> list[str]:
+    """``argv`` with no checkpoint but the last generation's (``--checkpoint-seconds inf``):
+    what a run between two timed checkpoints has on disk."""
+    i = argv.index("--checkpoint-seconds")
+    return [*argv[:i], "--checkpoint-seconds", "inf", *argv[i + 2:]]
+
+
+@pytest.mark.parametrize("sig, code, point", [
+    (signal.SIGINT, 130, "int"), (signal.SIGTERM, 143, "term")], ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_between_timed_checkpoints_loses_no_generation(evolve_refs, tmp_path, sig,
+                                                              code, point):
+    """Ctrl-C (SIGTERM) with no checkpoint due since the start: the run writes its finished
+    generations to checkpoint.npz before it stops (here after the k-th generation's timing
+    row: the first write of timing.csv is the run's start), so nothing is lost; the resumed
+    run ends byte-identical."""
+    ref = evolve_refs("es")
+    out = tmp_path / "run"
+    k = K_EVOLVE[2]
+    err = run_faulty(_rarely(_evolve("es", out)), f"write@timing.csv:{k + 1}:{point}", code)
+    assert generations_in(out / "checkpoint.npz") == k
+    assert f"{k} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
+    assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
+    assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
+    assert tree(out) == tree(ref)
+
+
+def test_sigkill_between_timed_checkpoints_then_resume_is_byte_identical(evolve_refs, tmp_path):
+    """SIGKILL with no checkpoint written yet: generations.csv holds rows that no checkpoint
+    does; the resumed run starts over from generation 0, rewrites them, and ends
+    byte-identical."""
+    ref = evolve_refs("es")
+    out = tmp_path / "run"
+    k = K_EVOLVE[4]
+    run_faulty(_rarely(_evolve("es", out)), f"write@timing.csv:{k + 1}:kill", -signal.SIGKILL)
+    assert not (out / "checkpoint.npz").exists()
+    assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
+    assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
+    assert tree(out) == tree(ref)
+
+
 # ------------------------------------------------------------------------------------ longrun
 
 # longrun_ref: conftest.py's session fixture, the long life of fault_runs.longrun_argv
@@ -218,7 +259,8 @@ CKPT = Path("evolve", "aaa", "seed01", "checkpoint.npz")
 
 def _reproduce(out: Path) -> list[str]:
     return ["reproduce", "--scale", "quick", "--runs", "1", "--archs", "aaa", "--out", str(out),
-            "--set", f"evolution.generations={REPRODUCE_GENERATIONS}", "--quiet"]
+            "--set", f"evolution.generations={REPRODUCE_GENERATIONS}", "--quiet",
+            "--checkpoint-seconds", "0"]
 
 
 @pytest.fixture(scope="module")

@@ -190,16 +190,38 @@ def _first_sentence(e: BaseException) -> str:
     return text[:120] or type(e).__name__
 
 
+def append_text(path: str | Path, text: str) -> None:
+    """Append ``text`` to ``path``: no temporary file, no fsync.  For a log that a resumed run
+    rebuilds from its checkpoint (generations.csv, timing.csv), so that a generation writes its
+    own row instead of the whole file again; a kill in the middle leaves a row that the resume
+    rewrites.  A failed append is a :class:`RunError` naming the file."""
+    path = Path(path)
+    try:
+        faults.at("write", path)  # a test's full disk or kill
+        with open(path, "a") as f:
+            f.write(text)
+    except OSError as e:
+        raise RunError(f"could not write {path} ({why(e)}); the rows before are intact; "
+                       f"{_fix(e)}") from None
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
+
+
 def write_csv(path: str | Path, header: list[str], rows: list[list[Any]],
               durable: bool = True) -> None:
     """A CSV with a header line, written atomically (``durable``: see
     :func:`atomic_write_bytes`); floats in repr form (round-trip exact)."""
-    def cell(v: Any) -> str:
-        if isinstance(v, (float, np.floating)):
-            return repr(float(v))
-        return str(v)
-    lines = [",".join(header)] + [",".join(cell(v) for v in row) for row in rows]
+    lines = [",".join(header)] + [",".join(_cell(v) for v in row) for row in rows]
     atomic_write_text(path, "\n".join(lines) + "\n", durable)
+
+
+def append_csv_row(path: str | Path, row: list[Any]) -> None:
+    """One row added to a CSV of :func:`write_csv` (:func:`append_text`), in the same cells."""
+    append_text(path, ",".join(_cell(v) for v in row) + "\n")
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -79,6 +79,25 @@ def add_batch_option(p: argparse.ArgumentParser) -> None:
                         "on it)")
 
 
+def add_checkpoint_option(p: argparse.ArgumentParser) -> None:
+    """``--checkpoint-seconds S``: how often an evolution writes its checkpoint (evolve,
+    study, reproduce)."""
+    from anticipate.protocol.runs import CHECKPOINT_SECONDS
+
+    p.add_argument("--checkpoint-seconds", type=float, default=CHECKPOINT_SECONDS, metavar="S",
+                   help="write each evolution's checkpoint every S seconds and after its last "
+                        f"generation (default {CHECKPOINT_SECONDS:g}; 0: every generation); a "
+                        "killed run loses at most S seconds, Ctrl-C none; results do not "
+                        "depend on it")
+
+
+def check_seconds(name: str, value: float) -> None:
+    """A command-line number of seconds ``name`` must be >= 0 (``inf``: never but at the
+    end); else a one-line UserError."""
+    if not value >= 0:  # NaN too
+        raise UserError(f"invalid value for {name}: {value}; allowed: a number of seconds >= 0")
+
+
 def check_count(name: str, value: int | None, lo: int, hi: int | None = None) -> None:
     """A command-line integer ``name`` must lie in [lo, hi]; else a one-line UserError."""
     if value is None:

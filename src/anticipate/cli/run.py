@@ -19,11 +19,13 @@ from anticipate.cli.common import (
     EXIT_INTERRUPTED,
     MAX_EPOCHS,
     UserError,
+    add_checkpoint_option,
     add_config_args,
     check_arch,
     check_champion,
     check_count,
     check_schedule,
+    check_seconds,
     interrupted,
     load_config_args,
     lock_existing,
@@ -52,6 +54,7 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
     from anticipate import config as config_mod
     from anticipate.protocol import experiments, runs
 
+    check_seconds("--checkpoint-seconds", args.checkpoint_seconds)
     if args.resume:
         given = [f for f, v in (("--arch", args.arch), ("--seed", args.seed), ("--out", args.out),
                                 ("--preset", args.preset), ("--config", args.config),
@@ -59,7 +62,8 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
                  if v is not None] + (["--set"] if args.overrides else [])
         if given:
             raise UserError(f"--resume DIR continues the run stored in DIR; {', '.join(given)} "
-                            "cannot change it (allowed with --resume: --quiet)")
+                            "cannot change it (allowed with --resume: --quiet, "
+                            "--checkpoint-seconds)")
         out = Path(args.resume)
         cfg = runs.stored_config(out)
         resume = True
@@ -85,7 +89,8 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
     with runs.hold_lock(runs.make_run_dir(out), "evolve", flag=flag):
         try:
             res = experiments.evolve(cfg, out, resume=resume, force=args.force,
-                                     progress=not args.quiet)
+                                     progress=not args.quiet,
+                                     checkpoint_s=args.checkpoint_seconds)
         except KeyboardInterrupt:
             print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}",
                   file=sys.stderr)
@@ -229,6 +234,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         raise UserError(f"unknown scale {args.scale!r} in --scale; "
                         f"allowed: {', '.join(reproduce.SCALES)}")
     check_count("--runs", args.runs, 1, 10_000)
+    check_seconds("--checkpoint-seconds", args.checkpoint_seconds)
     for a in archs:
         check_arch(a, "--archs")
     scale = reproduce.SCALES[args.scale]
@@ -257,7 +263,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                 runs.load_champion(d, arch=a, config=cfg)
         try:
             reproduce.reproduce(out, scale, archs, args.runs, args.overrides,
-                                progress=not args.quiet)
+                                progress=not args.quiet, checkpoint_s=args.checkpoint_seconds)
         except KeyboardInterrupt:
             return interrupted(f"finished runs, lives and tables are kept in {out} (each "
                                "evolution run has its checkpoint.npz, each long life its "
@@ -324,6 +330,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="overwrite a different run in --out")
     p.add_argument("--threads", type=int, help="threads (0 = all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    add_checkpoint_option(p)
     add_config_args(p)
     p.set_defaults(func=cmd_evolve)
 
@@ -364,6 +371,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true",
                    help="start over: delete the reproduction already in --out")
     p.add_argument("--quiet", action="store_true")
+    add_checkpoint_option(p)
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("plot", help="redraw the figures from stored tables")

@@ -11,7 +11,9 @@ from pathlib import Path
 from anticipate.cli.common import (
     UserError,
     add_batch_option,
+    add_checkpoint_option,
     check_count,
+    check_seconds,
     interrupted,
     lock_existing,
     resume_command,
@@ -28,6 +30,7 @@ def cmd_study(args: argparse.Namespace) -> int:
                         "--out DIR (or --list, or --replot DIR)")
     check_count("--workers", args.workers, 1)
     check_count("--batch", args.batch, 1)
+    check_seconds("--checkpoint-seconds", args.checkpoint_seconds)
     with lock_existing(args.out, "study"):  # a second driver refuses before loading anything
         return _run(args)
 
@@ -42,7 +45,7 @@ def _run(args: argparse.Namespace) -> int:
         ex = executors.get_executor(args.executor, args.workers, args.address)
         ex.log_dir = Path(args.out)  # Ray's own lines: DIR/ray.log, not the terminal
         with runner.StudyRun(study, args.out, ex, progress=not args.quiet,
-                             batch=args.batch) as run:
+                             batch=args.batch, checkpoint_s=args.checkpoint_seconds) as run:
             try:
                 path = run.run()
             except KeyboardInterrupt:
@@ -107,6 +110,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                                "--address: the cluster's CPUs)")
     p.add_argument("--runs", type=int, help="seeds 1..N per (cell, arch), instead of the file's")
     add_batch_option(p)
+    add_checkpoint_option(p)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every cell, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")

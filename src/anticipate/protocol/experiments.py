@@ -24,8 +24,10 @@ so a run, interrupted and resumed or not, on any number of threads, gives the sa
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -36,6 +38,7 @@ from anticipate import controllers, faults, kernel
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
 from anticipate.kernel import KernelParams, Lives
 from anticipate.protocol import runs
+from anticipate.protocol.runs import CHECKPOINT_SECONDS
 from anticipate.sim import sensors
 from anticipate.sim.codes import COLOURS, DARK, WHITE
 from anticipate.sim.rng import life_keys
@@ -47,6 +50,7 @@ from anticipate.sim.streams import (
 )
 
 GENERATION_COLUMNS = ["generation", "colour", "best", "mean", "median", "std", "evaluations"]
+
 
 
 _TABLES: dict[tuple, sensors.SampleTable] = {}
@@ -250,10 +254,15 @@ def _checkpoint_arrays(opt: Optimizer, rows: list[list[float]], cfg_hash: str) -
     return arrays
 
 
+def _generation_cells(r) -> list:
+    """A row of generations.csv as its cells (the checkpoint stores it as floats)."""
+    return [int(r[0]), COLOURS[int(r[1])], float(r[2]), float(r[3]), float(r[4]), float(r[5]),
+            int(r[6])]
+
+
 def _write_generations(out: Path, rows: np.ndarray, durable: bool = True) -> None:
-    table = [[int(r[0]), COLOURS[int(r[1])], float(r[2]), float(r[3]), float(r[4]), float(r[5]),
-              int(r[6])] for r in rows]
-    runs.write_csv(out / "generations.csv", GENERATION_COLUMNS, table, durable)
+    runs.write_csv(out / "generations.csv", GENERATION_COLUMNS,
+                   [_generation_cells(r) for r in rows], durable)
 
 
 TIMING_HEADER = "generation,seconds,robot_steps"
@@ -289,7 +298,10 @@ class Evolution:
     the same bytes (``timing.csv`` aside: wall-clock seconds)."""
 
     def __init__(self, cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
-                 force: bool = False, options: bool = True) -> None:
+                 force: bool = False, options: bool = True,
+                 checkpoint_s: float = CHECKPOINT_SECONDS) -> None:
+        if not checkpoint_s >= 0:
+            raise ValueError(f"checkpoint_s {checkpoint_s} must be >= 0 (seconds)")
         ctrl = controllers.get(cfg.controller.arch)
         kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
         self.cfg = cfg
@@ -324,6 +336,10 @@ class Evolution:
         self.timing = out / "timing.csv"
         self.times = _read_timing(self.timing, len(self.rows))
         runs.atomic_write_text(self.timing, _timing_text(self.times))
+        self.checkpoint_s = checkpoint_s
+        self.saved = self.es.generation  # generations in checkpoint.npz
+        self._saved_at = time.monotonic()
+        self._failed = False
 
     @property
     def generation(self) -> int:
@@ -337,20 +353,41 @@ class Evolution:
         return self.es.ask()
 
     def tell(self, X: np.ndarray, lives: Lives, seconds: float) -> dict[str, float]:
-        """Select from this generation's ``lives`` (of the genomes ``X``), then write."""
-        g = self.es.generation
-        m = self.es.tell(X, lives.life_fitness.astype(np.float64))
-        colour = generation_colour(self.cfg, g)
-        self.rows.append([g, colour, m["best"], m["mean"], m["median"], m["std"], m["evaluations"]])
-        self.times.append(f"{g},{seconds:.6f},{lives.robot_steps}")
+        """Select from this generation's ``lives`` (of the genomes ``X``), then write: the
+        checkpoint when ``checkpoint_s`` seconds have passed since the last one (or this is
+        the last generation), and the generation's rows of generations.csv and timing.csv."""
         with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
-            runs.save_npz(self.ckpt, _checkpoint_arrays(self.es, self.rows, self.cfg_hash))
-            # rebuilt from the checkpoint on resume / informative: no fsync (atomic_write_bytes)
-            _write_generations(self.out, np.array(self.rows), durable=False)
-            runs.atomic_write_text(self.timing, _timing_text(self.times), durable=False)
-        faults.at("checkpoint", self.ckpt)  # a test's kill or Ctrl-C after this generation
+            g = self.es.generation
+            m = self.es.tell(X, lives.life_fitness.astype(np.float64))
+            colour = generation_colour(self.cfg, g)
+            self.rows.append([g, colour, m["best"], m["mean"], m["median"], m["std"],
+                              m["evaluations"]])
+            self.times.append(f"{g},{seconds:.6f},{lives.robot_steps}")
+            due = self.done or time.monotonic() - self._saved_at >= self.checkpoint_s
+            if due:
+                self._write_checkpoint()
+            # rebuilt from the checkpoint on resume / informative: appended, no fsync
+            runs.append_csv_row(self.out / "generations.csv", _generation_cells(self.rows[-1]))
+            runs.append_text(self.timing, self.times[-1] + "\n")
+        if due:
+            faults.at("checkpoint", self.ckpt)  # a test's kill or Ctrl-C after this checkpoint
         m["colour"] = colour
         return m
+
+    def _write_checkpoint(self) -> None:
+        self._failed = True  # until the write is through: save() does not try it again
+        runs.save_npz(self.ckpt, _checkpoint_arrays(self.es, self.rows, self.cfg_hash))
+        self.saved, self._saved_at, self._failed = self.es.generation, time.monotonic(), False
+
+    def save(self) -> None:
+        """Write the checkpoint now if generations were told since the last one: what an
+        interrupted run (Ctrl-C, SIGTERM, an error) does before it stops, so that it loses no
+        finished generation.  (The ES's state between ``ask`` and ``tell`` is the state after
+        the last ``tell``: ``ask`` is idempotent.)  Not after a checkpoint write failed (a full
+        disk): the older checkpoint stays, and so does that error."""
+        if self.es.generation != self.saved and not self._failed:
+            with runs.deferred_signals():
+                self._write_checkpoint()
 
     def population(self) -> np.ndarray:
         """What the final re-evaluation scores: the ES's parents; CMA-ES's and OpenAI-ES's
@@ -363,33 +400,52 @@ class Evolution:
         return EvolveResult(champ, np.array(self.rows), self.out)
 
 
+@contextlib.contextmanager
+def _saved_on_exit(batch: list[Evolution]) -> Iterator[None]:
+    """On any exception (Ctrl-C, SIGTERM, a full disk, a bug), each run's finished generations
+    go to its checkpoint before the exception goes on (a failing save, e.g. on the same full
+    disk, leaves the older checkpoint and the first error stands)."""
+    try:
+        yield
+    except BaseException:
+        for r in batch:
+            with contextlib.suppress(Exception):
+                r.save()
+        raise
+
+
 def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
            force: bool = False, progress: bool = True,
-           stop_after: int | None = None, options: bool = True) -> EvolveResult | None:
+           stop_after: int | None = None, options: bool = True,
+           checkpoint_s: float = CHECKPOINT_SECONDS) -> EvolveResult | None:
     """Evolve ``cfg.controller.arch`` with ``cfg.run.seed`` into the run directory ``out``.
 
-    Writes config.toml, generations.csv, timing.csv and checkpoint.npz after every generation,
-    then the final re-evaluation (reevaluation.csv, champion.npz).  With ``resume`` it goes on
+    Writes config.toml, then after every generation its rows of generations.csv and timing.csv
+    and, every ``checkpoint_s`` seconds and after the last generation, checkpoint.npz; then
+    the final re-evaluation (reevaluation.csv, champion.npz).  With ``resume`` it goes on
     from the checkpoint; the files come out byte-identical to an uninterrupted run.
     ``stop_after`` stops after that many generations (a test hook; returns None).
     ``options``: whether an error about ``out`` may advise ``evolve``'s flags (False: a
     study's job, :func:`anticipate.protocol.runs.prepare_run_dir`).
     """
-    run = Evolution(cfg, out, resume=resume, force=force, options=options)
+    run = Evolution(cfg, out, resume=resume, force=force, options=options,
+                    checkpoint_s=checkpoint_s)
     ev = cfg.evolution
     bar = Progress(ev.generations, f"evolve {cfg.controller.arch} seed {cfg.run.seed}", progress)
     done_now = 0
-    while not run.done:
-        if stop_after is not None and done_now >= stop_after:
-            bar.close()
-            return None
-        g = run.generation
-        t0 = time.perf_counter()
-        X = run.ask()
-        m = run.tell(X, evaluate(cfg, X, g), time.perf_counter() - t0)
-        done_now += 1
-        bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} "
-                          f"mean {m['mean']:7.1f}")
+    with _saved_on_exit([run]):
+        while not run.done:
+            if stop_after is not None and done_now >= stop_after:
+                run.save()
+                bar.close()
+                return None
+            g = run.generation
+            t0 = time.perf_counter()
+            X = run.ask()
+            m = run.tell(X, evaluate(cfg, X, g), time.perf_counter() - t0)
+            done_now += 1
+            bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} "
+                              f"mean {m['mean']:7.1f}")
     bar.close()
     return run.finish(reevaluate(cfg, run.population()))
 
@@ -404,7 +460,8 @@ def batch_key(cfg: config_mod.Config) -> tuple:
 
 def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
                  resume: bool | list[bool] = False, progress: bool = True,
-                 label: str | None = None, options: bool = True) -> list[EvolveResult]:
+                 label: str | None = None, options: bool = True,
+                 checkpoint_s: float = CHECKPOINT_SECONDS) -> list[EvolveResult]:
     """Evolve several runs in lockstep: each generation, the lives of every run go into one
     kernel call, so the lanes stay busy (a lane whose life ends takes the next life of any
     run); then each run's final re-evaluation, also in one call.
@@ -413,30 +470,31 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
     (every life's result is a function of its own genome and keys only; ``timing.csv`` aside,
     which holds each run's share of the wall time by robot-steps).  The configs must share
     :func:`batch_key` (seeds and learning rates may differ); runs may be at different
-    generations (resumed).  ``options``: as :func:`evolve`'s."""
+    generations (resumed).  ``options``, ``checkpoint_s``: as :func:`evolve`'s."""
     if not cfgs:
         return []
     if len({batch_key(c) for c in cfgs}) != 1:
         raise ValueError("evolve_batch: the configs differ in more than seed and learning rate")
     resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
-    batch = [Evolution(c, o, resume=r, options=options)
+    batch = [Evolution(c, o, resume=r, options=options, checkpoint_s=checkpoint_s)
              for c, o, r in zip(cfgs, outs, resumes, strict=True)]
     total = max(c.evolution.generations for c in cfgs)
     bar = Progress(total, label or f"evolve {cfgs[0].controller.arch} x{len(cfgs)} runs", progress)
-    while True:
-        live = [r for r in batch if not r.done]
-        if not live:
-            break
-        t0 = time.perf_counter()
-        asks = [r.ask() for r in live]
-        lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live])
-        seconds = time.perf_counter() - t0
-        steps = sum(lv.robot_steps for lv in lives) or 1
-        for r, X, lv in zip(live, asks, lives, strict=True):
-            r.tell(X, lv, seconds * lv.robot_steps / steps)
-        g = min(r.generation for r in batch)
-        best = max(r.rows[-1][2] for r in live)
-        bar.update(g, f"{len(live)} runs, best {best:6.0f}")
+    with _saved_on_exit(batch):
+        while True:
+            live = [r for r in batch if not r.done]
+            if not live:
+                break
+            t0 = time.perf_counter()
+            asks = [r.ask() for r in live]
+            lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live])
+            seconds = time.perf_counter() - t0
+            steps = sum(lv.robot_steps for lv in lives) or 1
+            for r, X, lv in zip(live, asks, lives, strict=True):
+                r.tell(X, lv, seconds * lv.robot_steps / steps)
+            g = min(r.generation for r in batch)
+            best = max(r.rows[-1][2] for r in live)
+            bar.update(g, f"{len(live)} runs, best {best:6.0f}")
     bar.close()
     scores = reevaluate_batch([r.cfg for r in batch], [r.population() for r in batch])
     return [r.finish(sc) for r, sc in zip(batch, scores, strict=True)]

@@ -33,6 +33,7 @@ from anticipate.protocol.longlife import (
     trajectories,
     trajectory_panels,
 )
+from anticipate.protocol.runs import CHECKPOINT_SECONDS
 
 
 @dataclass(frozen=True)
@@ -79,17 +80,18 @@ def run_config(scale: Scale, overrides: list[str], arch: str, seed: int) -> conf
 
 
 def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | None = None,
-              overrides: list[str] = (), progress: bool = True) -> Path:
+              overrides: list[str] = (), progress: bool = True,
+              checkpoint_s: float = CHECKPOINT_SECONDS) -> Path:
     """SPEC §2 end to end into ``out``; rerunning skips what is finished.  It holds the lock
     of ``out`` meanwhile (:func:`~anticipate.files.hold_lock`): a second reproduction there
-    refuses at once."""
+    refuses at once.  ``checkpoint_s``: the evolutions' (:func:`evolve_batch`)."""
     out = runs.make_out(out)
     with runs.hold_lock(out, "reproduce"):
-        return _reproduce(out, scale, archs, n_runs, overrides, progress)
+        return _reproduce(out, scale, archs, n_runs, overrides, progress, checkpoint_s)
 
 
 def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
-               overrides: list[str], progress: bool) -> Path:
+               overrides: list[str], progress: bool, checkpoint_s: float) -> Path:
     n_runs = n_runs or scale.runs
     for a in archs:
         controllers.get(a)
@@ -145,7 +147,8 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
                     counts=False)
                 evolve_batch([cfgs[i] for i in todo], [dirs[i] for i in todo],
                              resume=[(dirs[i] / "config.toml").exists() for i in todo],
-                             progress=progress, label=f"evolve {a} x{len(todo)}")
+                             progress=progress, label=f"evolve {a} x{len(todo)}",
+                             checkpoint_s=checkpoint_s)
                 for i in todo:
                     say(f"evolve {a} seed {i + 1}")
         champions[a] = [runs.load_champion(d, arch=a, config=c)

@@ -27,6 +27,8 @@ import numpy as np
 from anticipate import config as config_mod
 from anticipate.files import (
     RunError,
+    append_csv_row,
+    append_text,
     atomic_write_bytes,
     atomic_write_text,
     deferred_signals,
@@ -40,8 +42,17 @@ from anticipate.files import (
     write_csv,
 )
 
+#: seconds between two checkpoints of an evolution (``--checkpoint-seconds``): a SIGKILL or a
+#: lost machine costs at most this much work a run; Ctrl-C, SIGTERM and errors save first and
+#: lose nothing.  Every generation (0) cost a small study a sixth of its time in writes
+#: (checkpoint.npz with its fsync, a few ms a run and generation), and results do not depend
+#: on it
+CHECKPOINT_SECONDS = 10.0
+
+
 __all__ = [
-    "CHAMPION_KEYS", "Champion", "RunError", "atomic_write_bytes", "atomic_write_text",
+    "CHAMPION_KEYS", "CHECKPOINT_SECONDS", "Champion", "RunError", "append_csv_row", "append_text",
+    "atomic_write_bytes", "atomic_write_text",
     "config_differences", "deferred_signals", "hold_lock", "is_lock_file", "is_temp_file",
     "load_champion", "load_npz", "make_out", "make_run_dir", "prepare_out", "prepare_run_dir",
     "read_csv", "remove_temp_files", "same_settings", "save_champion", "save_npz",

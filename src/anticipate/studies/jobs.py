@@ -85,6 +85,10 @@ class Job:
     task: str = "target"    # task.kind: which kernel variants to compile
     #: the adaptation scenarios the champion lives, (name, schedule), each SCENARIO_EPOCHS long
     scenarios: tuple[tuple[str, str], ...] = ()
+    #: seconds between its evolution's checkpoints (``--checkpoint-seconds``; None: the
+    #: default, :data:`~anticipate.protocol.runs.CHECKPOINT_SECONDS`); not part of its
+    #: identity: results do not depend on it
+    checkpoint_s: float | None = None
 
     @property
     def key(self) -> tuple[str, int]:
@@ -227,8 +231,11 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
     for group in _groups(evolving, keys.__getitem__):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+        every = jobs[group[0]].checkpoint_s
         experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
-                                 resume=True, progress=False, options=False)
+                                 resume=True, progress=False, options=False,
+                                 checkpoint_s=runs.CHECKPOINT_SECONDS if every is None
+                                 else every)
         _meter(timing, jobs[group[0]].arch, "evolve", t0, n0)
     champs = {i: runs.load_champion(jobs[i].run_dir, arch=jobs[i].arch, config=cfgs[i])
               for i in todo}

@@ -103,10 +103,11 @@ def results_header(study: Study) -> list[str]:
     return ["cell", *study.grid_keys, *RESULT_KEYS]
 
 
-def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]]:
+def plan(study: Study, out: Path, checkpoint_s: float | None = None,
+         ) -> tuple[list[Row], dict[tuple[str, int], Job]]:
     """Every row of the study's runnable cells (those whose data files are here) in
     results.csv order, sorted by (cell, arch, seed), and the distinct jobs behind them, each
-    in the run directory of its first row."""
+    in the run directory of its first row (``checkpoint_s``: :attr:`Job.checkpoint_s`)."""
     rows: list[Row] = []
     jobs: dict[tuple[str, int], Job] = {}
     workdir = os.getcwd()
@@ -126,7 +127,7 @@ def plan(study: Study, out: Path) -> tuple[list[Row], dict[tuple[str, int], Job]
                         frozen_control=study.frozen_control,
                         extended_epochs=study.extended_epochs, model=cfg.sensors.model,
                         precision=cfg.run.precision, workdir=workdir, label=label,
-                        task=cfg.task.kind, scenarios=scenarios)
+                        task=cfg.task.kind, scenarios=scenarios, checkpoint_s=checkpoint_s)
     return rows, jobs
 
 
@@ -247,7 +248,8 @@ class StudyRun:
     driver on the same ``out`` refuses at once, before it writes anything there."""
 
     def __init__(self, study: Study, out: str | Path, executor: Executor,
-                 progress: bool = True, batch: int = MAX_BATCH) -> None:
+                 progress: bool = True, batch: int = MAX_BATCH,
+                 checkpoint_s: float | None = None) -> None:
         self.study, self.executor, self.progress = study, executor, progress
         self.batch = batch
         _check_cells(study)
@@ -259,7 +261,7 @@ class StudyRun:
         except BaseException:
             self._lock.close()
             raise
-        self.rows, self.jobs = plan(study, self.out)
+        self.rows, self.jobs = plan(study, self.out, checkpoint_s)
         self.results: dict[tuple[str, int], dict[str, Any]] = {}
         for key, job in self.jobs.items():
             r = read_result(job.run_dir)
