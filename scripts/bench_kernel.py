@@ -8,7 +8,7 @@ Times ``kernel.throughput`` (what ``anticipate bench`` times: one 500-step epoch
 genome, learning and noise on) and prints the best and median robot-steps/s over the repeats,
 by wall clock and by process CPU time (the CPU-time rate is steadier on a shared machine; with
 --threads 1 both measure one core).  ``--variant full|lanes`` forces the all-lanes or the
-active-lanes kernel (``kernel.compiled_kernel``).  Not a yardstick ratio: for that use
+narrow kernel (``kernel.compiled_kernel``).  Not a yardstick ratio: for that use
 scripts/bench.py.
 """
 

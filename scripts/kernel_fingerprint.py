@@ -45,7 +45,7 @@ def fingerprint() -> dict[str, str]:
                 for a in (lives.outcome, lives.step, lives.fitness, lives.error,
                           lives.weight_norm, lives.final_weights, np.nan_to_num(lives.traces)):
                     h.update(np.ascontiguousarray(a).tobytes())
-                out[f"{arch}/{task}/{'all-lanes' if full else 'active-lanes'}"] = \
+                out[f"{arch}/{task}/{'all-lanes' if full else 'narrow-lanes'}"] = \
                     h.hexdigest()[:16]
     return out
 

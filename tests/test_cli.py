@@ -128,7 +128,7 @@ def test_compile_reports_every_variant_as_json(capsys):
     assert last["compile_s"] >= 0
     kinds = {(k["arch"], k["lanes"], k["precision"], k["model"]) for k in last["kernels"]}
     assert kinds == {("reactive", "all", "float32", "curve"),
-                     ("reactive", "active", "float32", "curve")}
+                     ("reactive", "narrow", "float32", "curve")}
     assert main(["compile", "--archs", "reactive", "--json"]) == 0  # now all cached
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert all(k["cached"] for k in again["kernels"])

@@ -72,7 +72,7 @@ def _head(lives, n):
 def test_same_results_for_any_batch_size_chunking_and_threads():
     """A life's outcomes and final weights are bit-identical whether it runs alone, in a batch
     of 1000, with other chunkings, with 1 or 2 threads, in the all-lanes kernel (compile-time
-    lane count) or the active-lanes one."""
+    lane count) or the narrow one."""
     n = 1000
     g = np.random.default_rng(2).uniform(-3, 3, (n, AAA.n_genes))
     colours = np.array([DARK, WHITE, DARK], np.int8)

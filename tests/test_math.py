@@ -122,3 +122,32 @@ def test_float32_physics_stays_float32():
 
     walk(ret)
     assert flat and all(t == nb.float32 for t in flat), ret
+
+
+@nb.njit(cache=True)
+def _fma(a, b, c):
+    out = np.empty_like(a)
+    for k in range(a.size):
+        out[k] = _math.fma(a[k], b[k], c[k])
+    return out
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_fma_rounds_once(dtype):
+    """``_math.fma(a, b, c)`` is a * b + c with one rounding: exact in float64 arithmetic for
+    float32 operands (the product of two float32 values fits a float64 exactly), and for
+    float64 it keeps the low part of a product that a rounded multiply loses:
+    (1 + 2^-30)(1 - 2^-30) - 1 = -2^-60, where the rounded product is exactly 1 (2^-13 and
+    -2^-26 in float32)."""
+    rng = np.random.default_rng(0)
+    a, b, c = (rng.uniform(-2, 2, 1000).astype(dtype) for _ in range(3))
+    got = _fma(a, b, c)
+    assert got.dtype == dtype
+    if dtype == np.float32:
+        exact = (a.astype(np.float64) * b.astype(np.float64) + c.astype(np.float64))
+        assert np.array_equal(got, exact.astype(np.float32))
+        assert not np.array_equal(got, (a * b) + c)  # two roundings differ somewhere
+    e = dtype(2.0 ** -30 if dtype == np.float64 else 2.0 ** -13)
+    one = np.ones(1, dtype)
+    assert dtype(one[0] + e) * dtype(one[0] - e) == one[0]  # the rounded product loses it
+    assert _fma(one + e, one - e, -one)[0] == -e * e

@@ -366,7 +366,7 @@ def test_compile_compiles_the_tasks_asked_for_and_target_by_default(capsys):
     assert main(["compile", "--archs", "reactive", "--tasks", "area,tracking", "--json"]) == 0
     last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert sorted((k["task"], k["lanes"]) for k in last["kernels"]) == [
-        ("area", "active"), ("area", "all"), ("tracking", "active"), ("tracking", "all")]
+        ("area", "all"), ("area", "narrow"), ("tracking", "all"), ("tracking", "narrow")]
 
 
 @pytest.mark.parametrize("kind", ["area", "tracking"])

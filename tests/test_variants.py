@@ -333,7 +333,7 @@ def _lives(arch, n, seed, epochs=3, **kw):
 @pytest.mark.parametrize("arch", NEW)
 def test_new_archs_are_deterministic_for_any_batch_size_and_threads(arch):
     """A life's outcomes, errors and final weights are bit-identical alone, in a batch of 300
-    on 2 threads, on 1 thread with another chunking, and in the active-lanes kernel."""
+    on 2 threads, on 1 thread with another chunking, and in the narrow kernel."""
     ctrl, g, colours, sk, nk = _lives(arch, 300, seed=2)
     p = kernel.KernelParams(epoch_steps=200, learning_rate=0.1, model_learning_rate=0.05)
     big = kernel.run_lives(ctrl, g, colours, sk, nk, p, threads=2)

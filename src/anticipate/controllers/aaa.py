@@ -43,7 +43,7 @@ from anticipate.controllers.base import (
     layout,
 )
 from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid, sigmoid_reference
+from anticipate.sim._math import fma, like, sigmoid, sigmoid_reference
 
 NI, NH, NM, NZ, NP = 4, 5, 2, 5, 4  # inputs, agent hidden, motors, model hidden, predictions
 
@@ -172,7 +172,10 @@ def learn(S, n):
     for k in range(n):  # ... plus the direct path through the model's inputs (arrow 3 back)
         for j in range(NH):
             y = S[at(SB + H + j, k)]
-            S[at(SB + DH + j, k)] += _fan_in(S, k, NZ, SB + DZ, W0 + O3, C3, 0, j) * y * (one - y)
+            # fused as written (the path via the motors, read back, is the added term): the
+            # narrow kernel's compiler sees both products and could fuse the other one
+            S[at(SB + DH + j, k)] = fma(_fan_in(S, k, NZ, SB + DZ, W0 + O3, C3, 0, j) * y,
+                                        one - y, S[at(SB + DH + j, k)])
     _descend(S, n, NP, SB + DP, W0 + O5, C5, ROWS_Z, SB + ACC)        # the model's step ...
     _descend(S, n, NZ, SB + DZ, W0 + O3, C3, ROWS_HA, SB + ACC)
     _descend(S, n, NM, SB + DA, W0 + O2, C2, ROWS_H, SB + ACC + 1)    # ... then the agent's

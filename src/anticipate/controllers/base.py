@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid
+from anticipate.sim._math import fma, like, sigmoid
 from anticipate.sim.lanes import (
     LANES,
     R_ERR,
@@ -115,7 +115,7 @@ def backprop_add(S, n, n_from, d_from, w_row, n_cols, col, n_to, y_row, d_to):
             g = zero
             for r in range(n_from):
                 g += S[at(w_row + r * n_cols + col + j, k)] * S[at(d_from + r, k)]
-            d[k] += g * y[k] * (one - y[k])
+            d[k] = fma(g * y[k], one - y[k], d[k])  # fused as written: see _math.fma
 
 
 @helper

@@ -67,7 +67,7 @@ class Compiled:
     def as_dict(self) -> dict:
         v = self.variant
         return {"arch": v.arch, "model": v.model, "precision": v.precision,
-                "lanes": "all" if v.full else "active", "task": v.task,
+                "lanes": "all" if v.full else "narrow", "task": v.task,
                 "seconds": round(self.seconds, 3), "cached": self.cached}
 
 
@@ -76,7 +76,7 @@ def variants(archs: Iterable[str], precisions: Iterable[str] = ("float32",),
              kinds: Iterable[str] = ("target",)) -> list[Variant]:
     """Both lane modes of every (architecture, model, precision, task): what runs need (an
     evolution's generations use the all-lanes kernel, the long lives of a few champions the
-    active-lanes one)."""
+    narrow one)."""
     kinds = list(kinds)
     return [Variant(a, m, p, full, t) for a in archs for m in models for p in precisions
             for t in kinds for full in (True, False)]
@@ -172,12 +172,12 @@ class Variant:
     arch: str
     model: str = "curve"        # "curve" or "table" (sensors.model)
     precision: str = "float32"  # run.precision
-    full: bool = True           # all-lanes (True) or active-lanes
+    full: bool = True           # all LANES lanes (True) or the first NARROW
     task: str = "target"        # task.kind
 
     @property
     def label(self) -> str:
-        mode = "all-lanes" if self.full else "active-lanes"
+        mode = "all-lanes" if self.full else "narrow-lanes"
         task = "" if self.task == "target" else f"/{self.task}"
         return f"{self.arch}/{self.model}/{self.precision}/{mode}{task}"
 
@@ -217,8 +217,9 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
 
     ``full``: every SIMD loop runs over all LANES lanes, a compile-time trip count (measured:
     ~2x faster than a run-time count, which costs remainder loops and run-time overlap checks
-    between rows); else over the unit's active lanes (a batch of a few lives, as the long
-    lives of 11 champions, then costs a few lanes, not LANES).  Both compute the same bits."""
+    between rows); else over the first NARROW lanes, also a compile-time count (a batch of a
+    few lives, as the long lives of 11 champions, then costs NARROW lanes, not LANES).  Both
+    compute the same bits."""
     key = (controller.name, model, precision, full, task)
     if key in _COMPILED:
         return _COMPILED[key]

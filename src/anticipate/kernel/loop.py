@@ -16,8 +16,9 @@ lane buffer that fits the L1 cache.  When a unit holds enough lives, every loop 
 LANES lanes, a trip count known at compile time, so it is straight SIMD code without
 remainder loops or run-time overlap checks (2x faster than a run-time count, measured); a
 unit of a few lives (the long lives of 11 champions) uses a second variant whose loops stop
-at the active lanes.  When a lane's life ends it takes the unit's next life, so short lives
-(early crashes) waste no lanes.
+at its first NARROW lanes (16, also a compile-time trip count: 3x the all-lanes variant's
+rate on 16 lives, whose other 48 lanes it would step idle).  When a lane's life ends it takes
+the unit's next life, so short lives (early crashes) waste no lanes.
 
 Why it is deterministic: every random number is a hash of (life key, epoch, step, stream)
 (:mod:`anticipate.sim.rng`), and a life's arithmetic does not depend on its lane, unit or thread.
@@ -49,6 +50,7 @@ from anticipate.sim.codes import (
 )
 from anticipate.sim.lanes import (
     LANES,
+    NARROW,
     R_C,
     R_EPOCH,
     R_ERR,
@@ -72,7 +74,6 @@ from anticipate.sim.lanes import (
     R_X,
     R_Y,
     W0,
-    active_lanes,
     at,
     row,
 )
@@ -101,10 +102,13 @@ from anticipate.sim.traces import (
 )
 from anticipate.sim.world import move, touches_wall, wheel_speeds
 
-#: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``).
-#: Measured on 1000-epoch AAA lives (2 units): as fast as the active-lanes one at 17 lives a
-#: unit, 1.5x faster at 28, 0.7x at 11
-FULL_MIN_LIVES = 24
+#: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``),
+#: a smaller one the narrow kernel: its 16 lanes refill from the unit's lives one by one, so
+#: unequal lives leave few lanes idle.  Measured on one thread, AAA, random genomes, the
+#: narrow kernel against all lanes: 16 lives of 40 epochs 6.3 against 1.8 M robot-steps/s,
+#: 256 lives 10.5 against 9.2; lives of 10 epochs, 480 lives 11.4 against 11.2-11.3, 960
+#: lives 11.4-11.5 against 11.8-12.0 (all lanes ahead from here)
+FULL_MIN_LIVES = 512
 
 
 class KernelScalars(NamedTuple):
@@ -188,7 +192,7 @@ START_EPOCH: Any = None    # the compiled _start_epoch
 WEIGHT_NORM: Any = None    # the compiled _weight_norm
 MODEL: int = MODEL_CURVE   # sensing.MODEL_CURVE or MODEL_TABLE
 REAL: Any = np.float32     # the SIMD loops' floating-point type
-FULL: bool = True          # all LANES lanes (a compile-time trip count) or the active ones
+FULL: bool = True          # all LANES lanes or the first NARROW (compile-time trip counts)
 NORMAL_TABLE: np.ndarray = NORMAL_TABLES["float32"]  # the noise quantiles, in REAL
 TASK_START: Any = None     # the task's start(S, TS, k, key, ea, sc, tp, path)
 TASK_UPDATE: Any = None    # the task's update(S, TS, n, w, tp, path) -> new events
@@ -227,10 +231,9 @@ def _sense(S, Z, nkey, epoch0, w, p, tp):
     point, is SIMD code (22 rows: flat ``at`` indexing, see :mod:`anticipate.sim.lanes`).
     One loop would be scalar: the hash's 64-bit multiplies and its float-to-int64 step
     counters have no AVX2 form."""
-    # the lanes to compute: the constant LANES in the all-lanes variant (a compile-time trip
-    # count: straight SIMD code), the active lanes in the other; each loop function computes
-    # it itself so that it stays a constant there
-    n = LANES if FULL else active_lanes(S)
+    # the lanes to compute: the constant LANES in the all-lanes variant, NARROW in the other
+    # (compile-time trip counts: straight SIMD code)
+    n = LANES if FULL else NARROW
     zero, one = like(S, 0.0), like(S, 1.0)
     for k in range(n):
         t = S[at(R_T, k)] + one
@@ -290,7 +293,7 @@ def _act(S, w):
     """Move every robot by its motor outputs, then the wall test: a SIMD loop (the task's
     own tests follow, TASK_UPDATE).  Returns how many robots had an event (a crash or the
     epoch's last step)."""
-    n = LANES if FULL else active_lanes(S)
+    n = LANES if FULL else NARROW
     # the event codes as floats: an int64 event stored to a float row (or counted in the same
     # loop as the wall test) kept this loop scalar, as AVX2 has no int64-to-float conversion
     none, timeout, crash = like(S, EV_NONE), like(S, EV_TIMEOUT), like(S, EV_CRASH)
@@ -353,9 +356,10 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
     lr2_ = row(S, R_LR2)
     nxt = lo
     active = 0
-    used = min(LANES, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
+    n_lanes = LANES if FULL else NARROW  # the lanes the SIMD loops step
+    used = min(n_lanes, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
     row(S, R_LANES)[0] = used
-    for k in range(LANES):
+    for k in range(n_lanes):
         if nxt < hi:
             life[k] = nxt
             nkey[k] = inputs.noise_keys[nxt]
@@ -385,9 +389,9 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
                             w.radius, tp, task.table, task.first, task.step), 1.0)
                     row(S, R_RAW + i)[k] = v
         SENSE(S, Z, nkey, epoch0, w, p, tp)
-        STEP(S, LANES if FULL else active_lanes(S))  # the controller: learn and act
+        STEP(S, LANES if FULL else NARROW)  # the controller: learn and act
         n_events = ACT(S, w)
-        n_events += TASK_UPDATE(S, TS, LANES if FULL else active_lanes(S), w, tp, path)
+        n_events += TASK_UPDATE(S, TS, LANES if FULL else NARROW, w, tp, path)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(used):
             b = slot[k]

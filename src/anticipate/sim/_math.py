@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 from numba import types
-from numba.extending import overload
+from numba.extending import intrinsic, overload
 from numba.np.numpy_support import as_dtype
 
 from anticipate.sim._jit import OVERLOAD, helper
@@ -61,6 +61,21 @@ def _like(x, c):
         to = as_dtype(t).type
         return lambda x, c: to(c)
     return None
+
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (``llvm.fma``), for compiled code: where a sum of two
+    products would otherwise leave the choice of which product to fuse to the compiler, which
+    can choose differently in two kernel variants (a value stored by one loop and read by the
+    next is an operand when loaded, a product when the compiler forwards it)."""
+    if not (isinstance(a, types.Float) and a == b == c):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return a(a, b, c), codegen
 
 
 def single(x) -> bool:

@@ -47,8 +47,9 @@ row                        index  holds
 =========================  =====  =========================================================
 
 A step computes lanes ``0 .. n-1``: ``n`` is the constant ``LANES`` in the kernel's all-lanes
-variant (a compile-time trip count: every loop is straight SIMD code) and ``active_lanes(S)``
-in its variant for a few lives.
+variant and ``NARROW`` in its variant for a few lives, both compile-time trip counts (every
+loop is straight SIMD code); ``active_lanes(S)``, the lanes in use, is for a controller driven
+outside the kernel.
 """
 
 from __future__ import annotations
@@ -61,6 +62,11 @@ from anticipate.sim._jit import helper
 
 #: robots side by side in the kernel's SIMD loop (a compile-time constant: see above)
 LANES = 64
+#: the lanes of the kernel's narrow variant, for units of a few lives (the first NARROW of a
+#: buffer's LANES; also a compile-time trip count).  Measured on AAA's 1000-epoch lives, one
+#: thread: 16 lives at 9.8 M robot-steps/s against 3.2 in all 64 lanes and 2.7 in a loop over
+#: the active lanes only (a run-time trip count, which left the loops scalar)
+NARROW = 16
 #: rows of the lane buffer reserved for the kernel; genes start here
 W0 = 32
 

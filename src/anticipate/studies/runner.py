@@ -409,7 +409,7 @@ def run_jobs(executor: Executor, jobs: dict[tuple[str, int], Job], todo: list[Jo
     ``{"error", "job", "config_hash", "seed"}`` for a job that failed.
 
     Two passes: first every job but its extended life, then the extended lives of the
-    crash-free champions, pooled across the jobs (a lone extended life fills one lane of 64).
+    crash-free champions, pooled across the jobs (a lone extended life fills one lane of 16).
     A job yields once, when it is whole.  ``timing`` (``{}``) collects the workers' seconds and
     robot-steps by architecture and phase (:data:`~anticipate.studies.jobs.PHASES`)."""
     workers = executor.slots
