@@ -43,6 +43,19 @@ def _arch_offsets(n_arch: int) -> np.ndarray:
     return np.zeros(1) if n_arch == 1 else np.linspace(-0.25, 0.25, n_arch)
 
 
+def _figure(labels: Sequence[str], data: Mapping, name: str, width: float,
+            ) -> tuple[Figure, list[str], list[str]]:
+    """A study figure's start: ``data`` (by architecture) and ``labels`` checked, the figure
+    sized for the wrapped cell labels, the colour cycle."""
+    if not data:
+        raise ValueError(f"{name} is empty")
+    if len(labels) == 0:
+        raise ValueError("no cells to plot")
+    wrapped, rows_h = _cell_rows(labels)
+    fig = Figure(figsize=(width, 1.5 + rows_h), dpi=DPI, layout="constrained")
+    return fig, wrapped, matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
 def _stripe_rows(ax, n: int) -> None:
     for i in range(n):
         if i % 2:
@@ -89,15 +102,9 @@ def plot_study_forest(
     paper's AAA: 8 of 11); right panel: the median, on a symlog axis (linear below 1 crash,
     logarithmic above: crashes span 0..1000) up to ``max_crashes`` (the life's epochs).
     """
-    if not per_arch:
-        raise ValueError("per_arch is empty")
+    fig, wrapped, palette = _figure(labels, per_arch, "per_arch", width)
     n = len(labels)
-    if n == 0:
-        raise ValueError("no cells to plot")
-    wrapped, rows_h = _cell_rows(labels)
-    fig = Figure(figsize=(width, 1.5 + rows_h), dpi=DPI, layout="constrained")
     ax_f, ax_m = fig.subplots(1, 2, sharey=True, width_ratios=(1, 1))
-    palette = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     offsets = _arch_offsets(len(per_arch))
     y0 = np.arange(n, dtype=float)
     handles = []
@@ -161,15 +168,9 @@ def plot_crash_distribution(
     each run of ``arch`` in cell ``i`` (an empty array: no runs there). ``max_crashes``: the
     right end of the axis (the life's epochs); the legend counts the runs drawn.
     """
-    if not crashes:
-        raise ValueError("crashes is empty")
+    fig, wrapped, palette = _figure(labels, crashes, "crashes", width)
     n = len(labels)
-    if n == 0:
-        raise ValueError("no cells to plot")
-    wrapped, rows_h = _cell_rows(labels)
-    fig = Figure(figsize=(width, 1.5 + rows_h), dpi=DPI, layout="constrained")
     ax = fig.add_subplot()
-    palette = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     offsets = _arch_offsets(len(crashes))
     band = 0.4 / max(len(crashes), 1)  # height of an architecture's strip
     handles = []
