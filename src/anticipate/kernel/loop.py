@@ -104,11 +104,14 @@ from anticipate.sim.world import move, touches_wall, wheel_speeds
 
 #: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``),
 #: a smaller one the narrow kernel: its 16 lanes refill from the unit's lives one by one, so
-#: unequal lives leave few lanes idle.  Measured on one thread, AAA, random genomes, the
-#: narrow kernel against all lanes: 16 lives of 40 epochs 6.3 against 1.8 M robot-steps/s,
-#: 256 lives 10.5 against 9.2; lives of 10 epochs, 480 lives 11.4 against 11.2-11.3, 960
-#: lives 11.4-11.5 against 11.8-12.0 (all lanes ahead from here)
-FULL_MIN_LIVES = 512
+#: unequal lives leave few lanes idle.  Measured on one thread, random genomes, lives of 10
+#: epochs, the narrow kernel against all lanes (M robot-steps/s): AAA 64 lives 9.4 against
+#: 6.3, 256 lives 11.0 against 9.6, 512 lives 11.5 against 11.1; auto-teaching 128 lives 16.2
+#: against 14.8, 256 lives 16.9 against 18.1; reactive 256 lives 17.8 against 16.1.  An
+#: evolved population's long, even lives favour all lanes sooner (reproduce's reactive
+#: generations 50-199: 0.72 of its bench in units of 330 lives in the narrow kernel, 0.91 in
+#: all lanes), so from 256 lives on, an evolution's kernel calls keep all lanes
+FULL_MIN_LIVES = 256
 
 
 class KernelScalars(NamedTuple):
