@@ -6,8 +6,8 @@ One environment variable arms one fault for the whole process::
     ANTICIPATE_FAULT=POINT[@WHERE]:COUNT[+]:ACTION
 
 - ``POINT``: a named moment of the code (:data:`POINTS`): ``checkpoint`` (an evolution run's
-  generation is on disk: checkpoint.npz, generations.csv, timing.csv), ``segment`` (a long
-  life's segment is lived, its partial file not yet written), ``job`` (a study job's
+  checkpoint.npz is written: every ``--checkpoint-seconds``, 0 every generation), ``segment``
+  (a long life's segment is lived, its partial file not yet written), ``job`` (a study job's
   result.json is written, the next job not started), ``result`` (a study's driver has taken
   in a finished job: the moment to stop the driver itself), ``write`` (inside an atomic
   write: the data is in the temporary file, not yet renamed to its final name).
@@ -48,7 +48,7 @@ ENV = "ANTICIPATE_FAULT"
 ONCE_ENV = "ANTICIPATE_FAULT_ONCE"
 #: the named moments, and what reaching one means
 POINTS = {
-    "checkpoint": "an evolution run's generation is written (checkpoint.npz and its rows)",
+    "checkpoint": "an evolution run's checkpoint.npz is written (every --checkpoint-seconds)",
     "segment": "a long life's segment is lived, its partial file not yet written",
     "job": "a study job's result.json is written, the next job not yet started",
     "result": "a study's driver has taken in a finished job (its result.json on disk)",

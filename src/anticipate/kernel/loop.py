@@ -392,9 +392,9 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
                             w.radius, tp, task.table, task.first, task.step), 1.0)
                     row(S, R_RAW + i)[k] = v
         SENSE(S, Z, nkey, epoch0, w, p, tp)
-        STEP(S, LANES if FULL else NARROW)  # the controller: learn and act
+        STEP(S, n_lanes)  # the controller: learn and act
         n_events = ACT(S, w)
-        n_events += TASK_UPDATE(S, TS, LANES if FULL else NARROW, w, tp, path)
+        n_events += TASK_UPDATE(S, TS, n_lanes, w, tp, path)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(used):
             b = slot[k]

@@ -52,7 +52,6 @@ from anticipate.sim.streams import (
 GENERATION_COLUMNS = ["generation", "colour", "best", "mean", "median", "std", "evaluations"]
 
 
-
 _TABLES: dict[tuple, sensors.SampleTable] = {}
 
 

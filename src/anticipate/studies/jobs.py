@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import faults
+from anticipate.protocol.runs import CHECKPOINT_SECONDS
 
 __all__ = ["PHASES", "RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once",
            "ensure_compiled", "finished", "lock_path", "new_timing", "run_batch",
@@ -85,10 +86,9 @@ class Job:
     task: str = "target"    # task.kind: which kernel variants to compile
     #: the adaptation scenarios the champion lives, (name, schedule), each SCENARIO_EPOCHS long
     scenarios: tuple[tuple[str, str], ...] = ()
-    #: seconds between its evolution's checkpoints (``--checkpoint-seconds``; None: the
-    #: default, :data:`~anticipate.protocol.runs.CHECKPOINT_SECONDS`); not part of its
+    #: seconds between its evolution's checkpoints (``--checkpoint-seconds``); not part of its
     #: identity: results do not depend on it
-    checkpoint_s: float | None = None
+    checkpoint_s: float = CHECKPOINT_SECONDS
 
     @property
     def key(self) -> tuple[str, int]:
@@ -231,11 +231,9 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
     for group in _groups(evolving, keys.__getitem__):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        every = jobs[group[0]].checkpoint_s
         experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
                                  resume=True, progress=False, options=False,
-                                 checkpoint_s=runs.CHECKPOINT_SECONDS if every is None
-                                 else every)
+                                 checkpoint_s=jobs[group[0]].checkpoint_s)
         _meter(timing, jobs[group[0]].arch, "evolve", t0, n0)
     champs = {i: runs.load_champion(jobs[i].run_dir, arch=jobs[i].arch, config=cfgs[i])
               for i in todo}

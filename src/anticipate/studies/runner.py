@@ -103,7 +103,7 @@ def results_header(study: Study) -> list[str]:
     return ["cell", *study.grid_keys, *RESULT_KEYS]
 
 
-def plan(study: Study, out: Path, checkpoint_s: float | None = None,
+def plan(study: Study, out: Path, checkpoint_s: float = runs.CHECKPOINT_SECONDS,
          ) -> tuple[list[Row], dict[tuple[str, int], Job]]:
     """Every row of the study's runnable cells (those whose data files are here) in
     results.csv order, sorted by (cell, arch, seed), and the distinct jobs behind them, each
@@ -249,7 +249,7 @@ class StudyRun:
 
     def __init__(self, study: Study, out: str | Path, executor: Executor,
                  progress: bool = True, batch: int = MAX_BATCH,
-                 checkpoint_s: float | None = None) -> None:
+                 checkpoint_s: float = runs.CHECKPOINT_SECONDS) -> None:
         self.study, self.executor, self.progress = study, executor, progress
         self.batch = batch
         _check_cells(study)
