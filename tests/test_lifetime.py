@@ -94,6 +94,29 @@ def test_same_results_for_any_batch_size_chunking_and_threads():
         assert np.array_equal(alone.final_weights[0], big.final_weights[i])
 
 
+def test_an_all_lanes_units_last_lives_move_to_the_narrow_lanes_unchanged():
+    """Once at most NARROW lives are in flight, the all-lanes kernel moves them into its first
+    NARROW lanes and steps only those.  30 straight runners end their 3 epochs within a few
+    hundred steps; 10 robots that spin in place (lanes 30-39) live on, and move mid-epoch.
+    Each keeps the bits and the trace it has alone in the narrow kernel."""
+    n = 40
+    g = np.zeros((n, AAA.n_genes))
+    g[:, 30] = g[:, 36] = 20.0  # motor biases: both wheels at full speed, straight on
+    g[30:, 36] = -20.0          # lives 30-39: the wheels opposed, a spin on the spot
+    colours = np.array([DARK, WHITE, DARK], np.int8)
+    sk, nk = life_keys(5, n), life_keys(6, n)
+    p = KernelParams(learning_rate=0.1)
+    trace = [(39, 0), (35, 2)]  # the first moves between its epoch's steps
+    res = run_lives(AAA, g, colours, sk, nk, p, trace=trace, threads=1, full=True)
+    assert res.step[:30].sum(axis=1).max() < 500 and (res.outcome[30:] == TIMEOUT).all()
+    for b, (i, e) in enumerate(trace):
+        alone = run_lives(AAA, g[i:i + 1], colours, sk[i:i + 1], nk[i:i + 1], p,
+                          trace=[(0, e)], full=False)
+        assert np.array_equal(alone.traces[0], res.traces[b], equal_nan=True)
+        for f in ("outcome", "step", "error", "weight_norm", "final_weights"):
+            assert np.array_equal(getattr(alone, f)[0], getattr(res, f)[i]), f
+
+
 def test_learning_carries_over_epochs_and_stops_when_off():
     """With learning off the weights stay the genome's; with it on they move, and the weight
     norm at the end of the last epoch is the norm of the final weights."""

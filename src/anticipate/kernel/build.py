@@ -38,6 +38,7 @@ from anticipate.controllers import base as controllers_base
 from anticipate.kernel import loop
 from anticipate.kernel.loop import (
     _act,
+    _compact,
     _record_trace,
     _run_unit,
     _sense,
@@ -239,10 +240,18 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
     weight_norm = jit(bind(_weight_norm, f"_weight_norm_{tag}", consts))
     sense = jit(bind(_sense, f"_sense_{tag}", consts))
     act = jit(bind(_act, f"_act_{tag}", consts))
+    # the lane tiers of a unit's last lives (_run_unit): all lanes -> NARROW, NARROW -> one
+    fewer = {**consts, "FULL": False, "ONE": not full}
+    sense_fewer = jit(bind(_sense, f"_sense_fewer_{tag}", fewer))
+    act_fewer = jit(bind(_act, f"_act_fewer_{tag}", fewer))
+    sense_narrow, act_narrow = (sense_fewer, act_fewer) if full else (sense, act)
     record = jit(bind(_record_trace, f"_record_trace_{tag}",
                       {**consts, "WEIGHT_NORM": weight_norm}))
     run_unit = jit(bind(_run_unit, f"_run_unit_{tag}", {
         **consts, "STEP": controller.step, "SENSE": sense, "ACT": act,
+        "SENSE_NARROW": sense_narrow, "ACT_NARROW": act_narrow,
+        "SENSE_ONE": sense_fewer, "ACT_ONE": act_fewer,
+        "_compact": jit(bind(_compact, f"_compact_{tag}", consts)),
         "START_EPOCH": start_epoch, "WEIGHT_NORM": weight_norm, "_record_trace": record}))
     kernel = Kernel(run_unit, start_epoch, weight_norm)
     _COMPILED[key] = kernel

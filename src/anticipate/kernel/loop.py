@@ -18,7 +18,9 @@ remainder loops or run-time overlap checks (2x faster than a run-time count, mea
 unit of a few lives (the long lives of 11 champions) uses a second variant whose loops stop
 at its first NARROW lanes (16, also a compile-time trip count: 3x the all-lanes variant's
 rate on 16 lives, whose other 48 lanes it would step idle).  When a lane's life ends it takes
-the unit's next life, so short lives (early crashes) waste no lanes.
+the unit's next life, so short lives (early crashes) waste no lanes; once no life is left to
+start and at most NARROW are in flight, the all-lanes variant moves them into its first
+NARROW lanes and steps only those, so a unit's last lives do not leave 48 lanes idle either.
 
 Why it is deterministic: every random number is a hash of (life key, epoch, step, stream)
 (:mod:`anticipate.sim.rng`), and a life's arithmetic does not depend on its lane, unit or thread.
@@ -74,6 +76,7 @@ from anticipate.sim.lanes import (
     R_X,
     R_Y,
     W0,
+    active_lanes,
     at,
     row,
 )
@@ -104,14 +107,13 @@ from anticipate.sim.world import move, touches_wall, wheel_speeds
 
 #: a unit of at least this many lives runs the all-lanes kernel (compiled_kernel's ``full``),
 #: a smaller one the narrow kernel: its 16 lanes refill from the unit's lives one by one, so
-#: unequal lives leave few lanes idle.  Measured on one thread, random genomes, lives of 10
-#: epochs, the narrow kernel against all lanes (M robot-steps/s): AAA 64 lives 9.4 against
-#: 6.3, 256 lives 11.0 against 9.6, 512 lives 11.5 against 11.1; auto-teaching 128 lives 16.2
-#: against 14.8, 256 lives 16.9 against 18.1; reactive 256 lives 17.8 against 16.1.  An
-#: evolved population's long, even lives favour all lanes sooner (reproduce's reactive
-#: generations 50-199: 0.72 of its bench in units of 330 lives in the narrow kernel, 0.91 in
-#: all lanes), so from 256 lives on, an evolution's kernel calls keep all lanes
-FULL_MIN_LIVES = 256
+#: unequal lives leave few lanes idle.  The all-lanes kernel steps its own last 16 lives in 16
+#: lanes too (_compact).  Measured on one thread, random genomes, lives of 10 epochs,
+#: the narrow kernel against all lanes (M robot-steps/s, scripts/bench_crossover.py): AAA
+#: 64 lives 10.0 against 8.6, 128 lives 12.1 against 11.9, 240 lives 12.4 against 12.7, 480
+#: lives 12.8 against 13.4; auto-teaching 64 lives 15.8 against 14.3, 128 lives 17.4 against
+#: 18.9.  An evolved population's long, even lives favour all lanes sooner still
+FULL_MIN_LIVES = 128
 
 
 class KernelScalars(NamedTuple):
@@ -191,11 +193,16 @@ class LifeOutputs(NamedTuple):
 STEP: Any = None           # the controller's step(S, n)
 SENSE: Any = None          # the compiled _sense of this kernel
 ACT: Any = None            # the compiled _act
+SENSE_NARROW: Any = None   # _sense and _act over the first NARROW lanes, for the all-lanes
+ACT_NARROW: Any = None     # kernel's last lives (_compact); the narrow kernel's own
+SENSE_ONE: Any = None      # _sense and _act over lane 0 alone: the narrow kernel's last life
+ACT_ONE: Any = None
 START_EPOCH: Any = None    # the compiled _start_epoch
 WEIGHT_NORM: Any = None    # the compiled _weight_norm
 MODEL: int = MODEL_CURVE   # sensing.MODEL_CURVE or MODEL_TABLE
 REAL: Any = np.float32     # the SIMD loops' floating-point type
 FULL: bool = True          # all LANES lanes or the first NARROW (compile-time trip counts)
+ONE: bool = False          # _sense and _act over lane 0 alone (overrides FULL)
 NORMAL_TABLE: np.ndarray = NORMAL_TABLES["float32"]  # the noise quantiles, in REAL
 TASK_START: Any = None     # the task's start(S, TS, k, key, ea, sc, tp, path)
 TASK_UPDATE: Any = None    # the task's update(S, TS, n, w, tp, path) -> new events
@@ -236,7 +243,7 @@ def _sense(S, Z, nkey, epoch0, w, p, tp):
     counters have no AVX2 form."""
     # the lanes to compute: the constant LANES in the all-lanes variant, NARROW in the other
     # (compile-time trip counts: straight SIMD code)
-    n = LANES if FULL else NARROW
+    n = 1 if ONE else LANES if FULL else NARROW
     zero, one = like(S, 0.0), like(S, 1.0)
     for k in range(n):
         t = S[at(R_T, k)] + one
@@ -296,7 +303,7 @@ def _act(S, w):
     """Move every robot by its motor outputs, then the wall test: a SIMD loop (the task's
     own tests follow, TASK_UPDATE).  Returns how many robots had an event (a crash or the
     epoch's last step)."""
-    n = LANES if FULL else NARROW
+    n = 1 if ONE else LANES if FULL else NARROW
     # the event codes as floats: an int64 event stored to a float row (or counted in the same
     # loop as the wall test) kept this loop scalar, as AVX2 has no int64-to-float conversion
     none, timeout, crash = like(S, EV_NONE), like(S, EV_TIMEOUT), like(S, EV_CRASH)
@@ -337,6 +344,37 @@ def _record_trace(S, k, t, trace, n_genes):
     trace[TR_EV] = row(S, R_EVENT)[k]
 
 
+def _compact(S, TS, words, life, slot, nkey, n_rows, sc, m):
+    """Move the lives in flight (at most ``m``) into lanes ``0 .. m-1``, in lane order: whole
+    columns of the lane buffer and of the task's state; the rest of those lanes idle.  Then
+    the kernel steps ``m`` lanes, not 64 or 16, for its unit's last lives.  A life's
+    arithmetic does not depend on its lane, so its bits stay the same."""
+    j = 0
+    for k in range(LANES):
+        if life[k] < 0:
+            continue
+        if k != j:  # lane j < k is idle or already moved (the lives go in lane order)
+            for r in range(n_rows):
+                S[at(r, j)] = S[at(r, k)]
+            for i in range(words):
+                TS[i * LANES + j] = TS[i * LANES + k]
+            life[j], slot[j], nkey[j] = life[k], slot[k], nkey[k]
+            life[k], slot[k] = -1, -1
+        j += 1
+    for k in range(j, m):  # idle: a harmless pose in mid-arena, no learning
+        life[k], slot[k] = -1, -1
+        row(S, R_X)[k] = 0.5 * sc.width
+        row(S, R_Y)[k] = 0.5 * sc.height
+        row(S, R_TH)[k] = 0.0
+        row(S, R_C)[k] = 1.0
+        row(S, R_S)[k] = 0.0
+        row(S, R_IRHO)[k] = 1.0
+        row(S, R_T)[k] = 0.0
+        row(S, R_LR)[k] = 0.0
+        row(S, R_LR2)[k] = 0.0
+    row(S, R_LANES)[0] = m
+
+
 def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words):
     """Live lives lo..hi-1 on one lane buffer, a lane taking the next life when one ends."""
     genomes = inputs.genomes
@@ -361,6 +399,14 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
     active = 0
     n_lanes = LANES if FULL else NARROW  # the lanes the SIMD loops step
     used = min(n_lanes, hi - lo)  # lanes that ever hold a life: the scalar loops visit these
+    # Lane tiers: once no life is left to start, the lives in flight move to the first lanes
+    # (_compact) and fewer lanes are stepped: the all-lanes kernel goes down to NARROW lanes
+    # when at most NARROW are in flight, the narrow kernel to one lane for its last life (a
+    # lone life in 16 lanes ran at 0.4x its rate in one).  Each tier has its own copy of the
+    # step, with a compile-time trip count; the all-lanes kernel stops at NARROW, which keeps
+    # its compile time down.
+    tier = n_lanes
+    n_rows = W0 + n_genes + n_state
     row(S, R_LANES)[0] = used
     for k in range(n_lanes):
         if nxt < hi:
@@ -391,10 +437,31 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
                             i, x_[k], y_[k], row(S, R_TH)[k], row(S, R_TX)[k], row(S, R_TY)[k],
                             w.radius, tp, task.table, task.first, task.step), 1.0)
                     row(S, R_RAW + i)[k] = v
-        SENSE(S, Z, nkey, epoch0, w, p, tp)
-        STEP(S, n_lanes)  # the controller: learn and act
-        n_events = ACT(S, w)
-        n_events += TASK_UPDATE(S, TS, n_lanes, w, tp, path)
+        if nxt >= hi:  # no life left to start: fewer lanes, once few enough are in flight
+            if FULL and tier == LANES and active <= NARROW:
+                _compact(S, TS, words, life, slot, nkey, n_rows, sc, NARROW)
+                tier = used = NARROW
+            elif not FULL and tier == NARROW and active == 1:
+                _compact(S, TS, words, life, slot, nkey, n_rows, sc, 1)
+                tier = used = 1
+        if FULL and tier == LANES:
+            SENSE(S, Z, nkey, epoch0, w, p, tp)
+            STEP(S, LANES)  # the controller: learn and act
+            n_events = ACT(S, w)
+            n_events += TASK_UPDATE(S, TS, LANES, w, tp, path)
+        elif FULL or tier == NARROW:
+            SENSE_NARROW(S, Z, nkey, epoch0, w, p, tp)
+            STEP(S, NARROW)
+            n_events = ACT_NARROW(S, w)
+            n_events += TASK_UPDATE(S, TS, NARROW, w, tp, path)
+        else:
+            SENSE_ONE(S, Z, nkey, epoch0, w, p, tp)
+            # the step's trip count read from the buffer (1), not a constant: with a constant 1
+            # the compiler forwards every value a loop stores to the next loop's loads and
+            # fuses other products into multiply-adds (aaa_errin's weights moved, measured)
+            STEP(S, active_lanes(S))
+            n_events = ACT_ONE(S, w)
+            n_events += TASK_UPDATE(S, TS, 1, w, tp, path)
         # ---- traces, epoch ends, next lives: scalar code, rare work ---------------------
         for k in range(used):
             b = slot[k]
