@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import statistics
 import subprocess
@@ -37,9 +38,11 @@ def _benches(archs: list[str]) -> dict[str, float]:
             for a in archs}
 
 
-def _by_generations(d: Path, edges: tuple[int, ...] = (0, 10, 50, 200)) -> list:
+def _by_generations(d: Path, threads: int, edges: tuple[int, ...] = (0, 10, 50, 200)) -> list:
     """(first, end, robot-steps/s) of an architecture's runs over generation spans, from their
-    timing.csv (each run's share of its lockstep batch's seconds, by robot-steps)."""
+    timing.csv (each run's share of its kernel call's seconds, by robot-steps).  The runs'
+    calls go on ``threads`` threads at once, one kernel thread each (protocol.lockstep), so
+    their seconds add up to thread-seconds: the rate is per thread, times ``threads``."""
     seconds: dict[int, float] = {}
     steps: dict[int, int] = {}
     for f in sorted(d.glob("seed*/timing.csv")):
@@ -51,8 +54,13 @@ def _by_generations(d: Path, edges: tuple[int, ...] = (0, 10, 50, 200)) -> list:
     for lo, hi in zip(edges, edges[1:], strict=False):
         sec = sum(v for g, v in seconds.items() if lo <= g < hi)
         if sec > 0:
-            out.append((lo, hi, sum(v for g, v in steps.items() if lo <= g < hi) / sec))
+            out.append((lo, hi, threads * sum(v for g, v in steps.items() if lo <= g < hi) / sec))
     return out
+
+
+def timing_runs(out: Path) -> int:
+    """The runs of each architecture in a reproduction (its reproduce.json)."""
+    return int(json.loads((out / "reproduce.json").read_text())["runs"])
 
 
 def main() -> int:
@@ -91,8 +99,10 @@ def main() -> int:
     for name, ph in timing["phases"].items():
         if not ph["robot_steps"] and ph["seconds"]:
             print(f"{'':13s} {name:12s} {ph['seconds']:8.1f} s")
-    for a in archs:  # lockstep by generation: early lives are short and unequal
-        spans = _by_generations(args.out / "evolve" / a)
+    # reproduce's evolutions run on every core, one kernel thread each (run.threads = 0)
+    threads = min(len(os.sched_getaffinity(0)), timing_runs(args.out))
+    for a in archs:  # by generation: early lives are short and unequal
+        spans = _by_generations(args.out / "evolve" / a, threads)
         print(f"{a:13s} evolve by generation: " + ", ".join(
             f"{lo}-{hi - 1}: {r / 1e6:.2f} M/s = {r / bench[a]:.2f} x" for lo, hi, r in spans))
     tot, ev = timing["total"], timing["phases"]["evolve"]

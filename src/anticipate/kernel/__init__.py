@@ -32,6 +32,7 @@ from anticipate.kernel.lives import (
     KernelParams,
     Lives,
     compiled_step,
+    count_robot_steps,
     default_threads,
     robot_steps_total,
     run_lives,
@@ -57,7 +58,8 @@ __all__ = [
     "CRASH", "EV_CRASH", "EV_NONE", "EV_TARGET", "EV_TIMEOUT", "FULL_MIN_LIVES", "N_TRACE",
     "OUTCOMES", "PRECISIONS", "TARGET", "TIMEOUT", "TRACE_FIELDS", "CompileError", "Compiled",
     "Kernel", "KernelParams", "KernelScalars", "Lives", "SimdScalars", "Variant", "bind",
-    "compile_variants", "compiled_kernel", "compiled_step", "default_jobs", "default_threads",
-    "is_compiled", "robot_steps_total", "run_lives", "source_tag", "start_state", "throughput",
+    "compile_variants", "compiled_kernel", "compiled_step", "count_robot_steps", "default_jobs",
+    "default_threads", "is_compiled", "robot_steps_total", "run_lives", "source_tag",
+    "start_state", "throughput",
     "variants", "warm", "warm_command",
 ]

@@ -187,6 +187,13 @@ def robot_steps_total() -> int:
     return getattr(_WORK, "steps", 0)
 
 
+def count_robot_steps(n: int) -> None:
+    """Add ``n`` robot-steps to this thread's :func:`robot_steps_total`: work simulated on
+    helper threads on this thread's behalf (an evolution's threads, :mod:`anticipate.
+    protocol.lockstep`), so that its caller's meter sees all of it."""
+    _WORK.steps = robot_steps_total() + int(n)
+
+
 _POOL: ThreadPoolExecutor | None = None
 _POOL_LOCK = threading.Lock()
 

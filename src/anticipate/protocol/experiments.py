@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
@@ -38,6 +39,7 @@ from anticipate import controllers, faults, kernel
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
 from anticipate.kernel import KernelParams, Lives
 from anticipate.protocol import runs
+from anticipate.protocol.lockstep import run_generations
 from anticipate.protocol.runs import CHECKPOINT_SECONDS
 from anticipate.sim import sensors
 from anticipate.sim.codes import COLOURS, DARK, WHITE
@@ -188,10 +190,12 @@ def evaluate(cfg: config_mod.Config, genomes: np.ndarray, generation: int,
 
 
 def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
-                   generations: list[int]) -> list[Lives]:
-    """:func:`evaluate` of several runs (one generation each) in one kernel call."""
+                   generations: list[int], threads: int | None = None) -> list[Lives]:
+    """:func:`evaluate` of several runs (one generation each) in one kernel call
+    (``threads``: its kernel threads; None: the first config's ``run.threads``)."""
     return run_batch(cfgs, [_evaluation_lives(c, g, gen)
-                            for c, g, gen in zip(cfgs, genomes, generations, strict=True)])
+                            for c, g, gen in zip(cfgs, genomes, generations, strict=True)],
+                     threads)
 
 
 def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
@@ -449,6 +453,12 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
     return run.finish(reevaluate(cfg, run.population()))
 
 
+def kernel_threads(cfg: config_mod.Config) -> int:
+    """The kernel threads a run may use: ``run.threads``, 0 meaning every core numba has."""
+    cores = kernel.default_threads()
+    return min(cfg.run.threads or cores, cores)
+
+
 def batch_key(cfg: config_mod.Config) -> tuple:
     """Runs whose configs have equal keys can share kernel calls (:func:`evolve_batch`): the
     same architecture and kernel parameters but for the learning rate (per life)."""
@@ -479,21 +489,28 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
              for c, o, r in zip(cfgs, outs, resumes, strict=True)]
     total = max(c.evolution.generations for c in cfgs)
     bar = Progress(total, label or f"evolve {cfgs[0].controller.arch} x{len(cfgs)} runs", progress)
+    shown = threading.Lock()  # the progress line, from every thread of run_generations
+
+    def generation(live: list[Evolution], threads: int) -> None:
+        """One generation of each of ``live``, in one kernel call on ``threads`` threads
+        (0: the configs' own ``run.threads``)."""
+        t0 = time.perf_counter()
+        asks = [r.ask() for r in live]
+        lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live],
+                               threads or None)
+        seconds = time.perf_counter() - t0
+        steps = sum(lv.robot_steps for lv in lives) or 1
+        for r, X, lv in zip(live, asks, lives, strict=True):
+            r.tell(X, lv, seconds * lv.robot_steps / steps)
+        with shown:
+            best = max(r.rows[-1][2] for r in batch if r.rows)
+            bar.update(min(r.generation for r in batch),
+                       f"{sum(not r.done for r in batch)} runs, best {best:6.0f}")
+
     with _saved_on_exit(batch):
-        while True:
-            live = [r for r in batch if not r.done]
-            if not live:
-                break
-            t0 = time.perf_counter()
-            asks = [r.ask() for r in live]
-            lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live])
-            seconds = time.perf_counter() - t0
-            steps = sum(lv.robot_steps for lv in lives) or 1
-            for r, X, lv in zip(live, asks, lives, strict=True):
-                r.tell(X, lv, seconds * lv.robot_steps / steps)
-            g = min(r.generation for r in batch)
-            best = max(r.rows[-1][2] for r in live)
-            bar.update(g, f"{len(live)} runs, best {best:6.0f}")
+        # on several kernel threads, as many Python threads each take a share of the runs
+        # (lockstep.run_generations): the ES of one overlaps the kernels of the others
+        run_generations(batch, generation, kernel_threads(cfgs[0]))
     bar.close()
     scores = reevaluate_batch([r.cfg for r in batch], [r.population() for r in batch])
     return [r.finish(sc) for r, sc in zip(batch, scores, strict=True)]

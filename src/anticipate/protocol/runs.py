@@ -4,8 +4,9 @@ An ``anticipate evolve`` run directory holds::
 
     config.toml        the whole resolved configuration (the run's identity)
     generations.csv    generation, colour, best, mean, median, std, evaluations (one row each)
-    timing.csv         wall-clock seconds per generation (the one file that differs between
-                       identical runs)
+    timing.csv         wall-clock seconds and robot-steps per generation (a run evolved with
+                       others: its share of their kernel call, by robot-steps); the one file
+                       that differs between identical runs
     checkpoint.npz     ES state after the last completed generation + the rows so far
     reevaluation.csv   the final population re-evaluated: per individual its lives' fitness
     champion.npz       the champion: genome, architecture, config, config hash, scores
