@@ -2,7 +2,8 @@
 """A study's throughput against the kernel's own, in one sitting.
 
     python scripts/bench_study.py [--runs 8] [--generations 60] [--long-epochs 200]
-                                  [--batches 1,8] [--workers N] [--out runs/bench_study]
+                                  [--batches 1,8] [--workers N] [--executor local]
+                                  [--out runs/bench_study]
 
 Runs the yardstick and `anticipate bench --arch aaa --json`, then the same AAA-only study (the
 paper preset, ``--runs`` seeds of ``--generations`` generations, long lives of
@@ -53,6 +54,7 @@ def main() -> int:
     ap.add_argument("--long-epochs", type=int, default=200)
     ap.add_argument("--batches", default="1,8", help="comma-separated --batch values")
     ap.add_argument("--workers", type=int, help="study workers (default: one a core)")
+    ap.add_argument("--executor", default="local", help="local or inline (default local)")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench_study")
     ap.add_argument("--yardstick", type=Path,
                     default=ROOT.parent / "shared" / "bench" / "yardstick.py")
@@ -70,7 +72,8 @@ def main() -> int:
     for b in (int(x) for x in args.batches.split(",")):
         d = args.out / f"batch{b}"
         shutil.rmtree(d, ignore_errors=True)
-        cmd = [*CLI, "study", str(study), "--out", str(d), "--batch", str(b), "--quiet"]
+        cmd = [*CLI, "study", str(study), "--out", str(d), "--batch", str(b), "--quiet",
+               "--executor", args.executor]
         if args.workers:
             cmd += ["--workers", str(args.workers)]
         done = subprocess.run(cmd, capture_output=True, text=True)

@@ -103,7 +103,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                            "(see --list), e.g. paper-100")
     p.add_argument("--out", help="study directory (rerunning the command resumes it)")
     p.add_argument("--executor", default="local",
-                   help="local (worker processes) or ray (Ray tasks); default local")
+                   help="local (worker processes), inline (this process, one batch at a "
+                        "time on every core: small studies, debugging) or ray (Ray tasks); "
+                        "default local")
     p.add_argument("--address", help="with --executor ray: a running cluster (auto, "
                                      "ray://HOST:10001); default: a local Ray instance")
     p.add_argument("--workers", type=int, help="jobs at a time (default: one a core; with "

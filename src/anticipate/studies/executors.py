@@ -12,20 +12,27 @@ the number of workers or the order of completion.  Every worker runs its kernel 
 (``NUMBA_NUM_THREADS=1``, set before numba is imported there: ``run.threads = 0`` then means
 one thread, and the config, which ``run.threads`` is part of, stays as it is).
 
-=========  ==================================================================================
-``local``  worker processes on this machine (``spawn``, not ``fork``), ``workers`` at a time
-           (default: one a core).  The kernels are compiled in this process before the pool
-           starts.  A worker that dies (killed, out of memory) breaks the pool: a new pool
-           takes the unfinished jobs, at most ``retries`` times; each job resumes from its
-           checkpoint.  The workers die with this process (Linux: ``PR_SET_PDEATHSIG``).
-``ray``    Ray tasks (``pip install "anticipate[ray]"``).  ``address`` (``auto``,
-           ``ray://host:10001``) joins a running cluster; without it a local Ray instance of
-           ``workers`` CPUs is started, listening on 127.0.0.1 only, and stopped at
-           :meth:`~Executor.close`.  A task whose worker or node dies is retried
-           (``max_retries``); each node compiles its
-           kernels once, in the first job that needs them (a lock in numba's cache
-           directory).  Ray itself must be installed on every node with this package.
-=========  ==================================================================================
+==========  ==================================================================================
+``local``   worker processes on this machine (``spawn``, not ``fork``), ``workers`` at a time
+            (default: one a core).  The kernels are compiled in this process before the pool
+            starts.  A worker that dies (killed, out of memory) breaks the pool: a new pool
+            takes the unfinished jobs, at most ``retries`` times; each job resumes from its
+            checkpoint.  The workers die with this process (Linux: ``PR_SET_PDEATHSIG``).
+``inline``  every job in this process, one batch at a time (one slot), on the jobs'
+            ``run.threads`` (0: every core): their evolutions share the cores as
+            ``reproduce``'s do
+            (:mod:`anticipate.protocol.lockstep`).  No worker process to start (a small
+            study's largest fixed cost), and a debugger or profiler sees the jobs; a job's
+            error fails that job, Ctrl-C stops the study at once (each run saves its
+            checkpoint).  No retries: nothing can die but the study itself.
+``ray``     Ray tasks (``pip install "anticipate[ray]"``).  ``address`` (``auto``,
+            ``ray://host:10001``) joins a running cluster; without it a local Ray instance of
+            ``workers`` CPUs is started, listening on 127.0.0.1 only, and stopped at
+            :meth:`~Executor.close`.  A task whose worker or node dies is retried
+            (``max_retries``); each node compiles its
+            kernels once, in the first job that needs them (a lock in numba's cache
+            directory).  Ray itself must be installed on every node with this package.
+==========  ==================================================================================
 
 On a cluster, ``DIR`` should be on a file system every node mounts at the same path: a job
 writes its run directory where it runs (the driver also writes each ``result.json`` it
@@ -71,8 +78,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, TextIO
 
-__all__ = ["EXECUTORS", "Executor", "ExecutorError", "JobFailed", "LocalExecutor", "RayExecutor",
-           "WORKER_ENV", "default_workers", "get_executor", "start_local_ray"]
+__all__ = ["EXECUTORS", "Executor", "ExecutorError", "InlineExecutor", "JobFailed",
+           "LocalExecutor", "RayExecutor", "WORKER_ENV", "default_workers", "get_executor",
+           "start_local_ray"]
 
 #: the environment of every worker: one kernel thread
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1"}
@@ -260,6 +268,49 @@ def _kill_workers(pool: ProcessPoolExecutor, ctx: _SpawnContext) -> None:
     for p in ctx.processes:
         if p.is_alive():
             p.kill()
+
+
+# ----------------------------------------------------------------------------------- inline
+
+class InlineExecutor(Executor):
+    """Every job in this process, one batch at a time, on every core (see the module
+    docstring)."""
+
+    name = "inline"
+    compiles_up_front = True
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        if address:
+            raise ExecutorError("--address is for --executor ray; --executor inline runs the "
+                                "jobs in this process")
+        if workers is not None:
+            raise ExecutorError("--workers is for --executor local and ray; --executor inline "
+                                "runs one batch at a time on the jobs' run.threads (0: every "
+                                "core)")
+        super().__init__(1)  # one batch at a time
+        self._running = 0
+
+    def prepare(self, variants: list) -> None:
+        from anticipate import kernel
+
+        kernel.compile_variants(variants)
+
+    @property
+    def slots(self) -> int:
+        return 1  # one batch at a time: its evolutions share the cores (protocol.lockstep)
+
+    @property
+    def running(self) -> int:
+        return self._running
+
+    def map(self, fn: Callable[[Any], Any], jobs: Iterable[Any]) -> Iterator[Any]:
+        for job in jobs:
+            self._running = 1
+            try:
+                result = fn(job)
+            finally:
+                self._running = 0
+            yield result
 
 
 # -------------------------------------------------------------------------------------- ray
@@ -464,7 +515,8 @@ class RayExecutor(Executor):
 
 
 #: executor name -> class (``--executor``)
-EXECUTORS: dict[str, type[Executor]] = {"local": LocalExecutor, "ray": RayExecutor}
+EXECUTORS: dict[str, type[Executor]] = {"local": LocalExecutor, "inline": InlineExecutor,
+                                         "ray": RayExecutor}
 
 
 def get_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
