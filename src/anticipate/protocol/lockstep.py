@@ -45,13 +45,13 @@ def run_generations(batch: Sequence[Any], step: Callable[[list[Any], int], None]
             step(live, 0)
             live = [r for r in batch if not r.done]
         return
-    sched = _Schedule(batch, threads)
+    sched = _Schedule(batch, threads, step)
     helpers = [threading.Thread(target=sched.work, name=f"anticipate-evolve-{i}", daemon=True)
                for i in range(1, threads)]
     for t in helpers:
         t.start()
     try:
-        sched.loop(step)
+        sched.loop()
     except BaseException as e:
         sched.fail(e)
         raise
@@ -65,15 +65,14 @@ def run_generations(batch: Sequence[Any], step: Callable[[list[Any], int], None]
 class _Schedule:
     """The runs' shares, handed out under one lock (see the module docstring)."""
 
-    def __init__(self, batch: Sequence[Any], threads: int) -> None:
-        self.batch, self.threads = list(batch), threads
+    def __init__(self, batch: Sequence[Any], threads: int,
+                 step: Callable[[list[Any], int], None]) -> None:
+        self.batch, self.threads, self.step = list(batch), threads, step
         self.busy: set[int] = set()  # indices of runs in a call now
         self.cond = threading.Condition()
         self.stopped = False
         self.error: BaseException | None = None
         self.helper_steps = 0  # robot-steps the helper threads simulated (their own meters)
-        self.step: Callable[[list[Any], int], None] | None = None
-        self.ready = threading.Event()  # the step function is set
 
     def take(self) -> list[int] | None:
         """The next share of runs for a thread (waits while every live run is busy); None
@@ -98,23 +97,19 @@ class _Schedule:
             self.busy.difference_update(share)
             self.cond.notify_all()
 
-    def loop(self, step: Callable[[list[Any], int], None]) -> None:
+    def loop(self) -> None:
         """Take shares and run their generation until none is left."""
-        self.step = step
-        self.ready.set()
         while (share := self.take()) is not None:
             try:
-                step([self.batch[i] for i in share], 1)
+                self.step([self.batch[i] for i in share], 1)
             finally:
                 self.give_back(share)
 
     def work(self) -> None:
         """A helper thread's loop: as :meth:`loop`; an exception stops every thread."""
-        self.ready.wait()
         n0 = kernel.robot_steps_total()
         try:
-            assert self.step is not None
-            self.loop(self.step)
+            self.loop()
         except BaseException as e:  # noqa: BLE001 - handed to the main thread
             self.fail(e)
         finally:
@@ -134,7 +129,6 @@ class _Schedule:
         with self.cond:
             self.stopped = True
             self.cond.notify_all()
-        self.ready.set()
         for t in helpers:
             while t.is_alive():
                 try:
