@@ -39,6 +39,7 @@ from anticipate.kernel import loop
 from anticipate.kernel.loop import (
     _act,
     _compact,
+    _idle,
     _record_trace,
     _run_unit,
     _sense,
@@ -245,13 +246,15 @@ def compiled_kernel(controller: Controller, model: int = MODEL_CURVE, precision:
     sense_fewer = jit(bind(_sense, f"_sense_fewer_{tag}", fewer))
     act_fewer = jit(bind(_act, f"_act_fewer_{tag}", fewer))
     sense_narrow, act_narrow = (sense_fewer, act_fewer) if full else (sense, act)
+    idle = jit(bind(_idle, f"_idle_{tag}", consts))
     record = jit(bind(_record_trace, f"_record_trace_{tag}",
                       {**consts, "WEIGHT_NORM": weight_norm}))
     run_unit = jit(bind(_run_unit, f"_run_unit_{tag}", {
         **consts, "STEP": controller.step, "SENSE": sense, "ACT": act,
         "SENSE_NARROW": sense_narrow, "ACT_NARROW": act_narrow,
         "SENSE_ONE": sense_fewer, "ACT_ONE": act_fewer,
-        "_compact": jit(bind(_compact, f"_compact_{tag}", consts)),
+        "_compact": jit(bind(_compact, f"_compact_{tag}", {**consts, "_idle": idle})),
+        "_idle": idle,
         "START_EPOCH": start_epoch, "WEIGHT_NORM": weight_norm, "_record_trace": record}))
     kernel = Kernel(run_unit, start_epoch, weight_norm)
     _COMPILED[key] = kernel

@@ -361,18 +361,23 @@ def _compact(S, TS, words, life, slot, nkey, n_rows, sc, m):
             life[j], slot[j], nkey[j] = life[k], slot[k], nkey[k]
             life[k], slot[k] = -1, -1
         j += 1
-    for k in range(j, m):  # idle: a harmless pose in mid-arena, no learning
+    for k in range(j, m):
         life[k], slot[k] = -1, -1
-        row(S, R_X)[k] = 0.5 * sc.width
-        row(S, R_Y)[k] = 0.5 * sc.height
-        row(S, R_TH)[k] = 0.0
-        row(S, R_C)[k] = 1.0
-        row(S, R_S)[k] = 0.0
-        row(S, R_IRHO)[k] = 1.0
-        row(S, R_T)[k] = 0.0
-        row(S, R_LR)[k] = 0.0
-        row(S, R_LR2)[k] = 0.0
+        _idle(S, k, sc)
     row(S, R_LANES)[0] = m
+
+
+def _idle(S, k, sc):
+    """Make lane k an idle lane: a harmless pose in mid-arena, no learning, no step yet."""
+    row(S, R_X)[k] = 0.5 * sc.width
+    row(S, R_Y)[k] = 0.5 * sc.height
+    row(S, R_TH)[k] = 0.0
+    row(S, R_C)[k] = 1.0
+    row(S, R_S)[k] = 0.0
+    row(S, R_IRHO)[k] = 1.0
+    row(S, R_T)[k] = 0.0
+    row(S, R_LR)[k] = 0.0
+    row(S, R_LR2)[k] = 0.0
 
 
 def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words):
@@ -392,7 +397,7 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
     Z = np.zeros(8 * LANES, dtype=REAL)  # this step's sensor noise (_sense)
     life = np.full(LANES, -1, dtype=np.int64)
     slot = np.full(LANES, -1, dtype=np.int64)
-    x_, y_, c_, ir_, t_ = row(S, R_X), row(S, R_Y), row(S, R_C), row(S, R_IRHO), row(S, R_T)
+    x_, y_, ir_, t_ = row(S, R_X), row(S, R_Y), row(S, R_IRHO), row(S, R_T)
     lr_, event_, epoch_, errsum_ = row(S, R_LR), row(S, R_EVENT), row(S, R_EPOCH), row(S, R_ERRSUM)
     lr2_ = row(S, R_LR2)
     nxt = lo
@@ -420,11 +425,8 @@ def _run_unit(lo, hi, inputs, sc, p, table_values, n_state, out, tp, task, words
             slot[k] = inputs.trace_slot[nxt, 0]
             nxt += 1
             active += 1
-        else:  # an idle lane: a harmless pose in mid-arena, no learning
-            x_[k] = 0.5 * sc.width
-            y_[k] = 0.5 * sc.height
-            c_[k] = 1.0
-            ir_[k] = 1.0
+        else:
+            _idle(S, k, sc)
     while active > 0:
         if MODEL != MODEL_CURVE:  # the table model is not vectorised
             for k in range(used):

@@ -287,17 +287,13 @@ class InlineExecutor(Executor):
             raise ExecutorError("--workers is for --executor local and ray; --executor inline "
                                 "runs one batch at a time on the jobs' run.threads (0: every "
                                 "core)")
-        super().__init__(1)  # one batch at a time
+        super().__init__(1)  # one batch at a time: its evolutions share the cores (lockstep)
         self._running = 0
 
     def prepare(self, variants: list) -> None:
         from anticipate import kernel
 
-        kernel.compile_variants(variants)
-
-    @property
-    def slots(self) -> int:
-        return 1  # one batch at a time: its evolutions share the cores (protocol.lockstep)
+        kernel.compile_variants(variants)  # one child a core: compiling is single-threaded
 
     @property
     def running(self) -> int:
