@@ -145,3 +145,24 @@ def test_a_worker_killed_between_two_jobs_loses_nothing(tiny_study, tmp_path, mo
                 if p.is_file() and p.name not in ("timing.csv", "timing.json")}
     assert tree(out) == tree(ref)
     assert not list(out.rglob(".*.tmp"))
+
+
+def test_a_worker_killed_writing_a_long_life_leaves_no_temporary_file(tiny_study, tmp_path,
+                                                                       monkeypatch):
+    """The worker is killed inside the atomic write of a job's long-life table (its data in
+    the temporary file, not yet renamed; ``write@long.npz:1:kill``, once), after the job's
+    evolution is done: the new worker lives the long lives again and removes what the killed
+    write left, so the study's files equal those of a study never killed."""
+    f, ref = tiny_study
+    out = tmp_path / "s"
+    marker = tmp_path / "killed"
+    monkeypatch.setenv(faults.ENV, "write@long.npz:1:kill")
+    monkeypatch.setenv(faults.ONCE_ENV, str(marker))
+    assert main([*study_argv(f), "--out", str(out)]) == 0
+    assert marker.exists(), "no worker was killed"
+    assert not list(out.rglob(".*.tmp"))
+
+    def tree(d: Path) -> dict[str, bytes]:
+        return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
+                if p.is_file() and p.name not in ("timing.csv", "timing.json")}
+    assert tree(out) == tree(ref)

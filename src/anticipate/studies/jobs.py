@@ -224,6 +224,9 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
         if config_mod.config_hash(cfg) != job.config_hash:
             raise runs.RunError(f"job {job.label}: its config does not match its hash")
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
+        # what a killed attempt at this job left mid-write (a long life's table, not only
+        # the evolution's files, which Evolution clears when it resumes): the job is ours now
+        runs.remove_temp_files(job.run_dir)
 
     keys = {i: experiments.batch_key(cfgs[i]) for i in todo}  # which jobs share kernel calls
 
