@@ -4,7 +4,7 @@ itself back through others (no import cycle), counting imports inside functions 
 =========  ================================================================================
 rank       packages
 =========  ================================================================================
-0          ``files``, ``faults``, ``data``, ``_lazy``: leaf helpers every layer may use
+0          ``files``, ``faults``, ``data``, ``_lazy``, ``fmt``: leaf helpers every layer may use
 1          ``sim``: the world as pure functions
 2          ``controllers``, ``tasks``
 3          ``config``: it reads the controller registry
@@ -31,6 +31,7 @@ PKG = SRC / "anticipate"
 
 RANKS = {
     "anticipate.files": 0, "anticipate.faults": 0, "anticipate.data": 0, "anticipate._lazy": 0,
+    "anticipate.fmt": 0,
     "anticipate.sim": 1,
     "anticipate.controllers": 2, "anticipate.tasks": 2,
     "anticipate.config": 3,
