@@ -4,7 +4,7 @@ itself back through others (no import cycle), counting imports inside functions 
 =========  ================================================================================
 rank       packages
 =========  ================================================================================
-0          ``files``, ``faults``, ``data``, ``_lazy``, ``fmt``: leaf helpers every layer may use
+0          ``files``, ``faults``, ``data``, ``_lazy``, ``fmt``, ``stats``: leaf helpers every layer may use
 1          ``sim``: the world as pure functions
 2          ``controllers``, ``tasks``
 3          ``config``: it reads the controller registry
@@ -13,7 +13,7 @@ rank       packages
 6          ``viz``: figures take arrays; they import neither the kernel nor the protocol
 7          ``protocol``
 8          ``studies``: they import nothing from the command line
-9          ``calibration`` (searches over studies), ``envs``
+9          ``calibration`` (searches over studies), ``envs``, ``report`` (reads stored tables)
 10         ``cli``
 11         ``anticipate`` itself: the lazy public API
 =========  ================================================================================
@@ -31,7 +31,7 @@ PKG = SRC / "anticipate"
 
 RANKS = {
     "anticipate.files": 0, "anticipate.faults": 0, "anticipate.data": 0, "anticipate._lazy": 0,
-    "anticipate.fmt": 0,
+    "anticipate.fmt": 0, "anticipate.stats": 0,
     "anticipate.sim": 1,
     "anticipate.controllers": 2, "anticipate.tasks": 2,
     "anticipate.config": 3,
@@ -40,7 +40,7 @@ RANKS = {
     "anticipate.viz": 6,
     "anticipate.protocol": 7,
     "anticipate.studies": 8,
-    "anticipate.calibration": 9, "anticipate.envs": 9,
+    "anticipate.calibration": 9, "anticipate.envs": 9, "anticipate.report": 9,
     "anticipate.cli": 10,
 }
 MAX_LINES = 600

@@ -192,7 +192,7 @@ def test_summary_markdown():
     assert "| autoteaching | 3 | 380.7 | 400 | 142 | 600 | 0 of 3 |" in md
     assert "| aaa | 3 | 2.3 | 0 | 0 | 7 | 2 of 3 |" in md
     assert "| aaa (frozen) | 3 |" in md and md.count("(§4.2)") >= 2
-    assert "U = 9, p = 0.0123" in md
+    assert "U = 9, p = 0.012" in md
     assert "8 of 11 (§4.2)" in md and "≈400 (§2.3)" in md and "≈2500 plateau (§2.2)" in md
     assert "![Fig. 5: crash rate](figures/fig5.png)" in md
     md2 = summary_markdown(rows, None, "x", n_epochs=2000)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from anticipate.protocol import stats as stats_module
+from anticipate import stats as generic_stats
 from anticipate.protocol.stats import (
     bootstrap_median_ci,
     cliffs_delta,
@@ -171,7 +171,7 @@ def test_cliffs_delta_against_double_loop_and_mann_whitney():
         if np.concatenate([a, b]).std() > 0:
             u, _ = mann_whitney(a, b)
             assert d == pytest.approx(2 * u / (a.size * b.size) - 1, abs=1e-12)
-        vec = stats_module._cliffs_delta_axis(np.stack([a, a]).astype(float),
+        vec = generic_stats._cliffs_delta_axis(np.stack([a, a]).astype(float),
                                               np.stack([b, b]).astype(float))
         assert vec.tolist() == [d, d]  # the same bits
 

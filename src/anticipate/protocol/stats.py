@@ -12,12 +12,9 @@ auto-teaching, 142 for the best one; §4.2: 8 of 11 AAA champions never crash), 
 crash rates over epochs (Fig. 5), and tests nothing; we add a two-sided Mann-Whitney U test
 between the architectures (SPEC §2.6).
 
-Statistics for many-run studies (SPEC §4), on per-run values such as crashes per
-champion: :func:`bootstrap_median_ci` (the median with a percentile bootstrap CI),
-:func:`wilson_ci` (a fraction, e.g. crash-free runs, with the Wilson score interval),
-:func:`cliffs_delta` and :func:`cliffs_delta_ci` (the effect size beside :func:`mann_whitney`),
-:func:`paired_wilcoxon` and :func:`paired_median_difference` (learning vs the same lives with
-learning frozen). Every bootstrap takes a ``seed``: the same input and seed give the same bits.
+The statistics of many-run studies (bootstrap CIs, Wilson, Cliff's delta, Mann-Whitney, the
+paired tests) live in :mod:`anticipate.stats`; the names used here are imported from there
+and stay importable from this module.
 """
 
 from __future__ import annotations
@@ -27,15 +24,19 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from anticipate.fmt import num
+from anticipate.fmt import p_value as fmt_p
 from anticipate.sim.codes import CRASH, DARK, OUTCOMES, TARGET, TIMEOUT, WHITE
-
-
-def _sps():
-    """scipy.stats, imported when a test needs it (1.5 s): not by every worker and command
-    that only counts crashes."""
-    from scipy import stats
-
-    return stats
+from anticipate.stats import (
+    bootstrap_mean_ci,
+    bootstrap_median_ci,
+    cliffs_delta,
+    cliffs_delta_ci,
+    mann_whitney,
+    paired_median_difference,
+    paired_wilcoxon,
+    wilson_ci,
+)
 
 __all__ = [
     "CRASH",
@@ -218,27 +219,6 @@ def architecture_table(per_arch: Mapping[str, Sequence[float]]) -> list[dict]:
     return rows
 
 
-def mann_whitney(a, b) -> tuple[float, float]:
-    """Two-sided Mann-Whitney U test of ``a`` against ``b``: ``(U, p)``.
-
-    ``U`` is the statistic of ``a`` (the number of pairs with a > b, ties counting one half),
-    as :func:`scipy.stats.mannwhitneyu` returns it. When all values of both samples are equal
-    (e.g. every run crash-free) the samples are indistinguishable: ``(n_a * n_b / 2, 1.0)``,
-    without scipy's zero-variance warning.
-    """
-    x = np.asarray(a, dtype=float).ravel()
-    y = np.asarray(b, dtype=float).ravel()
-    if x.size == 0 or y.size == 0:
-        raise ValueError("mann_whitney needs at least one value in each sample")
-    if not (np.isfinite(x).all() and np.isfinite(y).all()):
-        raise ValueError("mann_whitney needs finite values")
-    both = np.concatenate([x, y])
-    if (both == both[0]).all():
-        return x.size * y.size / 2.0, 1.0
-    res = _sps().mannwhitneyu(x, y, alternative="two-sided")
-    return float(res.statistic), float(res.pvalue)
-
-
 def crash_rate(outcome, window: int) -> np.ndarray:
     """Fraction of epochs that crashed, per window of ``window`` epochs, mean over runs (Fig. 5).
 
@@ -256,225 +236,6 @@ def crash_rate(outcome, window: int) -> np.ndarray:
     lengths = np.diff(np.append(starts, n_epochs))
     return (sums / lengths).mean(axis=0)
 
-
-# ------------------------------------------------------------------- many-run studies (SPEC §4)
-#
-# The bootstrap CIs below are *percentile* intervals (scipy.stats.bootstrap, method
-# "percentile"), not BCa. Crash counts are discrete and zero-inflated (a good architecture
-# leaves many runs at exactly 0): the median is a non-smooth statistic whose jackknife
-# acceleration, which BCa needs, is unstable, and BCa is undefined (NaN, with a warning) as soon
-# as the jackknife values are all equal, e.g. most runs crash-free. A percentile interval is
-# always defined, lies within the range of the data, and is invariant under monotone
-# transformations; its price is some under-coverage at small n (about 11 runs), which a study
-# of 30-100 runs per cell keeps small.
-
-#: resamples drawn per batch of a bootstrap (memory stays ~batch * n values; fixed, so the
-#: draws, hence the bits of a CI, never depend on the machine)
-BOOTSTRAP_BATCH = 1000
-
-
-def _sample(name: str, x) -> np.ndarray:
-    v = np.asarray(x, dtype=float).ravel()
-    if not np.isfinite(v).all():
-        raise ValueError(f"{name} must hold finite values")
-    return v
-
-
-def _check_level(level: float, n_resamples: int) -> None:
-    if not 0.0 < float(level) < 1.0:
-        raise ValueError(f"level must lie strictly between 0 and 1, got {level!r}")
-    if isinstance(n_resamples, bool) or not isinstance(n_resamples, (int, np.integer)) \
-            or n_resamples < 1:
-        raise ValueError(f"n_resamples must be a positive integer, got {n_resamples!r}")
-
-
-def _percentile_bootstrap(samples: tuple[np.ndarray, ...], statistic, level: float,
-                          n_resamples: int, seed) -> tuple[float, float]:
-    res = _sps().bootstrap(samples, statistic, n_resamples=int(n_resamples),
-                         batch=BOOTSTRAP_BATCH, vectorized=True, paired=False, axis=-1,
-                         confidence_level=float(level), method="percentile",
-                         rng=np.random.default_rng(seed))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def _bootstrap_ci(x, statistic, level: float, n_resamples: int,
-                  seed) -> tuple[float, float, float]:
-    """``statistic`` of ``x`` and its percentile bootstrap CI, with the edge cases of
-    :func:`bootstrap_median_ci` (no sample, one value, all values equal)."""
-    _check_level(level, n_resamples)
-    v = _sample("x", x)
-    if v.size == 0:
-        return math.nan, math.nan, math.nan
-    centre = float(statistic(v))
-    if v.size == 1:
-        return centre, math.nan, math.nan
-    if (v == v[0]).all():
-        return centre, centre, centre
-    lo, hi = _percentile_bootstrap((v,), statistic, level, n_resamples, seed)
-    return centre, lo, hi
-
-
-def bootstrap_median_ci(x, level: float = 0.95, n_resamples: int = 10_000,
-                        seed=0) -> tuple[float, float, float]:
-    """The median of ``x`` and its percentile bootstrap CI: ``(median, lo, hi)``.
-
-    ``n_resamples`` resamples of ``x`` (with replacement, same size) drawn from
-    ``np.random.default_rng(seed)`` (``seed``: anything ``default_rng`` accepts); ``lo`` and
-    ``hi`` are the ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of their medians.
-    Percentile, not BCa: see the comment above :data:`BOOTSTRAP_BATCH`. Deterministic: the
-    same values in the same order with the same seed give the same bits.
-
-    No sample, no median: ``(nan, nan, nan)``; one value: ``(x, nan, nan)`` (one run says
-    nothing about the spread); all values equal: ``(v, v, v)``.
-
-    >>> bootstrap_median_ci([0, 0, 0])
-    (0.0, 0.0, 0.0)
-    """
-    return _bootstrap_ci(x, np.median, level, n_resamples, seed)
-
-
-def bootstrap_mean_ci(x, level: float = 0.95, n_resamples: int = 10_000,
-                      seed=0) -> tuple[float, float, float]:
-    """The mean of ``x`` and its percentile bootstrap CI: ``(mean, lo, hi)``, drawn as
-    :func:`bootstrap_median_ci` draws its resamples (and with its edge cases: no sample
-    ``nan`` thrice, one value ``(x, nan, nan)``, all equal ``(v, v, v)``).  The paper reports
-    means (auto-teaching's "about 400 crashes", the on-line best fitness).
-
-    >>> bootstrap_mean_ci([2, 2])
-    (2.0, 2.0, 2.0)
-    """
-    return _bootstrap_ci(x, np.mean, level, n_resamples, seed)
-
-
-def wilson_ci(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]:
-    """The fraction ``k / n`` and its Wilson score interval: ``(p, lo, hi)``.
-
-    With ``z`` the ``(1 + level) / 2`` normal quantile, the interval is
-    ``(p + z²/2n ± z √(p(1-p)/n + z²/4n²)) / (1 + z²/n)`` (Wilson 1927), as
-    :meth:`scipy.stats.binomtest(k, n).proportion_ci(level, "wilson")
-    <scipy.stats._result_classes.BinomTestResult.proportion_ci>` computes it. Unlike the
-    normal (Wald) interval it stays inside [0, 1] and is not empty at ``k = 0`` or ``k = n``
-    (the paper's 8 of 11 crash-free AAA runs: 0.727, CI 0.434-0.903). ``n = 0``: all NaN.
-
-    >>> [round(v, 4) for v in wilson_ci(8, 11)]
-    [0.7273, 0.4344, 0.9025]
-    """
-    for name, v in (("k", k), ("n", n)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            raise ValueError(f"{name} must be a non-negative integer, got {v!r}")
-    if k > n:
-        raise ValueError(f"k must be at most n, got k={k}, n={n}")
-    _check_level(level, 1)
-    if n == 0:
-        return math.nan, math.nan, math.nan
-    ci = _sps().binomtest(int(k), int(n)).proportion_ci(float(level), method="wilson")
-    return k / n, float(ci.low), float(ci.high)
-
-
-def cliffs_delta(a, b) -> float:
-    """Cliff's delta of ``a`` against ``b``: ``P(a > b) - P(a < b)`` over all pairs, in [-1, 1].
-
-    Positive: values of ``a`` tend to be larger than values of ``b`` (for crashes: ``a``
-    crashes more); 0: neither tends to be larger; ±1: every pair is ordered the same way. It is
-    the effect size of :func:`mann_whitney`: ``delta = 2 U / (n_a n_b) - 1``.
-
-    >>> cliffs_delta([3, 4], [1, 2, 3])
-    0.8333333333333334
-    """
-    x, y = _sample("a", a), _sample("b", b)
-    if x.size == 0 or y.size == 0:
-        raise ValueError("cliffs_delta needs at least one value in each sample")
-    ys = np.sort(y)
-    below = np.searchsorted(ys, x, side="left")  # values of b smaller than each a
-    above = y.size - np.searchsorted(ys, x, side="right")  # values of b larger
-    return float((below.sum() - above.sum()) / (x.size * y.size))
-
-
-def _cliffs_delta_axis(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Cliff's delta along ``axis`` from the mid-ranks of both samples (vectorised for the
-    bootstrap): ``(2 U - n m) / (n m)``, ``U = R_a - n (n + 1) / 2``. The numerator is a
-    whole number computed exactly (mid-ranks are halves), so the value has the bits of
-    :func:`cliffs_delta`'s ``(#(a > b) - #(a < b)) / (n m)``."""
-    a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
-    n, m = a.shape[-1], b.shape[-1]
-    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
-    both = np.concatenate([np.broadcast_to(a, (*shape, n)), np.broadcast_to(b, (*shape, m))],
-                          axis=-1)
-    ranks_a = _sps().rankdata(both, axis=-1)[..., :n].sum(axis=-1)
-    return (2.0 * ranks_a - n * (n + 1) - n * m) / (n * m)
-
-
-def cliffs_delta_ci(a, b, level: float = 0.95, n_resamples: int = 10_000,
-                    seed=0) -> tuple[float, float, float]:
-    """Cliff's delta of ``a`` against ``b`` (sign as :func:`cliffs_delta`) and its percentile
-    bootstrap CI: ``(delta, lo, hi)``.
-
-    Each resample draws ``a`` and ``b`` independently, with replacement (two independent
-    samples, as the architectures' runs are). A CI that excludes 0 says one sample tends to
-    be larger. Fewer than 2 values in a sample: the CI is NaN; both samples one constant
-    value: ``(0, 0, 0)``.
-    """
-    _check_level(level, n_resamples)
-    x, y = _sample("a", a), _sample("b", b)
-    delta = cliffs_delta(x, y)
-    if x.size < 2 or y.size < 2:
-        return delta, math.nan, math.nan
-    both = np.concatenate([x, y])
-    if (both == both[0]).all():
-        return delta, delta, delta
-    lo, hi = _percentile_bootstrap((x, y), _cliffs_delta_axis, level, n_resamples, seed)
-    return delta, lo, hi
-
-
-def _paired(x, y) -> np.ndarray:
-    u, v = _sample("x", x), _sample("y", y)
-    if u.shape != v.shape:
-        raise ValueError(f"x and y must be paired (same length), got {u.size} and {v.size}")
-    if u.size == 0:
-        raise ValueError("a paired test needs at least one pair")
-    return u - v
-
-
-def paired_wilcoxon(x, y) -> tuple[float, float]:
-    """Two-sided Wilcoxon signed-rank test of the pairs ``(x[i], y[i])``: ``(statistic, p)``.
-
-    For a study: ``x`` the crashes of each champion with learning on, ``y`` the crashes of the
-    same champion in the same lives with learning frozen. Zero differences are dropped (the
-    ``"wilcox"`` zero method, scipy's default); ``statistic`` is the smaller of the signed
-    rank sums, as :func:`scipy.stats.wilcoxon` returns it. When every difference is zero
-    (e.g. every champion crash-free either way) learning changes nothing: ``(0.0, 1.0)``,
-    where scipy would divide by zero.
-    """
-    d = _paired(x, y)
-    if (d == 0).all():
-        return 0.0, 1.0
-    res = _sps().wilcoxon(d, zero_method="wilcox", alternative="two-sided")
-    return float(res.statistic), float(res.pvalue)
-
-
-def paired_median_difference(x, y, level: float = 0.95, n_resamples: int = 10_000,
-                             seed=0) -> tuple[float, float, float]:
-    """The median of the paired differences ``x[i] - y[i]`` with its percentile bootstrap CI
-    (:func:`bootstrap_median_ci` of the differences: resampling differences is resampling
-    pairs). For learning (``x``) vs frozen (``y``) crashes, negative: learning avoids crashes.
-    All differences zero: ``(0, 0, 0)``."""
-    return bootstrap_median_ci(_paired(x, y), level, n_resamples, seed)
-
-
-def _fmt(x: object, digits: int = 1) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, float):
-        if math.isnan(x):
-            return "—"
-        return f"{x:.0f}" if x == int(x) else f"{x:.{digits}f}"
-    return str(x)
-
-
-def _fmt_p(p: float | None) -> str:
-    if p is None or (isinstance(p, float) and math.isnan(p)):
-        return "—"
-    return f"{p:.3g}" if p >= 1e-4 else f"{p:.2e}"
 
 
 def _paper_note(arch: str, paper: Mapping) -> str:
@@ -526,16 +287,16 @@ def summary_markdown(
     ]
     for r in rows:
         lines.append(
-            f"| {r['architecture']} | {r['n_runs']} | {_fmt(r['mean'])} | {_fmt(r['median'])} | "
-            f"{_fmt(r['min'])} | {_fmt(r['max'])} | {r['crash_free_runs']} of {r['n_runs']} | "
+            f"| {r['architecture']} | {r['n_runs']} | {num(r['mean'])} | {num(r['median'])} | "
+            f"{num(r['min'])} | {num(r['max'])} | {r['crash_free_runs']} of {r['n_runs']} | "
             f"{_paper_note(r['architecture'], paper)} |"
         )
     lines.append("")
     a, b = compared
-    u_text = f"U = {_fmt(float(u_statistic))}, " if u_statistic is not None else ""
+    u_text = f"U = {num(float(u_statistic))}, " if u_statistic is not None else ""
     lines += [
         f"Two-sided Mann-Whitney U test, crashes per run, {a} vs {b}: "
-        f"{u_text}p = {_fmt_p(p_value)} (the paper reports no test).",
+        f"{u_text}p = {fmt_p(p_value)} (the paper reports no test).",
         "",
     ]
 
@@ -544,10 +305,10 @@ def summary_markdown(
     at = by_name.get("autoteaching")
     if at is not None:
         comparison.append(("auto-teaching: mean crashes per 1000 epochs",
-                           _fmt(at["mean"] * scale),
+                           num(at["mean"] * scale),
                            f"≈{paper['autoteaching_crashes_per_1000_mean']} (§2.3)"))
         comparison.append(("auto-teaching: fewest crashes per 1000 epochs (best champion)",
-                           _fmt(at["min"] * scale),
+                           num(at["min"] * scale),
                            f"{paper['autoteaching_best_crashes_per_1000']} (§2.3)"))
     aaa = by_name.get("aaa")
     if aaa is not None:
@@ -555,7 +316,7 @@ def summary_markdown(
                            f"{aaa['crash_free_runs']} of {aaa['n_runs']}",
                            f"{paper['aaa_crash_free_runs']} of {paper['n_runs']} (§4.2)"))
     for arch, value in (online_plateau or {}).items():
-        comparison.append((f"{arch}: on-line best fitness, end of evolution", _fmt(float(value), 0),
+        comparison.append((f"{arch}: on-line best fitness, end of evolution", num(float(value), 0),
                            f"≈{paper['online_fitness_plateau']} plateau (§2.2)"))
     comparison += [tuple(map(str, e)) for e in extra_rows]
     if comparison:
