@@ -154,6 +154,36 @@ def test_default_starts_follow_the_spec():
         assert np.hypot(x - tx, y - ty) >= env.target_radius
 
 
+def test_a_seeded_start_and_noise_are_numpys_draws():
+    """The start of ``reset(seed=s)`` is SPEC §1's start from 5 uniforms of the seed's NumPy
+    generator (``np_random.random(5)``, drawn again while the robot is inside the target),
+    its sensor noise the next 8 standard normals, and ``env.np_random`` goes on from there:
+    the compiled step draws NumPy's own bits."""
+    from gymnasium.utils import seeding
+
+    from anticipate.sim import world
+
+    env = KheperaArenaEnv(noise_sigma=0.0)
+    for seed in (0, 1, 12345):
+        _, info = env.reset(seed=seed)
+        g, _ = seeding.np_random(seed)
+        while True:
+            u = g.random(5)
+            x, y, th = world.start_pose(u[0], u[1], u[2], env.width, env.height,
+                                        env.robot_radius, env.start_margin)
+            tx, ty = world.target_position(u[3], u[4], env.width, env.height,
+                                           env.target_radius)
+            if not world.in_target(x, y, tx, ty, env.target_radius):
+                break
+        exact = np.array([x, y, th, tx, ty], dtype=np.float32).astype(np.float64)
+        np.testing.assert_array_equal(np.r_[info["pose"], info["target"]], exact)
+        g.standard_normal(8)
+        assert env.np_random.random() == g.random()
+        env.step(np.zeros(2))  # 8 more normals, then the generator is handed out again
+        g.standard_normal(8)
+        assert env.np_random.integers(0, 2**63) == g.integers(0, 2**63)
+
+
 # ------------------------------------------------------------------------------------------
 # determinism
 
@@ -365,7 +395,7 @@ def test_import_without_gymnasium_says_how_to_install():
             "except ImportError as e:\n    print(e)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=_subprocess_env(), check=True, timeout=120)
-    assert 'pip install "anticipate[gym]"' in out.stdout
+    assert 'pip install "anticipate-khepera[gym]"' in out.stdout
 
 
 def test_random_agent_example_runs():

@@ -17,10 +17,11 @@ from gymnasium.vector import AutoresetMode  # noqa: E402
 import anticipate.envs  # noqa: E402, F401  (registers the environment)
 from anticipate import controllers  # noqa: E402
 from anticipate.config import preset, replace  # noqa: E402
-from anticipate.envs import ENV_ID, KheperaArenaVectorEnv, _lanes  # noqa: E402
-from anticipate.kernel import run_lives  # noqa: E402
-from anticipate.protocol.experiments import kernel_params  # noqa: E402
+from anticipate.envs import ENV_ID, KheperaArenaVectorEnv  # noqa: E402
+from anticipate.envs._lanes import ACTION_RULE  # noqa: E402
+from anticipate.kernel import KernelParams, run_lives  # noqa: E402
 from anticipate.sim import codes  # noqa: E402
+from anticipate.sim import rng as sim_rng  # noqa: E402
 from anticipate.sim.schedule import parse_schedule  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,18 +69,18 @@ def test_pcg64_and_its_samplers_are_numpys():
     tails included: 200,000 draws) and integers(0, 2**63), from seeded states."""
     for seed in (0, 7, 2**40 + 3):
         g = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed)))
-        P = np.array([_lanes.pcg_state(g.bit_generator)], dtype=np.uint64)
+        P = np.array([sim_rng.pcg_state(g.bit_generator)], dtype=np.uint64)
         z = np.zeros(200_000)
-        _lanes.pcg_draws(P, 0, z.size, 1, z)
+        sim_rng.pcg_draws(P, 0, z.size, 1, z)
         np.testing.assert_array_equal(z, g.standard_normal(z.size))
         u = np.zeros(1000)
-        _lanes.pcg_draws(P, 0, u.size, 0, u)
+        sim_rng.pcg_draws(P, 0, u.size, 0, u)
         np.testing.assert_array_equal(u, g.random(u.size))
         k = np.zeros(50, dtype=np.uint64)
-        _lanes.pcg_draws(P, 0, k.size, 2, k)
+        sim_rng.pcg_draws(P, 0, k.size, 2, k)
         assert k.tolist() == [int(g.integers(0, 2**63)) for _ in range(50)]
-        _lanes.pcg_set_state(g.bit_generator, P[0])
-        _lanes.pcg_draws(P, 0, 1, 0, u)
+        sim_rng.pcg_set_state(g.bit_generator, P[0])
+        sim_rng.pcg_draws(P, 0, 1, 0, u)
         assert g.random() == u[0]
 
 
@@ -109,7 +110,7 @@ def test_bad_input_is_one_clear_error():
         env.step(np.zeros((4, 2)))
     env.reset(seed=0)
     for bad, msg in [(np.zeros((3, 2)), r"shape \(3, 2\); expected \(4, 2\)"),
-                     (np.full((4, 2), np.nan), r"actions\[0\].*not finite"),
+                     (np.full((4, 2), np.nan), r"actions\[0\].*holds a NaN"),
                      (None, "needs a controller")]:
         with pytest.raises(ValueError, match=msg):
             env.step(bad)
@@ -123,6 +124,49 @@ def test_bad_input_is_one_clear_error():
         KheperaArenaVectorEnv(num_envs=0)
     with pytest.raises(ValueError, match="wall_colour"):
         env.reset(options={"wall_colour": "grey"})
+
+
+def test_one_action_rule_for_both_envs():
+    """Actions outside [-1, 1], infinities included, are clipped, and an action that holds a
+    NaN is refused before anything moves: the vector env, SyncVectorEnv and each robot's
+    single env give equal results over a sequence of such actions, and refuse the NaN
+    alike, after which each goes on as if it had never seen it."""
+    n, inf, nan = 3, np.inf, np.nan
+    assert "clipped" in ACTION_RULE and "NaN is refused" in ACTION_RULE
+    native, sync = _native(n), _sync(n)
+    singles = [gym.make(ENV_ID) for _ in range(n)]
+    first = [e.reset(seed=5 + i) for i, e in enumerate(singles)]
+    _same(native.reset(seed=5), sync.reset(seed=5), "reset")
+    np.testing.assert_array_equal(native.reset(seed=5)[0], np.stack([o for o, _ in first]))
+    rng = np.random.default_rng(1)
+    ended, ends = np.zeros(n, dtype=bool), 0
+    wild = [[inf, 0.5], [-inf, inf], [3.0, -inf], [1e300, -2.5], [inf, inf], [-1.0, 1.0]]
+    for t in range(150):
+        a = np.asarray(_actions(rng, n, 0.5), dtype=np.float64)
+        a[t % n] = wild[t % len(wild)]
+        if t % 7 == 3:  # a NaN (robot 0's: SyncVectorEnv steps its envs in turn), refused
+            bad = a.copy()
+            bad[0, t % 2] = nan
+            for env in (native, sync):
+                with pytest.raises(ValueError, match="holds a NaN"):
+                    env.step(bad)
+            if not ended[0]:
+                with pytest.raises(ValueError, match="holds a NaN"):
+                    singles[0].step(bad[0])
+        out, ref = native.step(a), sync.step(a)
+        _same(out, ref, f"step {t}")
+        for i, env in enumerate(singles):  # next-step autoreset, as the vector envs
+            if ended[i]:
+                obs, info = env.reset()
+            else:
+                obs, _, _, _, info = env.step(a[i])
+            np.testing.assert_array_equal(obs, out[0][i], err_msg=f"robot {i}, step {t}")
+            np.testing.assert_array_equal(info["pose"], out[4]["pose"][i])
+        ended = ref[2] | ref[3]
+        ends += int(ended.sum())
+    assert ends >= 3  # the clipped actions drove robots into walls
+    native.close()
+    sync.close()
 
 
 def test_a_refused_reset_changes_nothing():
@@ -278,7 +322,7 @@ def test_controller_life_equals_run_lives():
     arch, n, epochs = "aaa", 70, 3
     ctrl = controllers.get(arch)
     cfg = replace(preset("paper"), **{"controller.arch": arch})
-    params = kernel_params(cfg)
+    params = KernelParams.from_config(cfg)
     genomes = np.random.default_rng(4).uniform(-3.0, 3.0, (n, ctrl.n_genes))
     sk = np.arange(n, dtype=np.uint64) + np.uint64(500)
     nk = sk + np.uint64(10**6)

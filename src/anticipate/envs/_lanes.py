@@ -6,8 +6,7 @@ bound here as the kernel's build binds it (:func:`anticipate.kernel.build.bind`)
 * ``loop._sense`` -- the kernel's sensing loop, used twice: as it is (noise from the kernel's
   counter-based streams, for lives that must equal :func:`anticipate.kernel.run_lives`), and
   with its ``noise_normals`` swapped for :func:`_normals_from`, which hands it 8 normals drawn
-  beforehand from each robot's own NumPy ``PCG64`` generator (the draws of the single env's
-  ``np_random``, so a robot equals ``KheperaArenaEnv`` reset with the same seed);
+  beforehand from each robot's own NumPy ``PCG64`` generator (the draws of ``np_random``);
 * ``loop._act`` -- the kernel's move and wall test, used as it is after a controller's step,
   and with ``wheel_speeds`` swapped for :func:`_given_speeds` when the caller gives the wheel
   speeds (motor actions, multiplied out as the single env does);
@@ -15,10 +14,11 @@ bound here as the kernel's build binds it (:func:`anticipate.kernel.build.bind`)
   compiled ``step`` (:mod:`anticipate.controllers`).
 
 What is new here is bookkeeping: an episode's start per lane (as the kernel's
-``_start_epoch``, or the single env's ``np_random`` start draw), the rewards and episode ends
-of Gymnasium's API, and the copy of NumPy's ``PCG64`` and ziggurat normal sampler that makes
-a robot's noise the single env's bit for bit (tests/test_vector_env.py checks both against
-NumPy itself).
+``_start_epoch``, or a start drawn from the robot's ``np_random``), the rewards and episode
+ends of Gymnasium's API, and the action rule (:data:`ACTION_RULE`).  A robot's ``np_random``
+is stepped here by the copy of NumPy's ``PCG64`` and ziggurat sampler in
+:mod:`anticipate.sim.rng`.  The single env is a batch of one of this code, the vector env a
+batch of N (:func:`new_run`, :func:`new_out`), so the two agree by construction.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ import sys
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba.np.random import _constants as _zig  # NumPy's ziggurat tables, as numba ships them
 
 from anticipate import controllers, tasks
 from anticipate.kernel import loop
@@ -47,6 +46,9 @@ from anticipate.sim.lanes import (
     R_EVENT,
     R_IN0,
     R_IRHO,
+    R_LANES,
+    R_OUT0,
+    R_OUT1,
     R_RAW,
     R_S,
     R_SCORE,
@@ -58,127 +60,51 @@ from anticipate.sim.lanes import (
     R_Y,
     at,
 )
-from anticipate.sim.rng import NORMAL_TABLES
+from anticipate.sim.rng import NORMAL_TABLES, pcg_double, pcg_key, pcg_normal
 from anticipate.sim.sensing import MODEL_CURVE, table_sensor
 from anticipate.sim.world import MAX_START_ATTEMPTS, in_target, start_pose, target_position
 
-# ------------------------------------------------------------------------------------------
-# NumPy's PCG64 (XSL-RR 128/64) and its Generator's random(), integers(0, 2**63) and
-# standard_normal(), one generator a robot: state row [state_hi, state_lo, inc_hi, inc_lo]
-
-_MUL_HI = np.uint64(0x2360ED051FC65DA4)
-_MUL_LO = np.uint64(0x4385DF649FCCF645)
-_LOW32 = np.uint64(0xFFFFFFFF)
-_U32, _U58, _U11, _U8, _U1, _U63, _U64 = (np.uint64(v) for v in (32, 58, 11, 8, 1, 63, 64))
-_MANT = np.uint64(0x000FFFFFFFFFFFFF)
-_KI = np.ascontiguousarray(_zig.ki_double, dtype=np.uint64)
-_WI = np.ascontiguousarray(_zig.wi_double, dtype=np.float64)
-_FI = np.ascontiguousarray(_zig.fi_double, dtype=np.float64)
-_NOR_R = float(_zig.ziggurat_nor_r)
-_NOR_INV_R = float(_zig.ziggurat_nor_inv_r)
-
-
-@helper
-def _mulhi(a, b):
-    """The high 64 bits of the 128-bit product of two uint64."""
-    a_lo, a_hi = a & _LOW32, a >> _U32
-    b_lo, b_hi = b & _LOW32, b >> _U32
-    lolo, hilo, lohi = a_lo * b_lo, a_hi * b_lo, a_lo * b_hi
-    cross = (lolo >> _U32) + (hilo & _LOW32) + lohi
-    return a_hi * b_hi + (hilo >> _U32) + (cross >> _U32)
-
-
-@helper
-def pcg_next64(P, i):
-    """Generator i's next 64 bits: the LCG step of the 128-bit state, then XSL-RR."""
-    hi, lo = P[i, 0], P[i, 1]
-    mlo = lo * _MUL_LO
-    mhi = _mulhi(lo, _MUL_LO) + lo * _MUL_HI + hi * _MUL_LO
-    lo2 = mlo + P[i, 3]
-    hi2 = mhi + P[i, 2] + (_U1 if lo2 < mlo else np.uint64(0))
-    P[i, 0] = hi2
-    P[i, 1] = lo2
-    x = hi2 ^ lo2
-    rot = hi2 >> _U58
-    return (x >> rot) | (x << ((_U64 - rot) & _U63))
-
-
-@helper
-def pcg_double(P, i):
-    """``Generator.random()``: 53 bits in [0, 1)."""
-    return np.float64(pcg_next64(P, i) >> _U11) * (1.0 / 9007199254740992.0)
-
-
-@helper
-def pcg_normal(P, i):
-    """``Generator.standard_normal()``: NumPy's 256-level ziggurat (``random_standard_normal``)."""
-    while True:
-        r = pcg_next64(P, i)
-        idx = np.intp(r & np.uint64(0xFF))
-        r = r >> _U8
-        rabs = (r >> _U1) & _MANT
-        x = np.float64(rabs) * _WI[idx]
-        if r & _U1:
-            x = -x
-        if rabs < _KI[idx]:
-            return x
-        if idx == 0:
-            while True:
-                xx = -_NOR_INV_R * math.log1p(-pcg_double(P, i))
-                yy = -math.log1p(-pcg_double(P, i))
-                if yy + yy > xx * xx:
-                    return -(_NOR_R + xx) if (rabs >> _U8) & _U1 else _NOR_R + xx
-        elif (_FI[idx - 1] - _FI[idx]) * pcg_double(P, i) + _FI[idx] < math.exp(-0.5 * x * x):
-            return x
-
-
-@_jit.kernel
-def pcg_draws(P, i, n, kind, out):
-    """``n`` draws of generator i into ``out`` (kind 0: random, 1: standard_normal, 2:
-    integers(0, 2**63), into a uint64 ``out``): for the tests against NumPy."""
-    for j in range(n):
-        if kind == 0:
-            out[j] = pcg_double(P, i)
-        elif kind == 1:
-            out[j] = pcg_normal(P, i)
-        else:
-            out[j] = pcg_next64(P, i) >> _U1
-
-
-def pcg_state(bit_generator: np.random.PCG64) -> tuple[int, int, int, int]:
-    """A NumPy PCG64's state as the row this module steps."""
-    st = bit_generator.state
-    if st["bit_generator"] != "PCG64":
-        raise TypeError(f"need a PCG64 generator, got {st['bit_generator']}")
-    s, inc = st["state"]["state"], st["state"]["inc"]
-    m = (1 << 64) - 1
-    return s >> 64, s & m, inc >> 64, inc & m
-
-
-def pcg_set_state(bit_generator: np.random.PCG64, row: np.ndarray) -> None:
-    """Write a row of this module back into a NumPy PCG64 (``env.np_randoms``)."""
-    st = bit_generator.state
-    st["state"]["state"] = (int(row[0]) << 64) | int(row[1])
-    st["state"]["inc"] = (int(row[2]) << 64) | int(row[3])
-    st["has_uint32"], st["uinteger"] = 0, 0
-    bit_generator.state = st
+#: The action rule of both envs, stated once: an action is clipped to [-1, 1] (infinities
+#: included: +inf is full speed forward, -inf full speed back), and an action that holds a
+#: NaN is refused, before anything moves.
+ACTION_RULE = ("actions outside [-1, 1] are clipped (+-inf included); an action that holds "
+               "a NaN is refused")
 
 
 @_jit.kernel
 def wheel_rows(a, max_speed, SS, r_left, r_right):
     """Motor actions (N, 2) -> wheel speeds ``max_speed * clip(a, -1, 1)`` in the motor rows
-    of the lane buffers, rounded as the single env rounds them (the action to the kernel's
-    type, then one multiply: called from Python, so it fuses with nothing).  Returns the
-    first robot whose action is not finite, or -1."""
+    of the lane buffers, rounded as the single env always rounded them (the action to the
+    kernel's type, then one multiply: called from Python, so it fuses with nothing).
+    Returns the first robot whose action holds a NaN, writing nothing, or -1."""
+    for i in range(a.shape[0]):
+        if math.isnan(np.float64(a[i, 0])) or math.isnan(np.float64(a[i, 1])):
+            return i
     for i in range(a.shape[0]):
         u, k = i // LANES, i % LANES
         for j in range(2):
-            v = np.float64(a[i, j])
-            if not math.isfinite(v):
-                return i
-            v = min(max(v, -1.0), 1.0)
+            v = min(max(np.float64(a[i, j]), -1.0), 1.0)
             SS[u, (r_left if j == 0 else r_right) * LANES + k] = like(max_speed, v) * max_speed
     return -1
+
+
+def set_wheels(actions: Any, shape: tuple[int, ...], max_speed: Any, SS: np.ndarray) -> None:
+    """The motor actions of a step into the lane buffers, by :data:`ACTION_RULE` (the one
+    place where either env reads an action): ``shape`` is the env's action shape, (2,) or
+    (N, 2); any real dtype is taken as float64, the physics rounds it to its precision."""
+    what = "action" if len(shape) == 1 else "actions"
+    a = np.asarray(actions)
+    if a.shape != shape:
+        raise ValueError(f"{what} of shape {a.shape}; expected {shape}")
+    if a.dtype not in (np.float32, np.float64):
+        try:
+            a = a.astype(np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} of dtype {a.dtype}; expected numbers") from None
+    bad = wheel_rows(a.reshape(-1, 2), max_speed, SS, R_OUT0, R_OUT1)
+    if bad >= 0:
+        where = f"action {a.tolist()}" if a.ndim == 1 else f"actions[{bad}] = {a[bad].tolist()}"
+        raise ValueError(f"{where} holds a NaN; {ACTION_RULE}")
 
 
 # ------------------------------------------------------------------------------------------
@@ -267,6 +193,42 @@ class Out(NamedTuple):
     error: np.ndarray     # float64 [N]: mean learning error of the episode so far
 
 
+def new_run(n: int, rows: int, words: int, real: Any, obs_raw: bool, max_steps: int,
+            crash_zero: bool, width: float, height: float) -> Run:
+    """The buffers of ``n`` robots (``rows`` lane-buffer rows, ``words`` task words a lane),
+    every lane idle in mid-arena of a ``width`` x ``height`` m arena until its first reset."""
+    units = -(-n // LANES)
+    SS = np.zeros((units, rows * LANES), dtype=real)
+    lanes = SS.reshape(units, rows, LANES)
+    lanes[:, R_LANES, 0] = LANES
+    lanes[:, R_X, :] = 0.5 * width  # idle lanes (a unit's past the last robot) stay there
+    lanes[:, R_Y, :] = 0.5 * height
+    return Run(
+        SS=SS,
+        TSS=np.zeros((units, words * LANES), dtype=np.int64),
+        P=np.zeros((n, 4), dtype=np.uint64),
+        Z=np.zeros((units, LANES), dtype=normals_dtype(real)),
+        ZS=np.zeros((units, 8 * LANES), dtype=real),
+        KEEP=np.zeros((units, rows * LANES), dtype=real),
+        KTS=np.zeros((units, words * LANES), dtype=np.int64),
+        ks=np.zeros(n, dtype=np.int8), sk=np.zeros(n, dtype=np.uint64),
+        nk=np.zeros(n, dtype=np.uint64), keyed_noise=False,
+        epoch=np.zeros(n, dtype=np.int64), colour=np.zeros(n, dtype=np.int8),
+        begin=np.zeros(n, dtype=bool), keep=np.zeros(n, dtype=bool),
+        given=np.zeros(n, dtype=bool), start=np.zeros((n, 5)), fit=np.zeros(n),
+        obs_raw=obs_raw, max_steps=max_steps, crash_zero=crash_zero)
+
+
+def new_out(n: int, n_obs: int) -> Out:
+    """What a call returns for ``n`` robots with ``n_obs`` observations each."""
+    return Out(
+        obs=np.zeros((n, n_obs), dtype=np.float32), reward=np.zeros(n),
+        terminated=np.zeros(n, dtype=bool), truncated=np.zeros(n, dtype=bool),
+        pose=np.zeros((n, 3)), target=np.zeros((n, 2)), sensors=np.zeros((n, 8)),
+        inputs=np.zeros((n, 4)), step=np.zeros(n, dtype=np.int64),
+        outcome=np.zeros(n, dtype=np.int8), score=np.zeros(n), error=np.zeros(n))
+
+
 def _begin(S, TS, k, i, r, sc, tp, path):
     """Start robot i's episode in lane k: the pose and the task's state (the kernel's
     ``_start_epoch``; or the single env's start draw from the robot's generator)."""
@@ -287,7 +249,7 @@ def _begin(S, TS, k, i, r, sc, tp, path):
         S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)] = x, y, th
         S[at(R_TX, k)], S[at(R_TY, k)] = tx, ty
     else:  # KheperaArenaEnv._task_start: a start key from integers(0, 2**63), epoch 0
-        key = pcg_next64(r.P, i) >> _U1
+        key = pcg_key(r.P, i)
         TASK_START(S, TS, k, key, np.int64(0), sc, tp, path)
     th = np.float64(S[at(R_TH, k)])  # of the heading as stored, as the kernel
     S[at(R_C, k)] = math.cos(th)
@@ -444,27 +406,6 @@ def _step_units(u0, u1, n_robots, r, o, sc, w, p, tp, path, table_values, task_t
 # ------------------------------------------------------------------------------------------
 # variants
 
-SENSE: Any = None  # the compiled loop._sense an adapter calls
-
-
-def _sense_with_scratch(S, ZS, nkey, epoch0, w, p, tp):
-    """The kernel's sense, which takes a scratch array for the step's normals."""
-    SENSE(S, ZS, nkey, epoch0, w, p, tp)
-
-
-def _sense_without_scratch(S, ZS, nkey, epoch0, w, p, tp):
-    """The kernel's sense, which draws its normals inside its loop."""
-    SENSE(S, nkey, epoch0, w, p, tp)
-
-
-def _sense_adapter(compiled, name: str, consts: dict) -> Any:
-    """``compiled`` (a bound ``loop._sense``) behind one signature, whichever of the kernel's
-    two it has: with or without its scratch of normals."""
-    takes_scratch = "Z" in inspect.signature(loop._sense).parameters
-    template = _sense_with_scratch if takes_scratch else _sense_without_scratch
-    return _jit.helper(bind(template, name, {**consts, "SENSE": compiled}))
-
-
 class Compiled(NamedTuple):
     """The compiled entry points of one variant."""
 
@@ -496,11 +437,9 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
               "TASK_TABLE_SENSE": the_task.table_sense, "SEES_OBJECT": the_task.sees_object,
               "IS_TARGET": task == "target", "HAS_STEP": ctrl is not None,
               "STEP": ctrl.step if ctrl else None}
-    sense_keyed = _sense_adapter(jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts)),
-                                 f"_vsense_keyed_a_{tag}", consts)
-    sense_drawn = _sense_adapter(jit(bind(loop._sense, f"_vsense_drawn_{tag}",
-                                          {**consts, "noise_normals": _normals_from})),
-                                 f"_vsense_drawn_a_{tag}", consts)
+    sense_keyed = jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts))
+    sense_drawn = jit(bind(loop._sense, f"_vsense_drawn_{tag}",
+                           {**consts, "noise_normals": _normals_from}))
     act_step = jit(bind(loop._act, f"_vact_step_{tag}", consts))
     act_given = jit(bind(loop._act, f"_vact_given_{tag}",
                          {**consts, "wheel_speeds": _given_speeds}))
@@ -520,5 +459,5 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
     return compiled
 
 
-__all__ = ["START_DRAWN", "START_KEYED", "Compiled", "Out", "Run", "normals_dtype", "pcg_draws",
-           "pcg_set_state", "pcg_state", "variant", "wheel_rows"]
+__all__ = ["ACTION_RULE", "START_DRAWN", "START_KEYED", "Compiled", "Out", "Run", "new_out",
+           "new_run", "normals_dtype", "set_wheels", "variant", "wheel_rows"]

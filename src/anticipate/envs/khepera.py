@@ -1,10 +1,11 @@
 """The Khepera arena of the paper (§2.1) as a Gymnasium environment, on the kernel's physics.
 
-Every physical computation here is a call into :mod:`anticipate.sim.world` and
-:mod:`anticipate.sim.sensing`, the very functions the compiled lifetime kernel inlines: there is no
-second physics, so a controller tried here behaves as it does in ``anticipate evolve``
-(tests/test_env.py replays noise-free kernel traces through this class: every bit agrees, the
-same functions compiled with the same flags in the same precision).
+The environment is a batch of one robot on the vector env's compiled step
+(:mod:`anticipate.envs._lanes`), which is the lifetime kernel's own loop code (sensing, move,
+task: :mod:`anticipate.kernel.loop`, :mod:`anticipate.tasks`): there is no second physics,
+so a controller tried here behaves as it does in ``anticipate evolve`` (tests/test_env.py
+replays noise-free kernel traces through this class: every bit agrees), and a robot of
+:class:`~anticipate.envs.KheperaArenaVectorEnv` is this env reset with the same seed.
 """
 
 from __future__ import annotations
@@ -16,81 +17,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from anticipate import data, tasks
+from anticipate import tasks
 from anticipate.config import Config, preset
-from anticipate.sim import codes, lanes, sensing, sensors, world
-from anticipate.sim._jit import kernel
-from anticipate.sim._math import PRECISIONS, like
+from anticipate.envs import _lanes
+from anticipate.sim import codes, lanes, sensors, world
+from anticipate.sim._math import PRECISIONS
+from anticipate.sim.rng import pcg_set_state, pcg_state
 from anticipate.viz.drawing import RENDER_BORDER, draw_arena, update_arena
 
 #: outcome names in ``info["outcome"]``: the kernel's step events (codes.EVENTS; "running"
-#: before an episode ends).  The functions below are compiled as the kernel is (multiply-adds
-#: may fuse), so that the arithmetic, and with it every bit of a noise-free trace, is the kernel's.
+#: before an episode ends)
 OUTCOMES = codes.EVENTS
 OBSERVATIONS = ("pairs", "raw")
 RENDER_PX_PER_M = 1000.0  # rendering scale: 1 pixel a millimetre
-
-
-
-
-@kernel
-def _move_and_test(x, y, th, c, s, v_left, v_right, dt, wheel_base, radius, width, height,
-                   tx, ty, target_radius):
-    """``world.move``, then the crash and target tests, as the kernel's ``_act``."""
-    x, y, th, c, s = world.move(x, y, th, c, s, v_left, v_right, dt, wheel_base)
-    return (x, y, th, c, s, world.touches_wall(x, y, radius, width, height),
-            world.in_target(x, y, tx, ty, target_radius))
-
-
-@kernel
-def _curve_readings(x, y, c, s, inv_rho, width, height, radius, p, sense, sees, ox, oy, tp,
-                    out):
-    """The 8 readings of the curve model (before noise), the task's object (``sense``) added
-    and clipped when the sensors see it (``sees``): the body of the kernel's ``_sense`` loop,
-    sensor indices constant and walls and object in one function as there (separately, or
-    with the index a loop variable, multiply-adds fuse otherwise and a reading could differ
-    from the kernel's in its last bits)."""
-    r0 = sensing.curve_sensor(0, x, y, c, s, inv_rho, width, height, radius, p)
-    r1 = sensing.curve_sensor(1, x, y, c, s, inv_rho, width, height, radius, p)
-    r2 = sensing.curve_sensor(2, x, y, c, s, inv_rho, width, height, radius, p)
-    r3 = sensing.curve_sensor(3, x, y, c, s, inv_rho, width, height, radius, p)
-    r4 = sensing.curve_sensor(4, x, y, c, s, inv_rho, width, height, radius, p)
-    r5 = sensing.curve_sensor(5, x, y, c, s, inv_rho, width, height, radius, p)
-    r6 = sensing.curve_sensor(6, x, y, c, s, inv_rho, width, height, radius, p)
-    r7 = sensing.curve_sensor(7, x, y, c, s, inv_rho, width, height, radius, p)
-    if sees:
-        one = like(x, 1.0)
-        r0 = min(r0 + sense(0, x, y, c, s, ox, oy, radius, tp), one)
-        r1 = min(r1 + sense(1, x, y, c, s, ox, oy, radius, tp), one)
-        r2 = min(r2 + sense(2, x, y, c, s, ox, oy, radius, tp), one)
-        r3 = min(r3 + sense(3, x, y, c, s, ox, oy, radius, tp), one)
-        r4 = min(r4 + sense(4, x, y, c, s, ox, oy, radius, tp), one)
-        r5 = min(r5 + sense(5, x, y, c, s, ox, oy, radius, tp), one)
-        r6 = min(r6 + sense(6, x, y, c, s, ox, oy, radius, tp), one)
-        r7 = min(r7 + sense(7, x, y, c, s, ox, oy, radius, tp), one)
-    out[0], out[1], out[2], out[3] = r0, r1, r2, r3
-    out[4], out[5], out[6], out[7] = r4, r5, r6, r7
-
-
-@kernel
-def _table_readings(x, y, th, inv_rho, width, height, radius, values, first, step, out):
-    """The 8 readings of the sampled-table model (before noise): ``sensing.table_sensor``."""
-    for i in range(8):
-        out[i] = sensing.table_sensor(i, x, y, th, inv_rho, width, height, radius,
-                                      values, first, step)
-
-
-@kernel
-def _noisy(r, z, sigma, out_raw, out_pairs):
-    """Noise on each reading (``sensing.add_noise``), then the 4 pair means."""
-    for i in range(8):
-        out_raw[i] = sensing.add_noise(r[i], z[i], sigma)
-    a, b, c, d = sensing.pair_means(out_raw[0], out_raw[1], out_raw[2], out_raw[3],
-                                    out_raw[4], out_raw[5], out_raw[6], out_raw[7])
-    out_pairs[0] = a
-    out_pairs[1] = b
-    out_pairs[2] = c
-    out_pairs[3] = d
 
 
 class KheperaArenaEnv(gym.Env):
@@ -116,9 +55,12 @@ class KheperaArenaEnv(gym.Env):
     | 1   | right wheel speed | -1  | 1   | fraction of ``max_speed`` (0.08 m/s)  |
 
     Wheel speed ``v = a * max_speed`` m/s; a network's motor output ``o`` in [0, 1] is
-    ``a = 2 o - 1`` (``world.wheel_speeds``).  Actions outside [-1, 1] are clipped.  Any float
-    dtype is accepted; the physics runs in the kernel's precision (``run.precision`` of the
-    config, float32 by default), so actions are rounded to it.
+    ``a = 2 o - 1`` (``world.wheel_speeds``).  Actions outside [-1, 1] are clipped, ``+inf``
+    and ``-inf`` included (full speed forward, full speed back); an action that holds a NaN
+    is refused with a ``ValueError``, before anything moves.  The vector env applies the
+    same rule, in the same code (``envs._lanes.set_wheels``).  Any real dtype is accepted;
+    the physics runs in the kernel's precision (``run.precision`` of the config, float32 by
+    default), so actions are rounded to it.
 
     ## Observation Space
 
@@ -262,26 +204,26 @@ class KheperaArenaEnv(gym.Env):
         # the kernel's floating-point type: every physical computation runs in it
         self.real = PRECISIONS[cfg.run.precision]
         self._curve = tuple(self.real(v) for v in self.curve_params)
-        # a file name alone is looked up as a run's is (ANTICIPATE_DATA, ...)
-        self._table = (sensors.load_sample(data.resolve(sc.table_file)) if sc.model == "table"
-                       else None)
         self._init_task(cfg)
 
         n_obs = 4 if observation == "pairs" else 8
         self.observation_space = spaces.Box(0.0, 1.0, (n_obs,), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 
-        # state of the episode: pose with its carried (cos, sin), target, time
-        self._x = self._y = self._th = 0.0
-        self._c, self._s = 1.0, 0.0
-        self._tx = self._ty = 0.0
-        self._t = 0
+        # the episode's state: one robot on the vector env's buffers and compiled step
+        td = self._kp.task_data()
+        self._compiled = _lanes.variant(self.task.name, self._kp.model, self._kp.precision, None)
+        self._run = _lanes.new_run(1, lanes.W0, max(td.words, 0), self.real, observation == "raw",
+                                   self.epoch_steps, bool(cfg.task.crash_scores_zero),
+                                   self.width, self.height)
+        self._out = _lanes.new_out(1, n_obs)
+        self._args = (1, self._run, self._out, self._sc, self._w, self._curve, self._tp,
+                      self._tpath, self._table_values, self._ttable, float(td.table_first),
+                      float(td.table_step))
+        self._max_speed = self.real(self.max_speed)
+        self._generator_ahead = False  # the compiled step drew past np_random's state
         self._colour = wall_colour
-        self._outcome = "running"
-        self._r = np.zeros(8, self.real)  # readings before noise
-        self._raw = np.zeros(8, self.real)  # readings after noise (what the robot senses)
-        self._pairs = np.zeros(4, self.real)
-        self._z = np.zeros(8, self.real)
+        self._was_reset = False
         self._trail: list[tuple[float, float]] = []
         self._fig = None
         self._artists: dict[str, Any] = {}
@@ -289,8 +231,25 @@ class KheperaArenaEnv(gym.Env):
     # ----------------------------------------------------------------------------------------
     # Gymnasium API
 
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's generator (Gymnasium seeding): the compiled step draws from a copy of
+        its state, written back before the generator is handed out."""
+        gen = gym.Env.np_random.fget(self)
+        if self._generator_ahead:
+            pcg_set_state(gen.bit_generator, self._run.P[0])
+            self._generator_ahead = False
+        return gen
+
+    @np_random.setter
+    def np_random(self, value: np.random.Generator) -> None:
+        gym.Env.np_random.fset(self, value)
+        self._generator_ahead = False
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if seed is not None:
+            self._generator_ahead = False
         options = dict(options or {})
         unknown = set(options) - {"wall_colour", "start", "start_key", "epoch"}
         if unknown:
@@ -298,67 +257,56 @@ class KheperaArenaEnv(gym.Env):
                              "'start', 'start_key', 'epoch'")
         colour = options.get("wall_colour", self.wall_colour)
         _check_colour(colour)
-        self._colour = colour
+        r = self._run
+        epoch = options.get("epoch", 0)
+        if not (isinstance(epoch, (int, np.integer)) and epoch >= 0):
+            raise ValueError(f"options['epoch'] = {epoch!r}; allowed: an integer >= 0")
+        given = options.get("start") is not None
         if self.task.name != "target":
-            if options.get("start") is not None:
+            if given:
                 raise ValueError(f"options['start'] is for the target task; the "
                                  f"{self.task.name!r} task starts from options['start_key'] "
                                  "(and 'epoch'), the kernel's start draw")
-            x, y, th, tx, ty = self._task_start(options)
-        elif options.get("start") is not None:
-            x, y, th, tx, ty = self._checked_start(options["start"])
-        else:
-            x, y, th, tx, ty = self._draw_start()
-        R = self.real
-        self._x, self._y, self._th = R(x), R(y), R(th)
-        # as the kernel at an epoch's start: cos and sin of the stored heading, in float64
-        self._c, self._s = R(math.cos(float(self._th))), R(math.sin(float(self._th)))
-        self._tx, self._ty = R(tx), R(ty)
-        self._t = 0
-        self._outcome = "running"
-        self._fitness = 0.0
-        self._trail = [(float(self._x), float(self._y))]
-        self._sense()
+        elif options.get("start_key") is not None:
+            raise ValueError("options['start_key'] is for the area and tracking tasks; for the "
+                             "target task give 'start'")
+        if given:
+            r.start[0] = self._checked_start(options["start"])
+        key = options.get("start_key")
+        if key is not None:
+            try:
+                r.sk[0] = np.uint64(key)
+            except (TypeError, ValueError, OverflowError):
+                raise ValueError(f"options['start_key'] = {key!r}; allowed: an integer in "
+                                 "[0, 2**64)") from None
+        r.ks[0] = _lanes.START_DRAWN if key is None else _lanes.START_KEYED
+        r.epoch[0] = epoch
+        r.given[0] = given
+        r.colour[0] = codes.COLOURS.index(colour)
+        self._colour = colour
+        r.begin[0], r.keep[0] = True, False
+        self._call(self._compiled.reset_units)
+        r.given[0] = False
+        self._was_reset = True
+        if self.render_mode is not None:
+            self._trail = [self._xy()]
         if self.render_mode == "human":
             self.render()
-        return self._obs(), self._info()
+        return self._out.obs[0].copy(), self._info()
 
     def step(self, action):
-        if self._outcome != "running":
+        if not self._was_reset or self._out.outcome[0] != codes.EV_NONE:
             raise RuntimeError("step() after the episode ended; call reset() first")
-        a = np.asarray(action)
-        if a.shape != (2,):
-            raise ValueError(f"action of shape {a.shape}; expected (2,)")
-        a = np.clip(a.astype(np.float64), -1.0, 1.0)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action {action!r} is not finite")
-        # motor output o -> (2 o - 1) max_speed in the kernel; here a = 2 o - 1 directly
-        R = self.real
-        v_left = R(a[0]) * R(self.max_speed)
-        v_right = R(a[1]) * R(self.max_speed)
-        *pose, crash, target = _move_and_test(
-            self._x, self._y, self._th, self._c, self._s, v_left, v_right, R(self.time_step),
-            R(self.wheel_base), R(self.robot_radius), R(self.width), R(self.height),
-            self._tx, self._ty, R(self.target_radius))
-        self._x, self._y, self._th, self._c, self._s = (R(v) for v in pose)
-        self._t += 1
-        self._trail.append((float(self._x), float(self._y)))
-        terminated = truncated = False
-        reward = 0.0
-        if self.task.name != "target":
-            crash, reward = self._task_update(crash)
-            target = False
-        if crash:
-            self._outcome, terminated = "crash", True
-        elif target:
-            self._outcome, terminated = "target", True
-            reward = float(self.epoch_steps - self._t)
-        elif self._t >= self.epoch_steps:
-            self._outcome, truncated = "timeout", True
-        self._sense()
+        _lanes.set_wheels(action, (2,), self._max_speed, self._run.SS)
+        self._run.begin[0] = False
+        self._call(self._compiled.step_units)
+        o = self._out
+        if self.render_mode is not None:
+            self._trail.append(self._xy())
         if self.render_mode == "human":
             self.render()
-        return self._obs(), reward, terminated, truncated, self._info()
+        return (o.obs[0].copy(), float(o.reward[0]), bool(o.terminated[0]),
+                bool(o.truncated[0]), self._info())
 
     def render(self):
         if self.render_mode is None:
@@ -389,94 +337,38 @@ class KheperaArenaEnv(gym.Env):
     # ----------------------------------------------------------------------------------------
     # the world, through the kernel's functions
 
-    def _draw_start(self) -> tuple[float, float, float, float, float]:
-        """SPEC §1 starts, from ``np_random`` (``world.start_pose``, ``world.target_position``)."""
-        for _ in range(world.MAX_START_ATTEMPTS):
-            u = self.np_random.random(5)
-            x, y, th = world.start_pose(u[0], u[1], u[2], self.width, self.height,
-                                        self.robot_radius, self.start_margin)
-            tx, ty = world.target_position(u[3], u[4], self.width, self.height,
-                                           self.target_radius)
-            if not world.in_target(x, y, tx, ty, self.target_radius):
-                break
-        return float(x), float(y), float(th), float(tx), float(ty)
-
-    # the task (anticipate.tasks): its compiled start and update on a one-robot lane buffer,
-    # the kernel's own functions
-
     def _init_task(self, cfg: Config) -> None:
-        from anticipate.kernel import SimdScalars
-        from anticipate.protocol.experiments import kernel_params
+        """The kernel's parameters of the config: the task's data, the scalars the compiled
+        step reads."""
+        from anticipate.kernel import KernelParams, SimdScalars
 
         self.task = tasks.get(cfg.task.kind)
         self.task_config = cfg.task
-        params = kernel_params(cfg)
+        params = KernelParams.from_config(cfg)
         td = params.task_data()
         self._kp = params
+        self._sc, _, self._table_values = params.scalars()
         self._tp, self._tpath = td.scalars, np.ascontiguousarray(td.path, dtype=np.float64)
         self._ttable = np.ascontiguousarray(td.table, dtype=np.float64)
-        self._ttable_first, self._ttable_step = td.table_first, td.table_step
-        self._TS = np.zeros(td.words * lanes.LANES, dtype=np.int64)
-        self._S = np.zeros(lanes.W0 * lanes.LANES, dtype=self.real)
         R = self.real
         self._w = SimdScalars(R(self.width), R(self.height), R(self.robot_radius),
                               R(self.wheel_base), R(self.time_step), R(self.max_speed),
                               R(self.target_radius), R(self.noise_sigma), R(self.epoch_steps))
-        self._fitness = 0.0
 
-    def _row(self, r: int) -> float:
-        return self._S[lanes.at(r, 0)]
+    def _call(self, fn) -> None:
+        """One compiled call on the robot, its generator's state carried in and out."""
+        if not self._generator_ahead:
+            self._run.P[0] = pcg_state(gym.Env.np_random.fget(self).bit_generator)
+        fn(0, 1, *self._args)
+        self._generator_ahead = True
 
-    def _task_start(self, options: dict[str, Any]) -> tuple[float, float, float, float, float]:
-        """The task's start draw, as the kernel's (``start_key``, ``epoch``)."""
-        key = options.get("start_key")
-        if key is None:
-            key = int(self.np_random.integers(0, 2**63))
-        epoch = options.get("epoch", 0)
-        if not (isinstance(epoch, (int, np.integer)) and epoch >= 0):
-            raise ValueError(f"options['epoch'] = {epoch!r}; allowed: an integer >= 0")
-        sc, _, _ = self._kp.scalars()
-        self._S[:] = 0.0
-        self._S[lanes.at(lanes.R_LANES, 0)] = 1
-        self.task.start(self._S, self._TS, 0, np.uint64(key), np.int64(epoch), sc, self._tp,
-                        self._tpath)
-        return tuple(float(self._row(r)) for r in (lanes.R_X, lanes.R_Y, lanes.R_TH, lanes.R_TX,
-                                                   lanes.R_TY))
-
-    def _task_update(self, crash: bool) -> tuple[bool, float]:
-        """After the move: the task's update (its object, its score, its crash); returns
-        (crash, reward)."""
-        S, at = self._S, lanes.at
-        S[at(lanes.R_X, 0)], S[at(lanes.R_Y, 0)] = self._x, self._y
-        S[at(lanes.R_T, 0)] = self._t
-        S[at(lanes.R_EVENT, 0)] = (codes.EV_CRASH if crash else codes.EV_TIMEOUT
-                                   if self._t >= self.epoch_steps else codes.EV_NONE)
-        self.task.update(S, self._TS, 1, self._w, self._tp, self._tpath)
-        crash = int(self._row(lanes.R_EVENT)) == codes.EV_CRASH
-        self._tx, self._ty = self._row(lanes.R_TX), self._row(lanes.R_TY)
-        zero = crash and self.task_config.crash_scores_zero
-        fitness = 0.0 if zero else float(self._row(lanes.R_SCORE))
-        reward, self._fitness = fitness - self._fitness, fitness
-        return crash, reward
-
-    def _object_readings(self) -> None:
-        """The task's object, added to the walls' table readings and clipped (the kernel's
-        order; the curve model adds it in ``_curve_readings``)."""
-        R = self.real
-        for i in range(8):
-            v = self._r[i]
-            if self._table is not None:
-                v = min(v + R(self.task.table_sense(
-                    i, self._x, self._y, self._th, self._tx, self._ty, R(self.robot_radius),
-                    self._tp, self._ttable, self._ttable_first, self._ttable_step)), R(1.0))
-            v = min(v + self.task.sense(i, self._x, self._y, self._c, self._s, self._tx,
-                                        self._ty, R(self.robot_radius), self._tp), R(1.0))
-            self._r[i] = v
+    def _xy(self) -> tuple[float, float]:
+        return float(self._out.pose[0, 0]), float(self._out.pose[0, 1])
 
     def _visited_cells(self) -> np.ndarray:
         """The area task's visited cells as a bool [ny, nx] image."""
         nx, ny = int(self._tp[1]), int(self._tp[2])
-        words = self._TS.reshape(-1, lanes.LANES)[:, 0].astype(np.uint64)
+        words = self._run.TSS[0].reshape(-1, lanes.LANES)[:, 0].astype(np.uint64)
         bits = np.unpackbits(words.view(np.uint8), bitorder="little")[: nx * ny].astype(bool)
         return bits.reshape(nx, ny).T
 
@@ -493,41 +385,25 @@ class KheperaArenaEnv(gym.Env):
                              f"{self.width} x {self.height} m arena")
         return x, y, th, tx, ty
 
-    def _sense(self) -> None:
-        """Readings at the current pose, noise, pair means: the kernel's ``_sense``."""
-        R = self.real
-        inv_rho = R(1.0 / self.dark_factor if self._colour == "dark" else 1.0)
-        if self._table is None:
-            _curve_readings(self._x, self._y, self._c, self._s, inv_rho, R(self.width),
-                            R(self.height), R(self.robot_radius), self._curve, self.task.sense,
-                            self.task.sees_object, self._tx, self._ty, self._tp, self._r)
-        else:
-            tb = self._table
-            _table_readings(self._x, self._y, self._th, inv_rho, R(self.width), R(self.height),
-                            R(self.robot_radius), np.ascontiguousarray(tb.values),
-                            tb.first_distance, tb.distance_step, self._r)
-            if self.task.sees_object:
-                self._object_readings()
-        self._z[:] = self.np_random.standard_normal(8)
-        _noisy(self._r, self._z, R(self.noise_sigma), self._raw, self._pairs)
-
-    def _obs(self) -> np.ndarray:
-        src = self._pairs if self.observation == "pairs" else self._raw
-        return src.astype(np.float32)
+    def _fitness(self) -> float:
+        o = self._out
+        if self.task.name != "target":
+            return float(self._run.fit[0])
+        return float(self.epoch_steps - o.step[0]) if o.outcome[0] == codes.EV_TARGET else 0.0
 
     def _info(self) -> dict[str, Any]:
+        o = self._out
         return {
-            "pose": np.array([self._x, self._y, self._th], dtype=np.float64),
-            "target": np.array([self._tx, self._ty], dtype=np.float64),
-            "sensors": self._raw.astype(np.float64),
-            "inputs": self._pairs.astype(np.float64),
-            "step": self._t,
-            "outcome": self._outcome,
+            "pose": o.pose[0].copy(),
+            "target": o.target[0].copy(),
+            "sensors": o.sensors[0].copy(),
+            "inputs": o.inputs[0].copy(),
+            "step": int(o.step[0]),
+            "outcome": OUTCOMES[o.outcome[0]],
             "wall_colour": self._colour,
             "task": self.task.name,
-            "score": float(self._row(lanes.R_SCORE)) if self.task.name != "target" else 0.0,
-            "fitness": (self._fitness if self.task.name != "target" else
-                        float(self.epoch_steps - self._t) if self._outcome == "target" else 0.0),
+            "score": float(o.score[0]) if self.task.name != "target" else 0.0,
+            "fitness": self._fitness(),
         }
 
     # ----------------------------------------------------------------------------------------
@@ -573,12 +449,14 @@ class KheperaArenaEnv(gym.Env):
         a = self._artists
         if a["cells"] is not None:
             a["cells"].set_data(self._visited_cells().astype(float))
+        o = self._out
         reach = self.curve_params[1] * (self.dark_factor if self._colour == "dark" else 1.0)
-        xs, ys = zip(*self._trail, strict=True)
-        score = "" if self.task.name == "target" else f"  {self.task.name} {self._fitness:g}"
-        update_arena(a, self._x, self._y, self._th, self._tx, self._ty, self._raw,
-                     self._colour, xs, ys, reach,
-                     f"t={self._t:3d}  {self._colour} walls  {self._outcome}{score}")
+        xs, ys = zip(*(self._trail or [self._xy()]), strict=True)
+        score = "" if self.task.name == "target" else f"  {self.task.name} {self._fitness():g}"
+        (x, y, th), (tx, ty) = o.pose[0], o.target[0]
+        update_arena(a, x, y, th, tx, ty, o.sensors[0], self._colour, xs, ys, reach,
+                     f"t={int(o.step[0]):3d}  {self._colour} walls  "
+                     f"{OUTCOMES[o.outcome[0]]}{score}")
 
 
 def _check_colour(colour: str) -> None:

@@ -26,7 +26,8 @@ from anticipate.envs import _lanes
 from anticipate.envs.khepera import KheperaArenaEnv, _check_colour
 from anticipate.kernel import default_threads
 from anticipate.sim import codes
-from anticipate.sim.lanes import LANES, R_LANES, R_LR, R_LR2, R_OUT0, R_OUT1, R_X, R_Y, W0
+from anticipate.sim.lanes import LANES, R_LR, R_LR2, R_OUT0, R_OUT1, W0
+from anticipate.sim.rng import pcg_state
 from anticipate.sim.schedule import Schedule, parse_schedule
 
 _EVENTS = np.array(codes.EVENTS, dtype=object)
@@ -38,12 +39,14 @@ RESET_OPTIONS = ("wall_colour", "start", "start_key", "epoch", "reset_mask", "st
 class KheperaArenaVectorEnv(VectorEnv):
     """N Khepera arenas of :class:`~anticipate.envs.KheperaArenaEnv`, stepped together.
 
-    Robot i is the single env reset with seed ``seed + i``: the same spaces (batched), start
-    draws, sensor noise (each robot keeps its own NumPy ``PCG64`` generator, stepped inside
-    the compiled call), rewards, episode ends and ``info`` keys (arrays, each with its
-    ``_key`` mask, as ``SyncVectorEnv`` gives them).  Autoreset is Gymnasium 1.x's default,
-    next-step (``metadata["autoreset_mode"]``): the step after an episode ends returns the
-    robot's next first observation, reward 0, and ignores its action.
+    Robot i is the single env reset with seed ``seed + i`` (the single env is a batch of one
+    of this env's compiled step): the same spaces (batched), start draws, sensor noise (each
+    robot keeps its own NumPy ``PCG64`` generator, stepped inside the compiled call), action
+    rule (clipped to [-1, 1], infinities included; a NaN refused), rewards, episode ends and
+    ``info`` keys (arrays, each with its ``_key`` mask, as ``SyncVectorEnv`` gives them).
+    Autoreset is Gymnasium 1.x's default, next-step (``metadata["autoreset_mode"]``): the
+    step after an episode ends returns the robot's next first observation, reward 0, and
+    ignores its action.
 
     Arguments: those of the single env (``render_mode``, ``observation``, ``wall_colour``,
     ``noise_sigma``, ``config``: walls, sensors, task and ``run.precision`` all come from it),
@@ -122,7 +125,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         self._schedule = self._parse_schedule(schedule)
         self.controller = controllers.get(controller) if controller is not None else None
         kp = one._kp
-        self._sc, _, self._table_values = kp.scalars()
+        self._sc, self._table_values = one._sc, one._table_values
         td = kp.task_data()
         self._task_args = (one._tp, one._tpath, self._table_values, one._ttable,
                            float(td.table_first), float(td.table_step))
@@ -134,33 +137,12 @@ class KheperaArenaVectorEnv(VectorEnv):
         state = self.controller.n_state if self.controller else 0
         self._rows = W0 + genes + state
         self._units = -(-n // LANES)
-        words = max(td.words, 0)
-        self._run = _lanes.Run(
-            SS=np.zeros((self._units, self._rows * LANES), dtype=self.real),
-            TSS=np.zeros((self._units, words * LANES), dtype=np.int64),
-            P=np.zeros((n, 4), dtype=np.uint64),
-            Z=np.zeros((self._units, LANES), dtype=_lanes.normals_dtype(self.real)),
-            ZS=np.zeros((self._units, 8 * LANES), dtype=self.real),
-            KEEP=np.zeros((self._units, self._rows * LANES), dtype=self.real),
-            KTS=np.zeros((self._units, words * LANES), dtype=np.int64),
-            ks=np.zeros(n, dtype=np.int8), sk=np.zeros(n, dtype=np.uint64),
-            nk=np.zeros(n, dtype=np.uint64), keyed_noise=False,
-            epoch=np.zeros(n, dtype=np.int64), colour=np.zeros(n, dtype=np.int8),
-            begin=np.zeros(n, dtype=bool), keep=np.zeros(n, dtype=bool),
-            given=np.zeros(n, dtype=bool), start=np.zeros((n, 5)), fit=np.zeros(n),
-            obs_raw=observation == "raw", max_steps=self.max_episode_steps,
-            crash_zero=bool(one.task_config.crash_scores_zero))
+        self._run = _lanes.new_run(n, self._rows, max(td.words, 0), self.real,
+                                   observation == "raw", self.max_episode_steps,
+                                   bool(one.task_config.crash_scores_zero), one.width,
+                                   one.height)
         self._lanes = self._run.SS.reshape(self._units, self._rows, LANES)
-        self._lanes[:, R_LANES, 0] = LANES
-        self._lanes[:, R_X, :] = 0.5 * one.width  # idle lanes of the last unit: mid-arena
-        self._lanes[:, R_Y, :] = 0.5 * one.height
-        self._out = _lanes.Out(
-            obs=np.zeros((n, one.observation_space.shape[0]), dtype=np.float32),
-            reward=np.zeros(n), terminated=np.zeros(n, dtype=bool),
-            truncated=np.zeros(n, dtype=bool), pose=np.zeros((n, 3)), target=np.zeros((n, 2)),
-            sensors=np.zeros((n, 8)), inputs=np.zeros((n, 4)),
-            step=np.zeros(n, dtype=np.int64), outcome=np.zeros(n, dtype=np.int8),
-            score=np.zeros(n), error=np.zeros(n))
+        self._out = _lanes.new_out(n, one.observation_space.shape[0])
         self._seeded = np.zeros(n, dtype=bool)
         self._episode = np.zeros(n, dtype=np.int64)  # episode index within the life
         self._epoch0 = np.zeros(n, dtype=np.int64)
@@ -218,7 +200,7 @@ class KheperaArenaVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             if seed[i] is not None or not self._seeded[i]:
                 gen, _ = seeding.np_random(seed[i])
-                r.P[i] = _lanes.pcg_state(gen.bit_generator)
+                r.P[i] = pcg_state(gen.bit_generator)
                 self._seeded[i] = True
         self._schedule = schedule
         self._episode[mask] = 0
@@ -350,18 +332,11 @@ class KheperaArenaVectorEnv(VectorEnv):
         return robots // LANES, robots % LANES
 
     def _motors(self, actions) -> None:
-        """Motor actions -> wheel speeds in the motor rows, as the single env computes them."""
+        """Motor actions -> wheel speeds in the motor rows: the single env's rule and code."""
         n = self.num_envs
         if actions is None:
             raise ValueError(f"step(None) needs a controller; pass actions of shape ({n}, 2)")
-        a = np.asarray(actions)
-        if a.shape != (n, 2):
-            raise ValueError(f"actions of shape {a.shape}; expected ({n}, 2)")
-        if a.dtype not in (np.float32, np.float64):
-            a = a.astype(np.float64)
-        bad = _lanes.wheel_rows(a, self.real(self._one.max_speed), self._run.SS, R_OUT0, R_OUT1)
-        if bad >= 0:
-            raise ValueError(f"actions[{bad}] = {a[bad].tolist()} is not finite")
+        _lanes.set_wheels(actions, (n, 2), self._one._max_speed, self._run.SS)
 
     def _reset_mask(self, mask) -> np.ndarray:
         n = self.num_envs
@@ -549,17 +524,13 @@ class KheperaArenaVectorEnv(VectorEnv):
                                            config=self.config)
         v, o, r = self._viewer, self._out, self._run
         u, k = divmod(i, LANES)
-        R = self.real
-        v._x, v._y, v._th = (R(x) for x in o.pose[i])
-        v._tx, v._ty = (R(x) for x in o.target[i])
-        v._raw = o.sensors[i].astype(R)
-        v._t = int(o.step[i])
+        for field in ("pose", "target", "sensors", "inputs", "step", "outcome", "score"):
+            getattr(v._out, field)[0] = getattr(o, field)[i]
+        v._run.fit[0] = r.fit[i]
         v._colour = codes.COLOURS[int(r.colour[i])]
-        v._outcome = codes.EVENTS[int(o.outcome[i])]
-        v._fitness = float(r.fit[i])
-        if v._TS.size:
-            v._TS.reshape(-1, LANES)[:, 0] = r.TSS[u].reshape(-1, LANES)[:, k]
-        v._trail = self._trails[i] or [(float(v._x), float(v._y))]
+        if v._run.TSS.size:
+            v._run.TSS[0].reshape(-1, LANES)[:, 0] = r.TSS[u].reshape(-1, LANES)[:, k]
+        v._trail = list(self._trails[i])
         return v.render()
 
 

@@ -11,15 +11,22 @@ Gaussian sensor noise is drawn by inversion: 12 bits of the hash pick a cell of 
 table lookup vectorises (a gather) where ``log``/``cos`` of Box-Muller do not.  The two outer
 cells are clamped at the quantiles of 1/(4N) and 1 - 1/(4N), so draws lie within +-3.84
 standard deviations; the table is rescaled to unit variance.
+
+A copy of NumPy's own generator (``PCG64`` and its ``Generator``'s ``random()``,
+``integers(0, 2**63)`` and ziggurat ``standard_normal()``) serves the Gymnasium envs: a
+robot's generator is stepped inside their compiled call and draws the bits
+``env.np_random`` would (tests/test_vector_env.py checks it against NumPy itself).
 """
 
 from __future__ import annotations
 
+import math
 from statistics import NormalDist
 
 import numpy as np
+from numba.np.random import _constants as _zig  # NumPy's ziggurat tables, as numba ships them
 
-from anticipate.sim._jit import helper
+from anticipate.sim._jit import helper, kernel
 from anticipate.sim._math import like
 
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -113,3 +120,110 @@ def life_keys(entropy: int | tuple[int, ...] | list[int], n: int) -> np.ndarray:
     """``n`` 64-bit keys, one a life, from a SeedSequence over ``entropy`` (e.g. (seed, gen))."""
     ss = np.random.SeedSequence(entropy)
     return ss.generate_state(n, dtype=np.uint64)
+
+
+# ------------------------------------------------------------------------------------------
+# NumPy's PCG64 (XSL-RR 128/64) and its Generator's random(), integers(0, 2**63) and
+# standard_normal(), one generator a row: [state_hi, state_lo, inc_hi, inc_lo] (uint64)
+
+_MUL_HI = np.uint64(0x2360ED051FC65DA4)
+_MUL_LO = np.uint64(0x4385DF649FCCF645)
+_U58, _U8, _U1, _U63, _U64 = (np.uint64(v) for v in (58, 8, 1, 63, 64))
+_MANT = np.uint64(0x000FFFFFFFFFFFFF)
+_KI = np.ascontiguousarray(_zig.ki_double, dtype=np.uint64)
+_WI = np.ascontiguousarray(_zig.wi_double, dtype=np.float64)
+_FI = np.ascontiguousarray(_zig.fi_double, dtype=np.float64)
+_NOR_R = float(_zig.ziggurat_nor_r)
+_NOR_INV_R = float(_zig.ziggurat_nor_inv_r)
+
+
+@helper
+def _mulhi(a, b):
+    """The high 64 bits of the 128-bit product of two uint64."""
+    a_lo, a_hi = a & _LOW32, a >> _S32
+    b_lo, b_hi = b & _LOW32, b >> _S32
+    lolo, hilo, lohi = a_lo * b_lo, a_hi * b_lo, a_lo * b_hi
+    cross = (lolo >> _S32) + (hilo & _LOW32) + lohi
+    return a_hi * b_hi + (hilo >> _S32) + (cross >> _S32)
+
+
+@helper
+def pcg_next64(P, i):
+    """Generator i's next 64 bits: the LCG step of the 128-bit state, then XSL-RR."""
+    hi, lo = P[i, 0], P[i, 1]
+    mlo = lo * _MUL_LO
+    mhi = _mulhi(lo, _MUL_LO) + lo * _MUL_HI + hi * _MUL_LO
+    lo2 = mlo + P[i, 3]
+    hi2 = mhi + P[i, 2] + (_U1 if lo2 < mlo else np.uint64(0))
+    P[i, 0] = hi2
+    P[i, 1] = lo2
+    x = hi2 ^ lo2
+    rot = hi2 >> _U58
+    return (x >> rot) | (x << ((_U64 - rot) & _U63))
+
+
+@helper
+def pcg_double(P, i):
+    """``Generator.random()``: 53 bits in [0, 1)."""
+    return np.float64(pcg_next64(P, i) >> _S11) * (1.0 / 9007199254740992.0)
+
+
+@helper
+def pcg_key(P, i):
+    """``Generator.integers(0, 2**63)``: a start key."""
+    return pcg_next64(P, i) >> _U1
+
+
+@helper
+def pcg_normal(P, i):
+    """``Generator.standard_normal()``: NumPy's 256-level ziggurat (``random_standard_normal``)."""
+    while True:
+        r = pcg_next64(P, i)
+        idx = np.intp(r & np.uint64(0xFF))
+        r = r >> _U8
+        rabs = (r >> _U1) & _MANT
+        x = np.float64(rabs) * _WI[idx]
+        if r & _U1:
+            x = -x
+        if rabs < _KI[idx]:
+            return x
+        if idx == 0:
+            while True:
+                xx = -_NOR_INV_R * math.log1p(-pcg_double(P, i))
+                yy = -math.log1p(-pcg_double(P, i))
+                if yy + yy > xx * xx:
+                    return -(_NOR_R + xx) if (rabs >> _U8) & _U1 else _NOR_R + xx
+        elif (_FI[idx - 1] - _FI[idx]) * pcg_double(P, i) + _FI[idx] < math.exp(-0.5 * x * x):
+            return x
+
+
+@kernel
+def pcg_draws(P, i, n, kind, out):
+    """``n`` draws of generator i into ``out`` (kind 0: random, 1: standard_normal, 2:
+    integers(0, 2**63), into a uint64 ``out``): for the tests against NumPy."""
+    for j in range(n):
+        if kind == 0:
+            out[j] = pcg_double(P, i)
+        elif kind == 1:
+            out[j] = pcg_normal(P, i)
+        else:
+            out[j] = pcg_key(P, i)
+
+
+def pcg_state(bit_generator: np.random.PCG64) -> tuple[int, int, int, int]:
+    """A NumPy PCG64's state as the row the functions above step."""
+    st = bit_generator.state
+    if st["bit_generator"] != "PCG64":
+        raise TypeError(f"need a PCG64 generator, got {st['bit_generator']}")
+    s, inc = st["state"]["state"], st["state"]["inc"]
+    m = (1 << 64) - 1
+    return s >> 64, s & m, inc >> 64, inc & m
+
+
+def pcg_set_state(bit_generator: np.random.PCG64, row: np.ndarray) -> None:
+    """Write a row back into a NumPy PCG64 (an env's ``np_random``)."""
+    st = bit_generator.state
+    st["state"]["state"] = (int(row[0]) << 64) | int(row[1])
+    st["state"]["inc"] = (int(row[2]) << 64) | int(row[3])
+    st["has_uint32"], st["uinteger"] = 0, 0
+    bit_generator.state = st
