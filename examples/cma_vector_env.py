@@ -1,6 +1,6 @@
 """pycma's CMA-ES, its own ask/tell loop, evolving a policy on the native vector env.
 
-    pip install "anticipate[gym,cma]"
+    pip install "anticipate-khepera[gym,cma]"
     python examples/cma_vector_env.py --generations 40 --popsize 16 --episodes 16
     python examples/cma_vector_env.py --policy reactive      # the paper's 4-5-2 network
 

@@ -1,6 +1,6 @@
 """A random agent in the Khepera arena: the smallest use of ``anticipate/KheperaArena-v0``.
 
-    pip install "anticipate[gym]"
+    pip install "anticipate-khepera[gym]"
     python examples/random_agent.py --episodes 5 --seed 0
     python examples/random_agent.py --render            # a matplotlib window
 

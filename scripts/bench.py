@@ -3,7 +3,7 @@
 
     python scripts/bench.py [--robots 10000] [--steps 500] [--archs aaa,autoteaching,reactive]
                             [--tasks target,area,tracking]
-                            [--yardstick ../shared/bench/yardstick.py] [--evolve]
+                            [--yardstick scripts/yardstick.py] [--evolve]
 
 Runs the yardstick (plain numpy, batched AAA-like workload), then `anticipate bench --json`
 for each architecture, then the yardstick again, and prints robot-steps/s and the ratio to the
@@ -38,7 +38,7 @@ def main() -> int:
     ap.add_argument("--archs", default="aaa,autoteaching,reactive")
     ap.add_argument("--tasks", default="target", help="comma-separated task.kind values")
     ap.add_argument("--yardstick", type=Path,
-                    default=ROOT.parent / "shared" / "bench" / "yardstick.py")
+                    default=ROOT / "scripts" / "yardstick.py")
     ap.add_argument("--evolve", action="store_true", help="also time a paper-scale evolve run")
     args = ap.parse_args()
     if not args.yardstick.exists():

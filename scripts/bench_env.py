@@ -2,13 +2,13 @@
 """Env-steps per second of the native vector env against Gymnasium's SyncVectorEnv, same run.
 
     python scripts/bench_env.py [--num-envs 1024] [--seconds 3] [--rounds 3] [--threads 1,0]
-                                [--yardstick ../shared/bench/yardstick.py]
+                                [--yardstick scripts/yardstick.py]
 
 Both step ``anticipate/KheperaArena-v0`` with random actions (uniform in [-1, 1], drawn in
 the timed loop) at the same N: ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
 (:class:`anticipate.envs.KheperaArenaVectorEnv`, once per ``--threads`` value: 1 is its
 default, 0 every core) and ``vectorization_mode="sync"`` (N single envs).  Rounds alternate
-them (the machine is shared and noisy); the yardstick (``shared/bench/yardstick.py``, never
+them (the machine is shared and noisy); the yardstick (``scripts/yardstick.py``, never
 modified) runs before and after.  The native variant is
 compiled first in a child process (code loaded from numba's cache runs faster than code
 compiled in the process that runs it, see ``kernel.build._compile_in_child``).  Prints a
@@ -70,7 +70,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", default="1,0",
                     help="threads of the native env, comma-separated (0: every core)")
-    ap.add_argument("--yardstick", type=Path, default=ROOT.parent / "shared/bench/yardstick.py")
+    ap.add_argument("--yardstick", type=Path, default=ROOT / "scripts" / "yardstick.py")
     a = ap.parse_args()
     try:
         threads = [int(t) for t in a.threads.split(",")]

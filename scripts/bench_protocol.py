@@ -69,7 +69,7 @@ def main() -> int:
     ap.add_argument("--scale", default="paper", choices=("paper", "quick"))
     ap.add_argument("--archs", default="aaa,autoteaching,reactive")
     ap.add_argument("--yardstick", type=Path,
-                    default=ROOT.parent / "shared" / "bench" / "yardstick.py")
+                    default=ROOT / "scripts" / "yardstick.py")
     ap.add_argument("--keep", action="store_true", help="keep the reproduction's directory")
     args = ap.parse_args()
     archs = args.archs.split(",")

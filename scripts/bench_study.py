@@ -57,7 +57,7 @@ def main() -> int:
     ap.add_argument("--executor", default="local", help="local or inline (default local)")
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench_study")
     ap.add_argument("--yardstick", type=Path,
-                    default=ROOT.parent / "shared" / "bench" / "yardstick.py")
+                    default=ROOT / "scripts" / "yardstick.py")
     args = ap.parse_args()
     ystick = [sys.executable, str(args.yardstick)]
     bench = [*CLI, "bench", "--arch", "aaa", "--json"]

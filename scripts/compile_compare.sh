@@ -9,7 +9,7 @@ set -euo pipefail
 BASE=${1:?usage: $0 PATH-TO-A-FA8003D-CHECKOUT}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY=${PYTHON:-$ROOT/.venv/bin/python}
-Y=$ROOT/../shared/bench/yardstick.py
+Y=$ROOT/scripts/yardstick.py
 y0=$($PY "$Y" | tail -1)
 d1=$(mktemp -d); d2=$(mktemp -d)
 t0=$(date +%s.%N)

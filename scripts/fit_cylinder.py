@@ -5,8 +5,7 @@ Usage::
     PYTHONPATH=src python scripts/fit_cylinder.py [SAMPLE_FILE]
 
 SAMPLE_FILE defaults to khepera-scylinder.sample (evorobotpy2, folder xdiscrim/) as
-anticipate.data finds it: in $ANTICIPATE_DATA, else ./data, else ../shared/data beside the
-repository.  The model is the wall's curve (``sensors.ir_curve``, 4 parameters) on
+anticipate.data finds it: in $ANTICIPATE_DATA, else in ./data.  The model is the wall's curve (``sensors.ir_curve``, 4 parameters) on
 the cylinder's geometry (``sensors.cylinder_geometry``: the gap from the sensor to the
 cylinder's surface, the angle to its centre), fitted by least squares over every entry with a
 gap > 0 (rows of contact cannot occur: touching is a crash).  Prints ``CYLINDER_PARAMS``

@@ -5,7 +5,7 @@ Usage::
     PYTHONPATH=src python scripts/fit_sensors.py [SAMPLE_FILE] [--plot FILE.png] [--checks]
 
 SAMPLE_FILE defaults to khepera-wall.sample (evorobotpy2, folder xdiscrim/) as anticipate.data
-finds it: in $ANTICIPATE_DATA, else ./data, else ../shared/data beside the repository.  Prints
+finds it: in $ANTICIPATE_DATA, else in ./data.  Prints
 the fitted ``CURVE_PARAMS`` ready to paste into sensors.py, and the RMSE / max error over all
 table entries of: the curve, a one-ray-per-sensor baseline (same distance profile at the ray
 length d / cos a, its own 3 parameters fitted the same way), and the floor that no curve shared

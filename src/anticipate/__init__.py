@@ -36,8 +36,8 @@ from typing import TYPE_CHECKING, Any
 
 from anticipate._lazy import lazy_getattr
 
-try:
-    __version__ = version("anticipate")
+try:  # the distribution's name (pyproject.toml); the import name stays ``anticipate``
+    __version__ = version("anticipate-khepera")
 except PackageNotFoundError:  # run from a source tree that was never installed
     __version__ = "0.1.0"  # pyproject.toml's version
 
@@ -72,7 +72,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ im
 def make_env(**kwargs: Any) -> Any:
     """``gymnasium.make("anticipate/KheperaArena-v0", **kwargs)``: the arena as a Gymnasium
     environment (spec sheet: :class:`anticipate.envs.KheperaArenaEnv`).  Needs the optional
-    extra ``pip install "anticipate[gym]"``; importing :mod:`anticipate.envs` registers it."""
+    extra ``pip install "anticipate-khepera[gym]"``; importing :mod:`anticipate.envs` registers it."""
     from anticipate import envs  # first: it says how to install Gymnasium when it is missing
 
     # isort: split

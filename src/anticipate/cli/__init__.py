@@ -36,7 +36,8 @@ import signal
 import sys
 import threading
 
-from anticipate.cli import calibrate, kernel, run, study, watch
+from anticipate import __version__
+from anticipate.cli import calibrate, kernel, report, run, study, watch
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_TERMINATED,
@@ -68,10 +69,11 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The one parser: each command group adds its subcommands."""
-    ap = _Parser(prog="anticipate", description=__doc__.split("\n\n")[0])
+    ap = _Parser(prog="anticipate", description=__doc__.split("\n\n")[0].replace("``", ""))
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = ap.add_subparsers(dest="command", required=True)
-    for group in (run, watch, study, calibrate, kernel):
+    for group in (run, watch, study, calibrate, report, kernel):
         group.add_commands(sub)
     return ap
 

@@ -305,7 +305,8 @@ class EvolutionConfig(_Section):
     # above are the ES's own, generations .. champion_by every algorithm's
     algorithm: str = _setting(
         "es", "optimizer: 'es' (the paper's ES above), 'cmaes' (pycma's CMA-ES, the extra "
-        "anticipate[cma]) or 'openai_es' (Salimans et al. 2017, as evorobotpy2's openaies.py)",
+        "anticipate-khepera[cma]) or 'openai_es' (Salimans et al. 2017, as evorobotpy2's "
+        "openaies.py)",
         choices=("es", "cmaes", "openai_es"), since="0.2",
     )
     cmaes_popsize: int = _setting(

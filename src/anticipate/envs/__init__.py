@@ -13,7 +13,7 @@ vectorization_mode="vector_entry_point")`` gives :class:`KheperaArenaVectorEnv`:
 stepped in one compiled call, equal to N single envs under ``SyncVectorEnv``.
 :class:`ControllerAgent` drives the environment with one of the paper's controllers (reactive,
 auto-teaching, AAA), learning as it does in the compiled kernel.  Needs the optional extra:
-``pip install "anticipate[gym]"``.
+``pip install "anticipate-khepera[gym]"``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import importlib.util
 
 if importlib.util.find_spec("gymnasium") is None:  # exercised in a subprocess by the tests
     raise ImportError(
-        'anticipate.envs needs Gymnasium, an optional extra: pip install "anticipate[gym]"')
+        'anticipate.envs needs Gymnasium, an optional extra: pip install "anticipate-khepera[gym]"')
 
 import gymnasium  # noqa: E402  (after the check that names the extra)
 

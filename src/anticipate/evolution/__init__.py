@@ -5,7 +5,7 @@ the generation's wall colour, :func:`anticipate.protocol.experiments.evaluate`) 
 popsize, the same number of lives per generation (120 in the ``paper`` preset)::
 
     es          es.py         the paper's (20+100)-ES with its operators (§2.1), the default
-    cmaes       cmaes.py      CMA-ES: pycma (the extra anticipate[cma]), run's own Generator
+    cmaes       cmaes.py      CMA-ES: pycma (the extra anticipate-khepera[cma]), run's own Generator
     openai_es   openai_es.py  OpenAI-ES (Salimans et al. 2017) as evorobotpy2's openaies.py
 
 :func:`make_optimizer` builds the configured one for a run, :func:`optimizer_from_arrays`

@@ -1,5 +1,5 @@
 """CMA-ES through the ask/tell seam: pycma's ``CMAEvolutionStrategy`` (Hansen's reference
-implementation, the extra ``pip install "anticipate[cma]"``), nothing of it written here.
+implementation, the extra ``pip install "anticipate-khepera[cma]"``), nothing of it written here.
 
 What this module adds is what a run of the paper's protocol needs of it:
 
@@ -53,7 +53,7 @@ def require_pycma() -> Any:
         import threadpoolctl  # noqa: F401
     except ImportError as e:  # pragma: no cover - the test extra installs both
         raise ImportError(f"evolution.algorithm = 'cmaes' needs pycma and threadpoolctl ({e}): "
-                          "pip install \"anticipate[cma]\"") from None
+                          "pip install \"anticipate-khepera[cma]\"") from None
     return cma
 
 

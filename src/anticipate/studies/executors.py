@@ -25,7 +25,7 @@ one thread, and the config, which ``run.threads`` is part of, stays as it is).
             study's largest fixed cost), and a debugger or profiler sees the jobs; a job's
             error fails that job, Ctrl-C stops the study at once (each run saves its
             checkpoint).  No retries: nothing can die but the study itself.
-``ray``     Ray tasks (``pip install "anticipate[ray]"``).  ``address`` (``auto``,
+``ray``     Ray tasks (``pip install "anticipate-khepera[ray]"``).  ``address`` (``auto``,
             ``ray://host:10001``) joins a running cluster; without it a local Ray instance of
             ``workers`` CPUs is started, listening on 127.0.0.1 only, and stopped at
             :meth:`~Executor.close`.  A task whose worker or node dies is retried
@@ -324,7 +324,8 @@ def _import_ray():
     try:
         import ray
     except ImportError:
-        raise ExecutorError('--executor ray needs Ray: pip install "anticipate[ray]"') from None
+        raise ExecutorError(
+            '--executor ray needs Ray: pip install "anticipate-khepera[ray]"') from None
     return ray
 
 
