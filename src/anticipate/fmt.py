@@ -29,13 +29,14 @@ def is_missing(x: object) -> bool:
 
 def num(x: object, digits: int = 1) -> str:
     """A plain number: whole values without decimals (``476``), others to ``digits``
-    decimals (``19.5``); strings pass through."""
+    decimals (``19.5``), negative ones with a true minus (``−1``); strings pass through."""
     if isinstance(x, str):
         return x
     if is_missing(x):
         return MISSING
     v = float(x)  # type: ignore[arg-type]
-    return f"{v:.0f}" if v == int(v) else f"{v:.{digits}f}"
+    text = f"{v:.0f}" if v == int(v) else f"{v:.{digits}f}"
+    return text.replace("-", "−")  # a true minus sign, as in the pages' prose
 
 
 def sig(x: object, digits: int = 3) -> str:

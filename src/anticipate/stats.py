@@ -333,10 +333,15 @@ def binomial_acceptance(k: int, n: int, level: float = 0.95,
     ``1 - level``: the smallest and largest ``f`` on a grid of ``grid`` points in [0, 1] with
     :func:`binomial_p` ``(k, n, f) >= 1 - level``. What ``n`` runs can and cannot tell apart:
     the paper's 8 of 11 does not reject any fraction from about 0.39 to 0.94."""
+    if not 0 <= k <= n or n == 0:
+        raise ValueError(f"binomial_acceptance needs 0 <= k <= n and n > 0, got {k} of {n}")
     alpha = 1.0 - float(level)
     f = np.linspace(0.0, 1.0, int(grid))
-    keep = [x for x in f if binomial_p(k, n, float(x)) >= alpha]
-    return (float(min(keep)), float(max(keep))) if keep else (math.nan, math.nan)
+    # binomtest's two-sided p at every f at once: the outcomes no more likely than k, summed
+    pmf = _sps().binom.pmf(np.arange(n + 1)[None, :], n, f[:, None])
+    p = np.where(pmf <= pmf[:, [k]] * (1 + 1e-7), pmf, 0.0).sum(axis=1)
+    keep = f[np.minimum(p, 1.0) >= alpha]
+    return (float(keep.min()), float(keep.max())) if keep.size else (math.nan, math.nan)
 
 
 def _resampled(x, n: int, statistic, n_resamples: int, seed) -> np.ndarray:

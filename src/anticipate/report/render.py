@@ -1,0 +1,291 @@
+"""The generated regions: each a Markdown table (or a paragraph) drawn from the tables alone.
+
+A region is named in its markers, ``<!-- BEGIN report:NAME -->`` ... ``<!-- END
+report:NAME -->``:
+
+========================  ====================================================================
+``claims``                the claim table: every claim under every reading, with its verdict
+``rule``                  the verdict rule, as :mod:`anticipate.report.judge` applies it
+``headline``              the claims and readings marked ``headline`` (README, docs home)
+``fig5``                  Fig. 5 counted both ways, per reading with scenarios
+``STUDY/archs``           a study's per-architecture table (STUDY: its folder under results/)
+``STUDY/comparison``      its two architectures compared (Mann-Whitney, Cliff's δ)
+``STUDY/scenarios``       its adaptation scenarios, counted both ways
+``STUDY/cells``           a study of several cells: one row a cell
+``STUDY/effects``         a factorial's effects (its ``effects.csv``)
+``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
+========================  ====================================================================
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from anticipate import stats
+from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
+from anticipate.report.claims import Claim, Reading, ReportError
+from anticipate.report.judge import RULE, judge, paper_cell
+from anticipate.report.tables import StoredStudy, load_study
+from anticipate.studies.scenarios import COMPARE, ORDER
+
+__all__ = ["FIG5_LIKE", "Context", "render"]
+
+#: a champion "looks like the paper's Fig. 5" when it crashes at least this often in the
+#: COMPARE epochs right after the switch and never in the last COMPARE
+FIG5_LIKE = 5
+ARCH_NAMES = {"aaa": "AAA", "autoteaching": "auto-teaching"}
+
+
+class Context:
+    """What every region is drawn from: the claims file and the studies under ``results``,
+    each read once."""
+
+    def __init__(self, results: Path, readings: Sequence[Reading], claims: Sequence[Claim]):
+        self.results = results
+        self.readings = list(readings)
+        self.claims = list(claims)
+        self._studies: dict[str, StoredStudy] = {}
+
+    def study(self, name: str) -> StoredStudy:
+        if name not in self._studies:
+            self._studies[name] = load_study(self.results / name)
+        return self._studies[name]
+
+    def studies(self) -> dict[str, StoredStudy]:
+        """Every study read so far, by name."""
+        return dict(self._studies)
+
+
+def _table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |",
+             "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _runs(ctx: Context, r: Reading) -> int:
+    t = ctx.study(r.study)
+    return max((row["n"] for row in t.cells if row["cell"] == r.cell), default=0)
+
+
+def _column(ctx: Context, r: Reading) -> str:
+    return f"{r.label} ({_runs(ctx, r)} runs, {r.kind})"
+
+
+def _claims(ctx: Context, claims: Sequence[Claim], readings: Sequence[Reading]) -> str:
+    header = ["claim (paper §)", "paper", *(_column(ctx, r) for r in readings)]
+    rows = []
+    for c in claims:
+        cells = [judge(c, ctx.study(r.study), r.cell, r.id).text for r in readings]
+        rows.append([f"{c.text} ({c.section})", paper_cell(c), *cells])
+    return _table(header, "l" * len(header), rows)
+
+
+def _archs(t: StoredStudy, cell: str = "c00") -> str:
+    header = ["arch", "n", "median crashes [CI]", "mean crashes [CI]", "crash-free [CI]",
+              "≤ 10 crashes [CI]", "frozen: median", "learning − frozen: median [CI]",
+              "Wilcoxon p (zeros dropped)", "crash-free at 50,000 epochs",
+              "on-line best: mean [CI]"]
+    rows = []
+    for arch in t.study.archs:
+        r = t.row(cell, arch)
+        if r is None:
+            continue
+        ext = (f"{r['extended_crash_free']} of {r['extended_n']}" if r["extended_n"]
+               else MISSING)
+        rows.append([
+            arch, str(r["n"]),
+            ci(r["crashes_median"], r["crashes_median_lo"], r["crashes_median_hi"]),
+            ci(r["crashes_mean"], r["crashes_mean_lo"], r["crashes_mean_hi"],
+               lambda v: num(round(v))),
+            fraction(r["crash_free"], r["n"], r["crash_free_lo"], r["crash_free_hi"]),
+            fraction(r["few_crashes"], r["n"], r["few_crashes_lo"], r["few_crashes_hi"]),
+            num(r["frozen_crashes_median"]) if r["frozen_n"] else MISSING,
+            ci(r["learning_minus_frozen_median"], r["learning_minus_frozen_lo"],
+               r["learning_minus_frozen_hi"]) if r["frozen_n"] else MISSING,
+            p_value(r["wilcoxon_p"]) if r["frozen_n"] else MISSING,
+            ext,
+            ci(r["online_best_mean"], r["online_best_lo"], r["online_best_hi"],
+               lambda v: num(round(v))),
+        ])
+    return _table(header, "lrrrrrrrrrr", rows)
+
+
+def _comparison(t: StoredStudy, cell: str = "c00") -> str:
+    r = t.comparison(cell)
+    if r is None:
+        raise ReportError(f"{t.path}: cell {cell} compares no two architectures")
+    a, b = ARCH_NAMES.get(r["arch_a"], r["arch_a"]), ARCH_NAMES.get(r["arch_b"], r["arch_b"])
+    delta = ci(r["cliffs_delta"], r["cliffs_delta_lo"], r["cliffs_delta_hi"], signed)
+    return (f"{a} vs {b}, crashes per run in 1000 epochs: Mann-Whitney U = "
+            f"{num(r['mann_whitney_u'])}, two-sided p = {p_value(r['mann_whitney_p'])}; "
+            f"Cliff's δ = {delta} (δ > 0: {a} crashes more).")
+
+
+def _scenario_names(t: StoredStudy) -> list[str]:
+    names = {v.scenario for v in t.lives}
+    return [n for n in ORDER if n in names] + sorted(names - set(ORDER))
+
+
+def _fig5_rows(t: StoredStudy, cell: str, label: str | None) -> list[list[str]]:
+    rows = []
+    for arch in t.study.archs:
+        for name in _scenario_names(t):
+            spans = t.spans(cell, arch, name)
+            row = t.scenario(cell, arch, name)
+            if not spans or row is None:
+                continue
+            a = np.array([s.after for s in spans], float)
+            b = np.array([s.last for s in spans], float)
+            stop = int(((a > 0) & (b == 0)).sum())
+            start = int(((a == 0) & (b > 0)).sum())
+            like = int(((a >= FIG5_LIKE) & (b == 0)).sum())
+            up, down, sign_p = stats.sign_test(a, b)
+            _, pratt_p = stats.paired_wilcoxon_pratt(a, b)
+            cells = [arch, name, str(len(spans)), num(a.mean()), num(b.mean()),
+                     ci(row["difference_median"], row["difference_lo"], row["difference_hi"]),
+                     f"{stop} of {int((a > 0).sum())}", f"{start} of {int((a == 0).sum())}",
+                     f"{up} / {down}", str(like), p_value(row["wilcoxon_p"]),
+                     p_value(pratt_p), p_value(sign_p)]
+            rows.append(([label] if label is not None else []) + cells)
+    return rows
+
+
+FIG5_HEADER = ["arch", "scenario", "n", f"crashes in {100}–{100 + COMPARE - 1}: mean",
+               f"in the last {COMPARE}: mean", "after − last: median [CI]",
+               "stop crashing", "start crashing", "fewer / more at the end",
+               f"like Fig. 5 (≥ {FIG5_LIKE}, then 0)", "Wilcoxon p (zeros dropped)",
+               "Wilcoxon p (Pratt)", "sign test p"]
+
+
+def _scenarios(t: StoredStudy, cell: str = "c00") -> str:
+    rows = _fig5_rows(t, cell, None)
+    if not rows:
+        raise ReportError(f"{t.path}: no scenarios.csv, so no scenario table")
+    return _table(FIG5_HEADER, "llrrrrrrrrrrr", rows)
+
+
+def _fig5(ctx: Context) -> str:
+    rows = []
+    for r in ctx.readings:
+        t = ctx.study(r.study)
+        if t.lives:
+            rows += _fig5_rows(t, r.cell, r.label)
+    return _table(["reading", *FIG5_HEADER], "lllrrrrrrrrrrr", rows)
+
+
+def _cells(t: StoredStudy) -> str:
+    """One row a cell: AAA's crash-free fraction and crashes, auto-teaching's, the contrast."""
+    keys = list(t.study.grid_keys)
+    header = ["cell", *keys, "AAA crash-free [CI]", "AAA median crashes [CI]",
+              "AAA mean crashes [CI]", "auto-teaching mean crashes [CI]", "Cliff's δ [CI]",
+              "fewer crashes"]
+    rows = []
+    for cell, _ in t.study.cells:
+        aaa, at, comp = t.row(cell, "aaa"), t.row(cell, "autoteaching"), t.comparison(cell)
+        if aaa is None or at is None or comp is None:
+            continue
+        rows.append([
+            cell, *(sig(aaa[k], 3) if _numeric(aaa[k]) else str(aaa[k]) for k in keys),
+            fraction(aaa["crash_free"], aaa["n"], aaa["crash_free_lo"], aaa["crash_free_hi"]),
+            ci(aaa["crashes_median"], aaa["crashes_median_lo"], aaa["crashes_median_hi"]),
+            ci(aaa["crashes_mean"], aaa["crashes_mean_lo"], aaa["crashes_mean_hi"],
+               lambda v: num(round(v))),
+            ci(at["crashes_mean"], at["crashes_mean_lo"], at["crashes_mean_hi"],
+               lambda v: num(round(v))),
+            ci(comp["cliffs_delta"], comp["cliffs_delta_lo"], comp["cliffs_delta_hi"], signed),
+            ARCH_NAMES.get(comp["fewer_crashes"], comp["fewer_crashes"]),
+        ])
+    return _table(header, "l" + "r" * (len(header) - 2) + "l", rows)
+
+
+def _effects(t: StoredStudy) -> str:
+    """A factorial's main effects and interactions (``effects.csv``, written by
+    ``scripts/factorial_effects.py`` from the same results.csv), with their CIs."""
+    path = t.path / "effects.csv"
+    if not path.is_file():
+        raise ReportError(f"{path}: no such table")
+    with path.open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for r in rows:
+        est, lo, hi = (float(r[k]) for k in ("estimate", "lo", "hi"))
+        word = "clear" if lo > 0 or hi < 0 else "CI holds 0"
+        out.append([ARCH_NAMES.get(r["arch"], r["arch"]), r["effect"], r["quantity"],
+                    ci(est, lo, hi, lambda v: signed(v, 2)), word])
+    return _table(["arch", "effect", "quantity", "estimate [95 % CI]", ""], "lllrl", out)
+
+
+def _numeric(text: object) -> bool:
+    try:
+        float(str(text))
+        return True
+    except ValueError:
+        return False
+
+
+def _calibration_best(ctx: Context) -> str:
+    """The best trial's in-sample statistics (trials.csv) beside its confirmation."""
+    path = ctx.results / "calibration" / "trials.csv"
+    if not path.is_file():
+        raise ReportError(f"{path}: no such table")
+    with path.open(newline="", encoding="utf-8") as f:
+        trials = list(csv.DictReader(f))
+    finite = [t for t in trials if t.get("distance") not in ("", None)]
+    if not finite:
+        raise ReportError(f"{path}: no finished trial")
+    best = min(finite, key=lambda t: float(t["distance"]))
+    conf = ctx.study("calibration/confirm")
+    aaa, at = conf.row("c00", "aaa"), conf.row("c00", "autoteaching")
+    if aaa is None or at is None:
+        raise ReportError(f"{conf.path}: the confirmation needs both architectures")
+    lines: list[tuple[str, str, str, Callable]] = [
+        ("AAA crash-free fraction", "aaa.crash_free_fraction", "8 of 11 = 0.73",
+         lambda: fraction(aaa["crash_free"], aaa["n"], aaa["crash_free_lo"],
+                          aaa["crash_free_hi"])),
+        ("auto-teaching mean crashes", "autoteaching.crashes_mean", "≈ 400",
+         lambda: ci(at["crashes_mean"], at["crashes_mean_lo"], at["crashes_mean_hi"],
+                    lambda v: num(round(v)))),
+        ("auto-teaching on-line best", "autoteaching.online_best_mean", "≈ 2500",
+         lambda: ci(at["online_best_mean"], at["online_best_lo"], at["online_best_hi"],
+                    lambda v: num(round(v)))),
+        ("AAA mean crashes", "aaa.crashes_mean", MISSING,
+         lambda: ci(aaa["crashes_mean"], aaa["crashes_mean_lo"], aaa["crashes_mean_hi"],
+                    lambda v: num(round(v)))),
+    ]
+    rows = []
+    for label, column, paper, confirmed in lines:
+        v = best.get(column, "")
+        rows.append([label, paper, sig(float(v), 3) if v else MISSING, confirmed()])
+    return (f"Trial {best['trial']} (distance {sig(float(best['distance']), 3)}), in-sample "
+            f"beside its confirmation at {aaa['n']} fresh seeds:\n\n"
+            + _table(["statistic", "paper", f"trial {best['trial']} (in-sample)",
+                      f"confirmed ({aaa['n']} fresh runs) [95 % CI]"], "lrrr", rows))
+
+
+def render(ctx: Context, name: str, where: str) -> str:
+    """The text of the region ``name`` (``where``: the file and line, for an error)."""
+    if name == "claims":
+        return _claims(ctx, ctx.claims, ctx.readings)
+    if name == "headline":
+        return _claims(ctx, [c for c in ctx.claims if c.headline],
+                       [r for r in ctx.readings if r.headline])
+    if name == "rule":
+        return RULE
+    if name == "fig5":
+        return _fig5(ctx)
+    if name == "calibration/best":
+        return _calibration_best(ctx)
+    study, _, table = name.rpartition("/")
+    tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
+              "cells": _cells, "effects": _effects}
+    if study and table in tables and (ctx.results / study).is_dir():
+        return tables[table](ctx.study(study))
+    raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
+                      f"fig5, calibration/best, STUDY/{{{', '.join(tables)}}} with STUDY a "
+                      f"folder under {ctx.results})")
+
