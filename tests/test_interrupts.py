@@ -25,7 +25,7 @@ import pytest
 from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
-from fault_runs import LONG_EPOCHS, SEGMENT, longrun_argv
+from fault_runs import LONG_EPOCHS, SEGMENT, longrun_argv, study_argv
 
 GENERATIONS = 12
 SEGMENTS = LONG_EPOCHS // SEGMENT
@@ -301,3 +301,38 @@ def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tm
     assert main(argv) == 0
     assert tree(out) == tree(reproduce_ref)
     assert not temp_files(out)
+
+
+# -------------------------------------------------------------------------------------- study
+
+def test_ctrl_c_in_a_studys_summary_says_how_to_resume(tiny_study, tmp_path):
+    """Ctrl-C while a study writes its summary (every job finished, results.csv written, the
+    figures and summary.csv drawn, inside the write of comparisons.csv): exit 130, one line
+    with the command that resumes, no traceback, no temporary file; that command then writes
+    the summary, and every file equals the uninterrupted study's (timing aside)."""
+    f, ref = tiny_study
+    out = tmp_path / "s"
+    argv = [*study_argv(f), "--out", str(out)]
+    err = run_faulty(argv, "write@comparisons.csv:1:int", 130)
+    assert err.strip().splitlines() == [
+        f"interrupted: every job finished and {out / 'results.csv'} is written; the summary "
+        f"and figures are written again when the study resumes; resume with: "
+        f"anticipate {' '.join(argv)}"]
+    assert (out / "results.csv").exists() and not (out / "comparisons.csv").exists()
+    assert not temp_files(out)
+    assert main(argv) == 0
+    assert tree(out) == tree(ref)
+
+
+def test_ctrl_c_before_a_studys_jobs_says_how_to_resume(tiny_study, tmp_path):
+    """Ctrl-C before the jobs start (inside the write of study.toml, while the study directory
+    is set up) prints the command that resumes too, in one line; that command then runs the
+    whole study to the uninterrupted one's files."""
+    out = tmp_path / "s"
+    argv = [*study_argv(tiny_study[0]), "--out", str(out)]
+    err = run_faulty(argv, "write@study.toml:1:int", 130)
+    assert err.strip().splitlines() == [
+        f"interrupted: what is finished is kept in {out}; resume with: "
+        f"anticipate {' '.join(argv)}"]
+    assert main(argv) == 0
+    assert tree(out) == tree(tiny_study[1])

@@ -1,5 +1,6 @@
 """Files written so that nothing is ever half-written: atomic writes, npz, CSV, temp files,
-and the lock that keeps one command at a time in an output directory.
+the lock that keeps one command at a time in an output directory, and input files checked
+before they are read.
 
 Every file is written to a temporary file in the same directory and renamed over the old
 one (:func:`atomic_write_bytes`), so a reader, or a command killed at any moment, only ever
@@ -8,6 +9,11 @@ a long time (``study``, ``calibrate``, ``reproduce``, ``evolve``) holds its lock
 (:func:`hold_lock`) meanwhile, so that a second one started on it refuses at once instead of
 racing the first.  A low module: every layer may use it, and it imports only the standard
 library, numpy and :mod:`anticipate.faults` (the tests' faults at named moments).
+
+Every file a command reads goes through :func:`read_input` or :func:`open_input` first: it
+must be a regular file no larger than its kind's bound (:data:`INPUT_LIMITS`), so a FIFO, a
+device, a directory or a disk image given by mistake is refused at once in one line, instead
+of a read that blocks, or fills memory, without end.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import os
 import shlex
 import signal
 import socket
+import stat
 import sys
 import tempfile
 import threading
@@ -43,6 +50,99 @@ os.umask(_UMASK)
 
 class RunError(Exception):
     """A problem a user can fix (bad directory, bad file): one line, no traceback."""
+
+
+# --------------------------------------------------------------------------------------------
+# Input files
+# --------------------------------------------------------------------------------------------
+
+_MB = 10**6
+#: the largest input file of each kind, in bytes: far above any real one (a sensor table is
+#: 0.27 MB, a TOML file a few kB, a champion a few kB), far below what would fill memory
+INPUT_LIMITS: dict[str, int] = {
+    "sensor table": 16 * _MB,
+    "config file": 4 * _MB,
+    "study file": 4 * _MB,
+    "calibration file": 4 * _MB,
+    "champion": 64 * _MB,
+}
+#: the bound of a kind not in :data:`INPUT_LIMITS` (the tables and checkpoints a command
+#: wrote itself, read back on resume)
+DEFAULT_INPUT_LIMIT = 16_000 * _MB
+
+_NOT_REGULAR = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+                (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                (stat.S_ISSOCK, "a socket"))
+
+
+class InputFileError(RunError):
+    """An input path that names no readable regular file of a sensible size: one line naming
+    the file, its kind and what it is.  ``reason`` is that last part alone (``a FIFO, not a
+    regular file``), for a loader that words its own error around it."""
+
+    def __init__(self, path: str | Path, what: str, reason: str) -> None:
+        self.path, self.what, self.reason = str(path), what, reason
+        super().__init__(f"{what} {path} is {reason}")
+
+
+def input_limit(what: str) -> int:
+    """The largest ``what`` (a kind of :data:`INPUT_LIMITS`) that is read, in bytes."""
+    return INPUT_LIMITS.get(what, DEFAULT_INPUT_LIMIT)
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("GB", 10**9), ("MB", 10**6), ("kB", 10**3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n} bytes"
+
+
+def _check_input(st: os.stat_result, path: str | Path, what: str, limit: int) -> None:
+    for test, name in _NOT_REGULAR:
+        if test(st.st_mode):
+            raise InputFileError(path, what, f"{name}, not a regular file")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputFileError(path, what, "not a regular file")
+    if st.st_size > limit:
+        raise InputFileError(path, what, f"too large: {_size(st.st_size)}, over the "
+                                          f"{_size(limit)} a {what} may be")
+
+
+@contextlib.contextmanager
+def open_input(path: str | Path, what: str,
+               limit: int | None = None) -> Iterator[io.BufferedReader]:
+    """The input file ``path`` (a ``what``: ``sensor table``, ``config file``, ...) open for
+    reading, once it is known to be a regular file of at most ``limit`` bytes (default: its
+    kind's, :func:`input_limit`); else an :class:`InputFileError`, before a byte is read.
+
+    The path is checked before it is opened (so a device is not even opened), then the open
+    file again (so a FIFO or device put there in between is caught too); it is opened
+    without blocking, so even then the open returns at once.  A path that does not exist or
+    cannot be opened raises the ``OSError`` (each loader words its own "cannot read")."""
+    limit = input_limit(what) if limit is None else limit
+    _check_input(os.stat(path), path, what, limit)
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    try:
+        _check_input(os.fstat(fd), path, what, limit)
+        os.set_blocking(fd, True)
+        f = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    with f:
+        yield f
+
+
+def read_input(path: str | Path, what: str, limit: int | None = None) -> bytes:
+    """The bytes of the input file ``path`` (a ``what``), checked as :func:`open_input` does;
+    a file that grew past ``limit`` while it was read is refused too."""
+    limit = input_limit(what) if limit is None else limit
+    with open_input(path, what, limit) as f:
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise InputFileError(path, what, f"too large: over the {_size(limit)} a {what} may "
+                                          "be")
+    return data
 
 
 def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> None:
@@ -160,16 +260,28 @@ def load_npz(path: str | Path, required: tuple[str, ...], what: str) -> dict[str
     """Load an ``.npz`` written by :func:`save_npz`; a missing, truncated or corrupted file, or
     one without the ``required`` arrays, is a :class:`RunError` naming the file."""
     path = Path(path)
-    if not path.exists():
-        raise RunError(f"{what} {path} does not exist")
-    if not path.is_file():
-        raise RunError(f"{what} {path} is not a file")
-    if not zipfile.is_zipfile(path):
+    with contextlib.ExitStack() as opened:
+        try:
+            fp = opened.enter_context(open_input(path, what))
+        except (FileNotFoundError, NotADirectoryError):
+            raise RunError(f"{what} {path} does not exist") from None
+        except OSError as e:
+            raise RunError(f"cannot read {what} {path} ({why(e)})") from None
+        data = _read_npz(fp, path, what)
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise RunError(f"{what} {path} lacks {', '.join(missing)}: not a file anticipate wrote")
+    return data
+
+
+def _read_npz(fp: io.BufferedReader, path: Path, what: str) -> dict[str, np.ndarray]:
+    if not zipfile.is_zipfile(fp):
         raise RunError(f"{what} {path} is truncated or corrupted (not an .npz archive); "
                        "rerun or resume the command that wrote it")
+    fp.seek(0)
     try:
-        with np.load(path, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
+        with np.load(fp, allow_pickle=False) as f:
+            return {k: f[k] for k in f.files}
     except ValueError as e:
         if "allow_pickle" in str(e):
             raise RunError(f"{what} {path} holds pickled Python objects: not a file anticipate "
@@ -179,10 +291,6 @@ def load_npz(path: str | Path, required: tuple[str, ...], what: str) -> dict[str
     except (OSError, zipfile.BadZipFile, EOFError, KeyError, zlib.error) as e:
         raise RunError(f"{what} {path} is truncated or corrupted ({_first_sentence(e)}); "
                        "rerun or resume the command that wrote it") from None
-    missing = [k for k in required if k not in data]
-    if missing:
-        raise RunError(f"{what} {path} lacks {', '.join(missing)}: not a file anticipate wrote")
-    return data
 
 
 def _first_sentence(e: BaseException) -> str:

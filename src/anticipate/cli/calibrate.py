@@ -17,10 +17,32 @@ from anticipate.cli.common import (
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    if args.list:
+        return _list(args)
+    if not args.file or not args.out:
+        raise UserError("calibrate needs FILE (a calibration file or a packaged calibration's "
+                        "name) and --out DIR (or --list)")
     check_count("--workers", args.workers, 1)
     check_count("--batch", args.batch, 1)
-    with lock_existing(args.out, "calibrate"):  # a second driver refuses before loading anything
-        return _run(args)
+    try:
+        with lock_existing(args.out, "calibrate"):  # a second driver refuses before loading
+            return _run(args)
+    except KeyboardInterrupt:  # before the trials (loading, compiling) or after them
+        return interrupted(f"what is finished is kept in {args.out}", resume_command(args.argv))
+
+
+def _list(args: argparse.Namespace) -> int:
+    """``calibrate --list``: each packaged calibration's name and its one-line description."""
+    from anticipate.calibration import spec
+    from anticipate.studies.spec import describe
+
+    if args.file or args.out:
+        raise UserError("--list shows the packaged calibrations; FILE and --out cannot go with it")
+    shipped = spec.packaged_calibrations()
+    width = max(map(len, shipped), default=0)
+    for name, path in shipped.items():
+        print(f"{name:<{width}}  {describe(path)}".rstrip())
+    return 0
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -57,10 +79,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     """Add calibrate to the subcommands ``sub`` of the ``anticipate`` parser."""
     p = sub.add_parser("calibrate", help="search the settings under which the protocol's "
                                          "statistics come closest to target values")
-    p.add_argument("file", help="a calibration file (TOML): a study file with trials, seed, "
-                                "[space] and [target]")
-    p.add_argument("--out", required=True,
-                   help="calibration directory (rerunning the command resumes it)")
+    p.add_argument("file", nargs="?", help="a calibration file (TOML): a study file with trials, "
+                                           "seed, [space] and [target]; or the name of a "
+                                           "packaged one (see --list), e.g. paper")
+    p.add_argument("--out", help="calibration directory (rerunning the command resumes it)")
     p.add_argument("--trials", type=int, help="trials of the search, instead of the file's")
     p.add_argument("--executor", default="local",
                    help="local (worker processes), inline (this process, one batch at a "
@@ -74,4 +96,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every trial, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--list", action="store_true",
+                   help="list the packaged calibrations, each with its description, and exit")
     p.set_defaults(func=cmd_calibrate)

@@ -46,8 +46,15 @@ def cmd_config_show(args: argparse.Namespace) -> int:
 
 def cmd_evolve(args: argparse.Namespace) -> int:
     flag = "--resume" if args.resume else "--out"
-    with lock_existing(args.resume or args.out, "evolve", flag):  # before anything is loaded
-        return _evolve(args, flag)
+    try:
+        with lock_existing(args.resume or args.out, "evolve", flag):  # before anything loads
+            return _evolve(args, flag)
+    except KeyboardInterrupt:  # before the evolution, or after it: nothing lost either way
+        out = args.resume or args.out
+        state = (_evolve_state(Path(out), None, args.argv) if out else
+                 f"nothing was written yet; resume with: {resume_command(args.argv)}")
+        print(f"\ninterrupted: {state}", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _evolve(args: argparse.Namespace, flag: str) -> int:
@@ -92,7 +99,7 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
                                      progress=not args.quiet,
                                      checkpoint_s=args.checkpoint_seconds)
         except KeyboardInterrupt:
-            print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations)}",
+            print(f"\ninterrupted: {_evolve_state(out, cfg.evolution.generations, args.argv)}",
                   file=sys.stderr)
             return EXIT_INTERRUPTED
     c = res.champion
@@ -101,12 +108,13 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
     return 0
 
 
-def _evolve_state(out: Path, generations: int) -> str:
-    """What an interrupted evolve left on disk, and how to go on."""
+def _evolve_state(out: Path, generations: int | None, argv: list[str]) -> str:
+    """What an interrupted evolve left on disk, and how to go on (``argv``: the command
+    line, which resumes it while nothing is written)."""
     from anticipate.protocol import runs
 
     if not (out / "config.toml").exists():
-        return "nothing was written yet; rerun the command"
+        return f"nothing was written yet; resume with: {resume_command(argv)}"
     resume = f"resume with: {resume_command(['evolve', '--resume', str(out)])}"
     ckpt = out / "checkpoint.npz"
     if not ckpt.exists():
@@ -115,8 +123,10 @@ def _evolve_state(out: Path, generations: int) -> str:
         done = int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
     except runs.RunError:
         done = None
-    what = (f"{done} of {generations} generations" if done is not None
-            else "the last completed generation")
+    if done is None:
+        what = "the last completed generation"
+    else:
+        what = f"{done} of {generations} generations" if generations else f"{done} generations"
     if done == generations:
         what += " (the final re-evaluation was not finished)"
     return f"{what} are in {ckpt}; {resume}"
@@ -127,6 +137,15 @@ LONGRUN_FILES = ("longrun.json", "life.npz", "life.npz.partial.npz", "life.csv",
 
 
 def cmd_longrun(args: argparse.Namespace) -> int:
+    try:
+        return _longrun(args)
+    except KeyboardInterrupt:  # before the long life (loading the champion) or after it
+        out = Path(args.out)
+        state = _longrun_state(out, args.epochs) if out.is_dir() else "nothing was written yet"
+        return interrupted(state, resume_command(args.argv))
+
+
+def _longrun(args: argparse.Namespace) -> int:
     from anticipate.protocol import longlife
 
     check_count("--epochs", args.epochs, 1, MAX_EPOCHS)
@@ -217,8 +236,12 @@ REPRODUCE_PARTS = ("reproduce.json", "summary.md", "summary.csv", "evolve", "lon
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    with lock_existing(args.out or f"runs/{args.scale}", "reproduce"):  # before anything loads
-        return _reproduce(args)
+    out = args.out or f"runs/{args.scale}"
+    try:
+        with lock_existing(out, "reproduce"):  # before anything loads
+            return _reproduce(args)
+    except KeyboardInterrupt:  # outside the protocol's phases (loading, the last cleanup)
+        return interrupted(f"what is finished is kept in {out}", resume_command(args.argv))
 
 
 def _reproduce(args: argparse.Namespace) -> int:

@@ -31,8 +31,11 @@ def cmd_study(args: argparse.Namespace) -> int:
     check_count("--workers", args.workers, 1)
     check_count("--batch", args.batch, 1)
     check_seconds("--checkpoint-seconds", args.checkpoint_seconds)
-    with lock_existing(args.out, "study"):  # a second driver refuses before loading anything
-        return _run(args)
+    try:
+        with lock_existing(args.out, "study"):  # a second driver refuses before loading anything
+            return _run(args)
+    except KeyboardInterrupt:  # before the jobs (loading, compiling) or after them
+        return interrupted(f"what is finished is kept in {args.out}", resume_command(args.argv))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -53,7 +56,12 @@ def _run(args: argparse.Namespace) -> int:
                                    f"{run.out / 'jobs'} (an unfinished job resumes from its "
                                    "checkpoint)", resume_command(args.argv))
             print(f"results -> {path}")
-            written = run.summarize()
+            try:
+                written = run.summarize()
+            except KeyboardInterrupt:
+                return interrupted(f"every job finished and {path} is written; the summary "
+                                   "and figures are written again when the study resumes",
+                                   resume_command(args.argv))
     except executors.ExecutorError as e:
         raise UserError(str(e)) from None
     for p in written or ():

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from anticipate import files
 from anticipate.config._settings import (
     ConfigError,
     _allowed,
@@ -116,9 +117,14 @@ def parse(text: str, source: str) -> dict[str, Any]:
 def read_text(path: Path, what: str = "config file",
               allowed: str = "the path of a readable TOML file") -> str:
     """The text of a ``what`` (TOML is UTF-8), or a ConfigError saying why it cannot be read:
-    the OS's reason, or the line of the first byte that is not UTF-8."""
+    what the path is when it is no regular file of a TOML file's size
+    (:func:`anticipate.files.read_input`), the OS's reason, or the line of the first byte that
+    is not UTF-8."""
     try:
-        data = path.read_bytes()
+        data = files.read_input(path, what)
+    except files.InputFileError as err:
+        raise ConfigError(f"cannot read {what} ({err.reason})", f"allowed: {allowed}",
+                          source=str(path)) from None
     except OSError as err:
         raise ConfigError(f"cannot read {what} ({err.strerror or err})", f"allowed: {allowed}",
                           source=str(path)) from None

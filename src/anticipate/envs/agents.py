@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import controllers
+from anticipate import controllers, files
 from anticipate.config import Config, ControllerConfig, from_toml
 from anticipate.controllers import Controller
 from anticipate.controllers.base import (
@@ -151,7 +151,7 @@ def load_champion(path: str | Path) -> tuple[Controller, np.ndarray, Config]:
     Keys read: ``genome`` (float64, 1-D), ``arch`` (a string), ``config`` (the run's whole
     config as TOML).  No pickles are loaded.
     """
-    with np.load(path, allow_pickle=False) as f:
+    with files.open_input(path, "champion") as fp, np.load(fp, allow_pickle=False) as f:
         missing = {"genome", "arch", "config"} - set(f.files)
         if missing:
             raise ValueError(f"{path}: not a champion file, missing {sorted(missing)}")

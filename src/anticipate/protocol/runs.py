@@ -38,6 +38,7 @@ from anticipate.files import (
     is_temp_file,
     load_npz,
     read_csv,
+    read_input,
     remove_temp_files,
     save_npz,
     write_csv,
@@ -107,7 +108,7 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
     out = make_run_dir(out)
     cfg_path = out / "config.toml"
     if cfg_path.exists():
-        stored = cfg_path.read_text()
+        stored = read_input(cfg_path, "config file").decode("utf-8", "replace")
         same = same_settings(stored, config_toml)
         if force:
             for name in ("checkpoint.npz", "champion.npz", "generations.csv", "timing.csv",
@@ -154,7 +155,8 @@ def stored_config(run_dir: str | Path) -> config_mod.Config:
     path = Path(run_dir) / "config.toml"
     if not path.is_file():
         raise RunError(f"{run_dir} holds no run to resume (no config.toml)")
-    return config_mod.from_toml(path.read_text(), source=str(path))
+    return config_mod.from_toml(read_input(path, "config file").decode("utf-8", "replace"),
+                                source=str(path))
 
 
 @dataclass(frozen=True)

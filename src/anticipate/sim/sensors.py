@@ -92,6 +92,7 @@ from pathlib import Path
 
 import numpy as np
 
+from anticipate import files
 from anticipate.sim._jit import helper, plain
 from anticipate.sim._math import exp_bounded, like
 from anticipate.sim.fitted import (  # noqa: F401 (the sensor model's parameters, read here)
@@ -282,9 +283,17 @@ def load_sample(path: str | Path, expect_sensors: int | None = 8) -> SampleTable
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        data = files.read_input(path, "sensor table")
+    except files.InputFileError as e:
+        raise SampleFileError(path, 0, f"cannot read the file ({e.reason})") from None
     except OSError as e:
         raise SampleFileError(path, 0, f"cannot read the file ({e.strerror or e})") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SampleFileError(path, data.count(b"\n", 0, e.start) + 1,
+                              f"byte {data[e.start:e.end].hex(' ')} is not text: not a .sample "
+                              "file") from None
     n_lines = len(text.splitlines())
     it = iter([(n, s.split()) for n, s in enumerate(text.splitlines(), start=1) if s.strip()])
 
