@@ -1,27 +1,18 @@
-"""The package is layered: every import points down the table below, and no module imports
-itself back through others (no import cycle), counting imports inside functions too.
+"""The package is layered: every import points down the layer table, and no module imports
+itself back through others (no import cycle), counting imports inside functions and those
+for annotations only.
 
-=========  ================================================================================
-rank       packages
-=========  ================================================================================
-0          ``files``, ``faults``, ``data``, ``_lazy``, ``fmt``, ``stats``: leaf helpers every layer may use
-1          ``sim``: the world as pure functions
-2          ``controllers``, ``tasks``
-3          ``config``: it reads the controller registry
-4          ``kernel``
-5          ``evolution``
-6          ``viz``: figures take arrays; they import neither the kernel nor the protocol
-7          ``protocol``
-8          ``studies``: they import nothing from the command line
-9          ``calibration`` (searches over studies), ``envs``, ``report`` (reads stored tables)
-10         ``cli``
-11         ``anticipate`` itself: the lazy public API
-=========  ================================================================================
+The layer table is :data:`RANKS` (a package's layer; 0 the lowest) with :data:`WHAT` (what
+the package is, one line); the package docstring (``src/anticipate/__init__.py``) and the API
+index (``docs/api/index.md``) show it as :func:`layer_text` and :func:`layer_markdown` write
+it, and a test holds them to it.  A new package: a line in ``RANKS`` and one in ``WHAT``,
+then ``python tests/test_layers.py --write`` rewrites both copies.
 """
 
 from __future__ import annotations
 
 import ast
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -31,7 +22,7 @@ PKG = SRC / "anticipate"
 
 RANKS = {
     "anticipate.files": 0, "anticipate.faults": 0, "anticipate.data": 0, "anticipate._lazy": 0,
-    "anticipate.fmt": 0, "anticipate.stats": 0,
+    "anticipate.fmt": 0, "anticipate.stats": 0, "anticipate.console": 0,
     "anticipate.sim": 1,
     "anticipate.controllers": 2, "anticipate.tasks": 2,
     "anticipate.config": 3,
@@ -43,7 +34,41 @@ RANKS = {
     "anticipate.calibration": 9, "anticipate.envs": 9, "anticipate.report": 9,
     "anticipate.cli": 10,
 }
-MAX_LINES = 600
+#: what each package of RANKS is: one line of the layer table
+WHAT = {
+    "anticipate.files": "atomic files, CSV and npz, run locks, input checks",
+    "anticipate.faults": "fault injection for the tests (crash, kill, full disk at a named point)",
+    "anticipate.data": "where the data files (sensor tables) are found",
+    "anticipate._lazy": "the lazy public names of ``import anticipate``",
+    "anticipate.fmt": "how numbers are written in tables and reports",
+    "anticipate.stats": "generic statistics: bootstrap, Wilson, Cliff's delta, the paired tests",
+    "anticipate.console": "status lines, rate meters and name suggestions of the commands",
+    "anticipate.sim": "the world as pure functions: arena, kinematics, IR sensing, noise, "
+                      "random streams, schedules, the lane buffer (paper §2.1, §4.1)",
+    "anticipate.controllers": "the architectures: reactive, auto-teaching, AAA and its "
+                              "variants, recurrent",
+    "anticipate.tasks": "what an epoch asks: the target (the paper's), area, tracking",
+    "anticipate.config": "typed, frozen configuration: presets, TOML files, --set overrides",
+    "anticipate.kernel": "the compiled kernel (numba): many robots live many epochs while "
+                         "they learn",
+    "anticipate.evolution": "ask/tell optimizers: the paper's ES, CMA-ES, OpenAI-ES",
+    "anticipate.viz": "figures and animation, from arrays and stored tables",
+    "anticipate.protocol": "one run and the paper's protocol: evolve, long lives, reproduce, "
+                           "monitor",
+    "anticipate.studies": "many-run studies: study files, jobs, executors (local, Ray), "
+                          "summary",
+    "anticipate.calibration": "the calibration search over studies (Optuna's TPE), its report",
+    "anticipate.envs": "the same world as a Gymnasium environment and a vector env "
+                       "(optional extra)",
+    "anticipate.report": "the reproduction's report, read from the stored tables",
+    "anticipate.cli": "the ``anticipate`` command, one module per command group",
+}
+MAX_LINES = 600  # code lines of a module: docstrings, comments and blank lines not counted
+DOCSTRING = PKG / "__init__.py"
+API_INDEX = SRC.parent / "docs" / "api" / "index.md"
+_DOC_HEAD = "The packages, by layer (0 the lowest): a module imports only from its own layer"
+_MD_BEGIN = "<!-- the layer table: written by python tests/test_layers.py --write -->"
+_MD_END = "<!-- end of the layer table -->"
 
 
 def _module_name(path: Path) -> str:
@@ -68,15 +93,15 @@ def _is_type_checking(node: ast.If) -> bool:
         isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
 
 
-def imports(module: str) -> set[str]:
+def imports(module: str, annotations: bool = False) -> set[str]:
     """The package's modules ``module`` imports, at the top or inside a function, leaving out
-    ``if TYPE_CHECKING:`` blocks (annotations only, never run)."""
+    ``if TYPE_CHECKING:`` blocks (annotations only, never run) unless ``annotations``."""
     path = MODULES[module]
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
 
     def visit(node: ast.AST) -> None:
-        if isinstance(node, ast.If) and _is_type_checking(node):
+        if isinstance(node, ast.If) and _is_type_checking(node) and not annotations:
             for child in node.orelse:
                 visit(child)
             return
@@ -145,8 +170,12 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 
 def test_no_import_cycle():
+    """None at run time, and none through the imports for annotations either (a type that
+    two layers share lives in the lower one, or the lower one names a Protocol)."""
     cycle = find_cycle({m: imports(m) for m in MODULES})
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+    cycle = find_cycle({m: imports(m, annotations=True) for m in MODULES})
+    assert cycle is None, "import cycle through annotations: " + " -> ".join(cycle or [])
 
 
 def test_the_cycle_check_finds_a_cycle():
@@ -157,8 +186,112 @@ def test_the_cycle_check_finds_a_cycle():
     assert find_cycle({a: {b}, b: {c}, c: set()}) is None
 
 
+def code_lines(text: str) -> int:
+    """The lines of a module that hold code: not blank, not only a comment, and not part of
+    a docstring (a module's, class's or function's first statement, a string)."""
+    tree = ast.parse(text)
+    doc: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if (body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)):
+                doc.update(range(body[0].lineno, body[0].end_lineno + 1))
+    return sum(1 for i, line in enumerate(text.splitlines(), 1)
+               if i not in doc and line.strip() and not line.strip().startswith("#"))
+
+
+def test_code_lines_leave_out_docstrings_and_comments():
+    text = ('"""Module.\n\nMore."""\n\n# a comment\nimport os\n\n\ndef f():\n'
+            '    """The doc."""\n    return os.sep  # a comment after code counts\n')
+    assert code_lines(text) == 3
+
+
 @pytest.mark.parametrize("module", sorted(MODULES))
 def test_modules_are_small(module):
-    """No module over MAX_LINES lines: a bigger one is two concepts."""
-    n = len(MODULES[module].read_text().splitlines())
-    assert n <= MAX_LINES, f"{MODULES[module]} has {n} lines (at most {MAX_LINES})"
+    """No module over MAX_LINES lines of code: a bigger one is two concepts.  Docstrings do
+    not count: the spec sheets the style asks for must not push a module to a cut."""
+    n = code_lines(MODULES[module].read_text())
+    assert n <= MAX_LINES, f"{MODULES[module]} has {n} lines of code (at most {MAX_LINES})"
+
+
+# ------------------------------------------------------------------------ the layer table
+
+def _layers() -> list[tuple[int, str, str]]:
+    """(rank, package, what) of every package, lowest layer first, in RANKS' order."""
+    return [(r, p, WHAT[p]) for p, r in sorted(RANKS.items(), key=lambda kv: kv[1])]
+
+
+def layer_text() -> str:
+    """The table as the package docstring shows it: a literal block."""
+    rows = _layers()
+    width = max(len(p) - len("anticipate.") for _, p, _ in rows)
+    lines = [_DOC_HEAD, "and the layers below it (generated from tests/test_layers.py)::", ""]
+    last = None
+    indent = " " * (4 + 4 + width + 2)
+    for r, p, what in rows:
+        head = f"    {'' if r == last else r:<3} {p[len('anticipate.'):]:<{width}}  "
+        lines += textwrap.wrap(what, 99, initial_indent=head, subsequent_indent=indent)
+        last = r
+    lines.append(f"    {max(RANKS.values()) + 1:<3} {'anticipate':<{width}}  the public names, "
+                 "imported on first use")
+    return "\n".join(lines)
+
+
+def layer_markdown() -> str:
+    """The table as ``docs/api/index.md`` shows it: each package linked to its page."""
+    pages = API_INDEX.parent
+    out = [_MD_BEGIN, "", "| layer | package | what |", "|---|---|---|"]
+    for r, p, what in _layers():
+        page = pages / f"{p[len('anticipate.'):].lstrip('_')}.md"
+        name = f"[`{p}`]({page.name})" if page.exists() else f"`{p}`"
+        out.append(f"| {r} | {name} | {what.replace('``', '`')} |")
+    out += ["", _MD_END]
+    return "\n".join(out)
+
+
+def _docstring_block(text: str) -> tuple[int, int]:
+    """Where the layer table is in the package's source: from its head line to the blank
+    line after the literal block."""
+    start = text.index(_DOC_HEAD)
+    end = text.index("\n\n", text.index("::\n\n", start) + 4)
+    return start, end
+
+
+def _markdown_block(text: str) -> tuple[int, int]:
+    return text.index(_MD_BEGIN), text.index(_MD_END) + len(_MD_END)
+
+
+def test_every_package_of_the_table_says_what_it_is():
+    assert set(WHAT) == set(RANKS), (
+        f"RANKS and WHAT differ in {sorted(set(WHAT) ^ set(RANKS))}: give each package of "
+        "RANKS one line in WHAT, then run python tests/test_layers.py --write")
+
+
+@pytest.mark.parametrize("path,block,table", [
+    (DOCSTRING, _docstring_block, layer_text),
+    (API_INDEX, _markdown_block, layer_markdown),
+])
+def test_the_layer_table_has_one_source(path, block, table):
+    """The package docstring and the API index show this test's layer table, as written."""
+    text = path.read_text()
+    a, b = block(text)
+    assert text[a:b] == table(), (f"{path} shows another layer table than tests/test_layers.py;"
+                                  " run python tests/test_layers.py --write")
+
+
+def write_tables() -> None:
+    """Rewrite the layer table in the package docstring and the API index."""
+    for path, block, table in ((DOCSTRING, _docstring_block, layer_text),
+                               (API_INDEX, _markdown_block, layer_markdown)):
+        text = path.read_text()
+        a, b = block(text)
+        path.write_text(text[:a] + table() + text[b:])
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] != ["--write"]:
+        sys.exit("usage: python tests/test_layers.py --write  (rewrites the layer tables)")
+    write_tables()

@@ -14,12 +14,12 @@ from anticipate.protocol.stats import crash_rate
 from anticipate.sim.schedule import DARK, WHITE, parse_schedule
 from anticipate.viz import plots
 from anticipate.viz.plots import (
-    DPI,
     plot_crash_rate,
     plot_lifetime_bars,
     plot_online_fitness,
     plot_trajectories,
 )
+from anticipate.viz.style import DPI
 
 
 def check_written(paths, stem, size_in):

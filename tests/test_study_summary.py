@@ -18,7 +18,7 @@ from anticipate.protocol import stats
 from anticipate.protocol.runs import RunError
 from anticipate.studies import tables
 from anticipate.studies.summary import summarize
-from anticipate.viz import plots, study_figures
+from anticipate.viz import study_figures, style
 
 KEY = "controller.aaa_learning_rate"
 HEADER = ["cell", KEY, "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
@@ -219,7 +219,7 @@ def test_figures_written(study):
         assert p in paths
     for s in ("forest", "crashes"):
         img = mpimg.imread(fig / f"{s}.png")
-        assert img.shape[1] == round(9.0 * plots.DPI) and float(img[..., :3].std()) > 0.01
+        assert img.shape[1] == round(9.0 * style.DPI) and float(img[..., :3].std()) > 0.01
         assert b"<svg" in (fig / f"{s}.svg").read_bytes()[:2000]
 
 

@@ -1,20 +1,30 @@
 """Auto-teaching vs anticipatory (AAA) controllers on a simulated Khepera (PPSN 2004), reproduced.
 
-The packages, by layer; each imports only the layers above it in this table::
+The packages, by layer (0 the lowest): a module imports only from its own layer
+and the layers below it (generated from tests/test_layers.py)::
 
-    files, _lazy   atomic files, CSV and npz; lazy public names (standard library and numpy)
-    sim            the world as pure functions: arena, kinematics, IR sensing, noise, random
-                   streams, wall-colour schedules, the lane buffer (paper §2.1, §4.1)
-    config         typed, frozen configuration: presets, TOML files, --set overrides (SPEC §1)
-    controllers    the architectures (reactive, auto-teaching, AAA and its variants, recurrent)
-    tasks          what an epoch asks: the target (the paper's), area, tracking
-    kernel         the compiled kernel (numba): many robots live many epochs while they learn
-    evolution      ask/tell optimizers: the paper's ES, CMA-ES, OpenAI-ES
-    viz            figures and animation, from arrays and stored tables
-    protocol       one run and the paper's protocol: evolve, long lives, reproduce, monitor
-    studies        many-run studies: study files, jobs, executors (local, Ray), summary
-    envs           the same world as a Gymnasium environment (optional extra)
-    cli            the ``anticipate`` command, one module per command group
+    0   files        atomic files, CSV and npz, run locks, input checks
+        faults       fault injection for the tests (crash, kill, full disk at a named point)
+        data         where the data files (sensor tables) are found
+        _lazy        the lazy public names of ``import anticipate``
+        fmt          how numbers are written in tables and reports
+        stats        generic statistics: bootstrap, Wilson, Cliff's delta, the paired tests
+        console      status lines, rate meters and name suggestions of the commands
+    1   sim          the world as pure functions: arena, kinematics, IR sensing, noise, random
+                     streams, schedules, the lane buffer (paper §2.1, §4.1)
+    2   controllers  the architectures: reactive, auto-teaching, AAA and its variants, recurrent
+        tasks        what an epoch asks: the target (the paper's), area, tracking
+    3   config       typed, frozen configuration: presets, TOML files, --set overrides
+    4   kernel       the compiled kernel (numba): many robots live many epochs while they learn
+    5   evolution    ask/tell optimizers: the paper's ES, CMA-ES, OpenAI-ES
+    6   viz          figures and animation, from arrays and stored tables
+    7   protocol     one run and the paper's protocol: evolve, long lives, reproduce, monitor
+    8   studies      many-run studies: study files, jobs, executors (local, Ray), summary
+    9   calibration  the calibration search over studies (Optuna's TPE), its report
+        envs         the same world as a Gymnasium environment and a vector env (optional extra)
+        report       the reproduction's report, read from the stored tables
+    10  cli          the ``anticipate`` command, one module per command group
+    11  anticipate   the public names, imported on first use
 
 From Python::
 

@@ -26,6 +26,7 @@ from anticipate.config import SECTIONS
 from anticipate.config._toml import _toml_value
 from anticipate.protocol import runs
 from anticipate.studies.spec import format_value
+from anticipate.viz.style import save_png
 
 if TYPE_CHECKING:
     from anticipate.calibration.search import CalibrationRun
@@ -175,7 +176,7 @@ def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
         ax = ovm.plot_optimization_history(run.study, target_name="distance")
         ax.set_title(f"calibration {run.cal.name}: distance to the targets per trial")
         p = fig_dir / "optimization_history.png"
-        _save(ax.figure, p)
+        save_png(ax.figure, p, tight=True)
         plt.close(ax.figure)
         written.append(p)
         n = len(run.finished())
@@ -187,18 +188,10 @@ def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
             ax.set_title(f"calibration {run.cal.name}: which settings move the distance",
                          loc="left")
             p = fig_dir / "param_importances.png"
-            _save(ax.figure, p)
+            save_png(ax.figure, p, tight=True)
             plt.close(ax.figure)
             written.append(p)
     return written
-
-
-def _save(fig, path: Path) -> None:
-    """A figure rendered in memory, then written atomically: never half a file under its name
-    (a full disk)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    runs.atomic_write_bytes(path, buf.getvalue())
 
 
 def write(run: CalibrationRun) -> list[Path]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -24,10 +24,23 @@ from anticipate.sim import codes, sensors
 from anticipate.sim.codes import COLOURS, DARK, EV_NONE
 from anticipate.sim.traces import TRACE_FIELDS
 
-if TYPE_CHECKING:  # annotations only: the figures import no protocol
-    from anticipate.protocol.monitor import MonitoredLife
+__all__ = ["WRITERS", "AnimateError", "MonitoredLife", "frame_plan", "write_frames",
+           "writer_for"]
 
-__all__ = ["WRITERS", "AnimateError", "frame_plan", "write_frames", "writer_for"]
+
+class MonitoredLife(Protocol):
+    """What the frames read of a monitored life (the figures import no protocol: the
+    protocol's :class:`anticipate.protocol.monitor.MonitoredLife` is one)."""
+
+    arch: str
+    colour: np.ndarray            # int8 [epoch]: wall colour codes
+    weight_norm: np.ndarray       # float64 [epoch]
+    trace_epochs: np.ndarray      # int64 [trace]: the epochs traced step by step
+    traces: np.ndarray            # float64 [trace, step, field]
+    trace_fields: tuple[str, ...]
+
+    @property
+    def epochs(self) -> int: ...
 
 #: output suffix -> matplotlib animation writer
 WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}

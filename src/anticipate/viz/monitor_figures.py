@@ -12,56 +12,41 @@ plot_traces                per trace epoch, actual inputs against the prediction
                            before (AAA), motors against the teacher (auto-teaching)
 =========================  ====================================================================
 
-Built as :mod:`anticipate.viz.plots` builds its figures (``Figure`` directly, no pyplot; PNG only:
-a heat map of 50,000 records is no SVG).  Takes a
+In the style of :mod:`anticipate.viz.style`, as the paper's figures (PNG only: a heat map of
+50,000 records is no SVG).  Takes a
 :class:`anticipate.protocol.monitor.MonitoredLife`.
 """
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
 import numpy as np
-from matplotlib.colors import ListedColormap
-from matplotlib.figure import Figure
 
 from anticipate.sim.codes import CRASH, DARK, WHITE
+from anticipate.viz.style import CRASH_COLOUR, WALL_CMAP, figure, save_png
 
 __all__ = ["plot_block_drift", "plot_error_crashes", "plot_monitor", "plot_traces",
            "plot_weight_heatmap"]
 
-DPI = 110
-_DARK_GREY = "0.35"
-_WALL_CMAP = ListedColormap([_DARK_GREY, "white"])  # DARK=0, WHITE=1
-_CRASH = "tab:red"
 _INPUTS = ("left", "front", "right", "back")  # the pair means, paper §4.1
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    from anticipate.files import atomic_write_bytes
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    atomic_write_bytes(path, buf.getvalue())
-    return path
 
 
 def _wall_background(ax, colour: np.ndarray, alpha: float = 0.18) -> None:
     """The wall colour of every epoch behind a plot: grey for dark walls, none for white."""
-    ax.imshow(colour[None, :].astype(float), cmap=_WALL_CMAP, vmin=DARK, vmax=WHITE,
+    ax.imshow(colour[None, :].astype(float), cmap=WALL_CMAP, vmin=DARK, vmax=WHITE,
               aspect="auto", interpolation="nearest", alpha=alpha, zorder=0,
               extent=(-0.5, colour.size - 0.5, *ax.get_ylim()))
 
 
 def _strip(ax, colour: np.ndarray, outcome: np.ndarray) -> None:
     """A strip of wall colours with the crashes as red ticks."""
-    ax.imshow(colour[None, :].astype(float), cmap=_WALL_CMAP, vmin=DARK, vmax=WHITE,
+    ax.imshow(colour[None, :].astype(float), cmap=WALL_CMAP, vmin=DARK, vmax=WHITE,
               aspect="auto", interpolation="nearest", extent=(-0.5, colour.size - 0.5, 0, 1))
     crash = np.flatnonzero(outcome == CRASH)
     if crash.size:
-        ax.vlines(crash, 0.0, 1.0, colors=_CRASH, linewidth=0.8)
+        ax.vlines(crash, 0.0, 1.0, colors=CRASH_COLOUR, linewidth=0.8)
     ax.set_yticks([])
     ax.set_xlim(-0.5, colour.size - 0.5)
 
@@ -79,7 +64,7 @@ def plot_weight_heatmap(life, path: Path) -> Path:
     strip on top of each."""
     w = life.weights.T  # [gene, record]
     d = w - life.genome[:, None]
-    fig = Figure(figsize=(11, 5.2), dpi=DPI, layout="constrained")
+    fig = figure((11, 5.2))
     gs = fig.add_gridspec(2, 4, height_ratios=(0.06, 1), width_ratios=(1, 0.025, 1, 0.025))
     # records at the end of epochs every-1, 2 every-1, ...: one column each, placed at its epoch
     edges = np.concatenate([[-0.5], life.record + 0.5])
@@ -101,7 +86,7 @@ def plot_weight_heatmap(life, path: Path) -> Path:
         ax.set_xlabel("epoch")
         fig.colorbar(im, cax=cax)
     fig.suptitle(_title(life) + " (strips: wall colour, red: crashes)", fontsize=9)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_block_drift(life, blocks: dict[str, np.ndarray], path: Path) -> Path:
@@ -109,7 +94,7 @@ def plot_block_drift(life, blocks: dict[str, np.ndarray], path: Path) -> Path:
     weight) from the genome's weights, over the life; dark-wall epochs shaded, crashes red.
     ``blocks``: the monitor's block table (:func:`anticipate.protocol.monitor.block_table`)."""
     t = blocks
-    fig = Figure(figsize=(9, 3.8), dpi=DPI, layout="constrained")
+    fig = figure((9, 3.8))
     ax = fig.add_subplot()
     x = np.concatenate([[-1], life.record])
     top = 0.0
@@ -123,25 +108,25 @@ def plot_block_drift(life, blocks: dict[str, np.ndarray], path: Path) -> Path:
     _wall_background(ax, life.colour)
     crash = np.flatnonzero(life.outcome == CRASH)
     if crash.size:
-        ax.plot(crash, np.full(crash.size, 0.015 * top), "|", color=_CRASH, markersize=6,
+        ax.plot(crash, np.full(crash.size, 0.015 * top), "|", color=CRASH_COLOUR, markersize=6,
                 label="crash")
     ax.set_xlabel("epoch (grey: dark walls)", labelpad=1)
     ax.set_ylabel("RMS distance from the genome")
     ax.set_title(_title(life), fontsize=9)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=6,
               frameon=False)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_error_crashes(life, path: Path) -> Path:
     """The mean learning error of every epoch (AAA: prediction error; auto-teaching: distance
     to the teacher), crashes as red dots, dark-wall epochs shaded."""
-    fig = Figure(figsize=(9, 3.6), dpi=DPI, layout="constrained")
+    fig = figure((9, 3.6))
     ax = fig.add_subplot()
     e = np.arange(life.epochs)
     ax.plot(e, life.error, color="0.15", linewidth=0.7, label="mean error of the epoch")
     crash = life.outcome == CRASH
-    ax.plot(e[crash], life.error[crash], "o", color=_CRASH, markersize=3, label="crash")
+    ax.plot(e[crash], life.error[crash], "o", color=CRASH_COLOUR, markersize=3, label="crash")
     hi = float(np.quantile(life.error, 0.995)) * 1.15 or 1.0
     ax.set_xlim(-0.5, life.epochs - 0.5)
     ax.set_ylim(0, max(hi, float(life.error.max()) * 1.02 if life.epochs < 2000 else hi))
@@ -150,7 +135,7 @@ def plot_error_crashes(life, path: Path) -> Path:
     ax.set_ylabel("learning error")
     ax.set_title(_title(life), fontsize=9)
     ax.legend(fontsize=8, loc="upper right")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_traces(life, path: Path) -> Path:
@@ -163,8 +148,7 @@ def plot_traces(life, path: Path) -> Path:
     others = [n for n in life.trace_fields[f["event"] + 1:]  # after the kernel's fields
               if not n.startswith(("predicted_in", "teacher_out"))]
     cols = 5 + bool(others)
-    fig = Figure(figsize=(11 + 2.2 * bool(others), 1.9 * n_tr + 0.6), dpi=DPI,
-                 layout="constrained")
+    fig = figure((11 + 2.2 * bool(others), 1.9 * n_tr + 0.6))
     axes = fig.subplots(n_tr, cols, squeeze=False, sharex="row")
     colours = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
     for row, (ep, tr) in enumerate(zip(life.trace_epochs, life.traces, strict=True)):
@@ -208,7 +192,7 @@ def plot_traces(life, path: Path) -> Path:
             if row == n_tr - 1:
                 ax.set_xlabel("step")
     fig.suptitle(_title(life), fontsize=9)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_monitor(life, blocks: dict[str, np.ndarray], out: Path) -> list[Path]:

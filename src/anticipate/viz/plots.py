@@ -11,10 +11,8 @@ plot_trajectories          Fig. 6: trajectories in the arena, dark walls thick, 
 
 A study's own figures are in :mod:`anticipate.viz.study_figures`.
 
-Each function writes ``stem.png`` and ``stem.svg`` and returns their paths. Figures are built
-on :class:`matplotlib.figure.Figure` directly, never through ``pyplot``: no GUI backend, no
-global figure registry, nothing shown, safe to call from worker threads. Sizes are fixed
-(:data:`DPI`, the ``figsize`` of each function), so a PNG is ``figsize * DPI`` pixels.
+Each function writes ``stem.png`` and ``stem.svg`` and returns their paths, in the style of
+:mod:`anticipate.viz.style` (no pyplot; a PNG is ``figsize * style.DPI`` pixels).
 
 Codes: wall colour ``DARK = 0``, ``WHITE = 1``; outcome ``TIMEOUT = 0``, ``TARGET = 1``,
 ``CRASH = 2`` (:mod:`anticipate.sim.codes`).
@@ -22,7 +20,6 @@ Codes: wall colour ``DARK = 0``, ``WHITE = 1``; outcome ``TIMEOUT = 0``, ``TARGE
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -30,49 +27,29 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from matplotlib.collections import LineCollection
-from matplotlib.colors import ListedColormap, to_rgba
-from matplotlib.figure import Figure
+from matplotlib.colors import to_rgba
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
 
 from anticipate.sim.codes import CRASH, DARK, TARGET, WHITE
+from anticipate.viz.style import (
+    CRASH_COLOUR,
+    DARK_GREY,
+    TARGET_COLOUR,
+    WALL_CMAP,
+    figure,
+    save_figure,
+)
 
 __all__ = [
-    "DPI",
     "plot_crash_rate",
     "plot_lifetime_bars",
     "plot_online_fitness",
     "plot_trajectories",
 ]
 
-DPI = 120  # pixels per inch of the PNG files
 MAX_LINES = 4000  # above this many epochs, lifetime bars are binned (envelope per bin)
 
-_DARK_GREY = "0.3"  # how a dark wall is drawn
-_TARGET_COLOUR = "tab:blue"
-_CRASH_COLOUR = "tab:red"
-_WALL_CMAP = ListedColormap([_DARK_GREY, "white"])  # index DARK=0, WHITE=1
-
-
-def _paths(stem) -> tuple[Path, Path]:
-    stem = Path(stem)
-    if stem.suffix.lower() in (".png", ".svg"):
-        stem = stem.with_suffix("")
-    return Path(f"{stem}.png"), Path(f"{stem}.svg")
-
-
-def _save(fig: Figure, stem) -> list[Path]:
-    png, svg = _paths(stem)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    from anticipate.files import atomic_write_bytes
-
-    with matplotlib.rc_context({"svg.hashsalt": "anticipate", "svg.fonttype": "none"}):
-        for path, kw in ((png, dict(format="png", dpi=DPI, metadata={"Software": None})),
-                         (svg, dict(format="svg", metadata={"Date": None}))):
-            buf = io.BytesIO()  # rendered in memory, then written atomically: never half a file
-            fig.savefig(buf, **kw)
-            atomic_write_bytes(path, buf.getvalue())
-    return [png, svg]
 
 
 def _runs_by_gen(name: str, arr) -> np.ndarray:
@@ -106,7 +83,7 @@ def plot_online_fitness(
         raise ValueError("curves is empty")
     if band not in ("minmax", "sd"):
         raise ValueError(f"band must be 'minmax' or 'sd', got {band!r}")
-    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    fig = figure(figsize)
     ax = fig.add_subplot()
     palette = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (arch, c) in enumerate(curves.items()):
@@ -136,7 +113,7 @@ def plot_online_fitness(
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="x-small", loc="lower right")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
 
 
 def _lifetime_values(outcome, step) -> np.ndarray:
@@ -176,12 +153,12 @@ def _bars(ax, values: np.ndarray, x0: int) -> int:
     n = values.size
     if n <= 200:
         x = x0 + np.arange(n)
-        ax.bar(x, np.maximum(values, 0), width=0.8, color=_TARGET_COLOUR, linewidth=0)
-        ax.bar(x, np.minimum(values, 0), width=0.8, color=_CRASH_COLOUR, linewidth=0)
+        ax.bar(x, np.maximum(values, 0), width=0.8, color=TARGET_COLOUR, linewidth=0)
+        ax.bar(x, np.minimum(values, 0), width=0.8, color=CRASH_COLOUR, linewidth=0)
         return 1
     x, pos, neg, pos_frac, neg_frac, width = _envelope(values, MAX_LINES)
     x = x + x0
-    for heights, frac, colour in ((pos, pos_frac, _TARGET_COLOUR), (neg, neg_frac, _CRASH_COLOUR)):
+    for heights, frac, colour in ((pos, pos_frac, TARGET_COLOUR), (neg, neg_frac, CRASH_COLOUR)):
         keep = heights != 0
         segs = np.zeros((int(keep.sum()), 2, 2))
         segs[:, 0, 0] = segs[:, 1, 0] = x[keep]
@@ -197,7 +174,7 @@ def _bars(ax, values: np.ndarray, x0: int) -> int:
 
 def _colour_strip(ax, colour: np.ndarray, x0: float) -> None:
     n = colour.size
-    ax.imshow(colour[None, :].astype(float), cmap=_WALL_CMAP, vmin=DARK, vmax=WHITE,
+    ax.imshow(colour[None, :].astype(float), cmap=WALL_CMAP, vmin=DARK, vmax=WHITE,
               aspect="auto", interpolation="antialiased", interpolation_stage="rgba",
               extent=(x0 - 0.5, x0 + n - 0.5, 0, 1))
     ax.set_yticks([])
@@ -241,7 +218,7 @@ def plot_lifetime_bars(
     if zoom:
         panels.append((0, zoom, f"first {zoom} epochs"))
 
-    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    fig = figure(figsize)
     grid = fig.add_gridspec(2, len(panels), height_ratios=(12, 1),
                             width_ratios=(2, 1)[: len(panels)])
     limit = max(float(np.abs(values).max()), 1.0)
@@ -267,15 +244,15 @@ def plot_lifetime_bars(
     n_target = int((np.asarray(outcome).ravel() == TARGET).sum())
     n_crash = int((np.asarray(outcome).ravel() == CRASH).sum())
     handles = [
-        Patch(color=_TARGET_COLOUR, label=f"target reached at step t ({n_target})"),
-        Patch(color=_CRASH_COLOUR, label=f"crash at step t, drawn −t ({n_crash})"),
-        Patch(facecolor=_DARK_GREY, edgecolor="black", label="dark walls"),
+        Patch(color=TARGET_COLOUR, label=f"target reached at step t ({n_target})"),
+        Patch(color=CRASH_COLOUR, label=f"crash at step t, drawn −t ({n_crash})"),
+        Patch(facecolor=DARK_GREY, edgecolor="black", label="dark walls"),
         Patch(facecolor="white", edgecolor="black", label="white walls"),
     ]
     fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize="x-small",
                frameon=False)
     fig.suptitle(title, fontsize="medium")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
 
 
 def plot_crash_rate(
@@ -300,7 +277,7 @@ def plot_crash_rate(
         raise ValueError("rates is empty")
     if window < 1:
         raise ValueError(f"window must be a positive integer, got {window!r}")
-    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    fig = figure(figsize)
     ax = fig.add_subplot()
     right = 0
     for name, r in rates.items():
@@ -323,7 +300,7 @@ def plot_crash_rate(
     ax.set_title(title, fontsize="medium")
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
 
 
 def _trajectory_panel(ax, trajs: Sequence[Mapping], arena: tuple[float, float], title: str,
@@ -391,7 +368,7 @@ def plot_trajectories(
     nrows = math.ceil(len(panels) / ncols)
     panel_h = (width / ncols) * arena[1] / arena[0]
     figsize = (width, nrows * (0.85 * panel_h + 0.6) + 0.6)
-    fig = Figure(figsize=figsize, dpi=DPI, layout="constrained")
+    fig = figure(figsize)
     for k, (name, items) in enumerate(panels):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         _trajectory_panel(ax, items, arena, name, object_radius)
@@ -413,7 +390,7 @@ def plot_trajectories(
                fontsize="x-small", frameon=False)
     if title:
         fig.suptitle(title, fontsize="medium")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
 
 
 # --------------------------------------------------------------------- many-run studies (§4)

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
-from anticipate.viz.plots import DPI, _save
+from anticipate.viz.style import figure, save_figure
 
 __all__ = ["plot_crash_distribution", "plot_study_forest"]
 
@@ -52,7 +52,7 @@ def _figure(labels: Sequence[str], data: Mapping, name: str, width: float,
     if len(labels) == 0:
         raise ValueError("no cells to plot")
     wrapped, rows_h = _cell_rows(labels)
-    fig = Figure(figsize=(width, 1.5 + rows_h), dpi=DPI, layout="constrained")
+    fig = figure((width, 1.5 + rows_h))
     return fig, wrapped, matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
 
 
@@ -141,7 +141,7 @@ def plot_study_forest(
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5),
                fontsize="x-small", frameon=False)
     fig.suptitle(title, fontsize="medium")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
 
 
 def _spread(n: int) -> np.ndarray:
@@ -207,4 +207,4 @@ def plot_crash_distribution(
     fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5),
                fontsize="x-small", frameon=False)
     fig.suptitle(title, fontsize="medium")
-    return _save(fig, stem)
+    return save_figure(fig, stem)
