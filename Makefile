@@ -1,13 +1,14 @@
 # Two commands set everything up on a fresh machine with Python >= 3.11 and pip:
 #   make reproduce   the paper's whole protocol (venv, install, run, figures)  -> runs/paper
 #   make test        lint, then the test suite (the kernels it needs compiled first, in parallel)
+#   make test-fast   the same without the slow tests: a green answer in a few minutes
 # Needs make and Python >= 3.11 with its venv module (Debian/Ubuntu: apt install make python3-venv).
 # After either, the commands are in .venv/bin: `. .venv/bin/activate`, or call .venv/bin/anticipate
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: reproduce quick test docs bench clean
+.PHONY: reproduce quick test test-fast docs bench clean
 
 $(BIN)/pip:
 	$(PYTHON) -m venv $(VENV)
@@ -42,7 +43,15 @@ test: $(VENV)/.installed-test
 	$(BIN)/ruff check src tests scripts examples
 	$(BIN)/anticipate compile
 	$(BIN)/anticipate compile --archs aaa,reactive --tasks area,tracking
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=25
+
+# the fast lane: every test but those marked slow (whole studies, evolutions, subprocesses)
+# or compiles (kernel variants of their own); tests/conftest.py says which
+test-fast: $(VENV)/.installed-test
+	$(BIN)/ruff check src tests scripts examples
+	$(BIN)/anticipate compile
+	$(BIN)/anticipate compile --archs aaa,reactive --tasks area,tracking
+	$(BIN)/python -m pytest -q -m "not slow and not compiles" --durations=15
 
 # the documentation site from docs/ (mkdocs.yml); --strict: a broken link or reference fails
 docs: $(VENV)/.installed-docs

@@ -6,6 +6,9 @@
 #
 #   scripts/compile_compare.sh ../base        # ../base: `git worktree add ../base fa8003d`
 set -euo pipefail
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then
+  echo "usage: $0 PATH-TO-A-FA8003D-CHECKOUT"; sed -n '2,5p' "$0" | cut -c3-; exit 0
+fi
 BASE=${1:?usage: $0 PATH-TO-A-FA8003D-CHECKOUT}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY=${PYTHON:-$ROOT/.venv/bin/python}

@@ -5,17 +5,18 @@ Usage::
     PYTHONPATH=src python scripts/fit_cylinder.py [SAMPLE_FILE]
 
 SAMPLE_FILE defaults to khepera-scylinder.sample (evorobotpy2, folder xdiscrim/) as
-anticipate.data finds it: in $ANTICIPATE_DATA, else in ./data.  The model is the wall's curve (``sensors.ir_curve``, 4 parameters) on
-the cylinder's geometry (``sensors.cylinder_geometry``: the gap from the sensor to the
-cylinder's surface, the angle to its centre), fitted by least squares over every entry with a
-gap > 0 (rows of contact cannot occur: touching is a crash).  Prints ``CYLINDER_PARAMS``
-ready to paste into sensors.py and the RMSE / max error of: the fit, the wall's curve used
-as is, and the floor no curve shared by all sensors can beat.  This script is where the
-literals of ``sensors.CYLINDER_PARAMS`` come from.
+anticipate.data finds it: in $ANTICIPATE_DATA, else in ./data. The model is the wall's curve
+(``sensors.ir_curve``, 4 parameters) on the cylinder's geometry (``sensors.cylinder_geometry``:
+the gap from the sensor to the cylinder's surface, the angle to its centre), fitted by least
+squares over every entry with a gap > 0 (rows of contact cannot occur: touching is a crash).
+Prints ``CYLINDER_PARAMS`` ready to paste into sensors.py and the RMSE / max error of: the fit,
+the wall's curve used as is, and the floor no curve shared by all sensors can beat. This script
+is where the literals of ``sensors.CYLINDER_PARAMS`` come from.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -45,8 +46,13 @@ def predict(d: np.ndarray, c: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("sample", nargs="?", default=DEFAULT,
+                    help=f"the sampled table (default {DEFAULT}; a bare name is looked up "
+                    "as anticipate.data looks it up)")
+    a = ap.parse_args(argv)
     try:
-        path = data.resolve(argv[0] if argv else DEFAULT)
+        path = data.resolve(a.sample)
         table = load_sample(path)
     except (RunError, SampleFileError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -1,9 +1,17 @@
 """Fixtures shared by the test files: evolved champions, one per architecture, evolved once
-per session on a tiny budget.
+per session on a tiny budget, and the references several files compare against (the smoke
+study on the local executor), computed once per session.  Helpers the files share are in
+``tests/support``.
 
 A shared run is read-only for tests: a test that changes a run directory or a champion file
 copies it first (``shutil.copytree(champion.parent, tmp_path / "run")``).  The fixture checks
 this: at the end of the session every shared run must hold the bytes it was evolved with.
+
+Markers (``pyproject.toml``): ``slow`` (a test of more than a few seconds: whole studies,
+evolutions, subprocesses, fault injection), ``compiles`` (a test that compiles kernel variants
+``make test`` does not compile up front).  ``make test-fast`` runs the rest.  Whole modules
+are marked in :data:`SLOW_MODULES` and :data:`COMPILING_MODULES`; a single test with
+``@pytest.mark.slow``.
 """
 
 from __future__ import annotations
@@ -16,6 +24,7 @@ import pytest
 
 from anticipate import config as config_mod
 from anticipate.protocol import experiments
+from support import byte_tree
 
 # Ray reads this at import, and test modules import ray before the executor could set it: a
 # local Ray instance (and a test cluster) then listens on 127.0.0.1 only
@@ -25,8 +34,30 @@ os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 CHAMPION_OVERRIDES = ("run.seed=4", "world.epoch_steps=200")
 
 
+#: test modules whose every test is ``slow``: they run whole studies, evolutions, long lives
+#: or commands in subprocesses, most with faults injected
+SLOW_MODULES = frozenset({
+    "test_animate", "test_batch", "test_calibrate", "test_evolve", "test_executors",
+    "test_faults", "test_full_disk", "test_fuzz", "test_inline_executor", "test_interrupts",
+    "test_lock", "test_monitor", "test_optimizers", "test_ray_lines", "test_run_identity",
+    "test_study", "test_study_files", "test_study_scenarios",
+})
+#: test modules whose every test compiles kernel variants of their own (float64, the sampled
+#: table, other tasks and controllers, the Gymnasium envs' variants)
+COMPILING_MODULES = frozenset({"test_variants", "test_vector_env"})
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        module = item.path.stem
+        if module in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+        if module in COMPILING_MODULES:
+            item.add_marker(pytest.mark.compiles)
+
+
 def _snapshot(d: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+    return byte_tree(d, leave_out=())
 
 
 @pytest.fixture(scope="session")
@@ -145,3 +176,18 @@ def tiny_study(tmp_path_factory) -> tuple[Path, Path]:
     f.write_text(TINY_STUDY)
     assert main([*study_argv(f), "--out", str(d / "ref")]) == 0
     return f, d / "ref"
+
+
+@pytest.fixture(scope="session")
+def smoke_local(tmp_path_factory) -> Iterator[Path]:
+    """The packaged smoke study on the local executor with 2 workers, run once per session:
+    the reference of the executors' byte-identity tests.  Read-only (checked at the end)."""
+    from anticipate.cli import main
+
+    out = tmp_path_factory.mktemp("smoke") / "local"
+    argv = ["study", "smoke", "--out", str(out), "--executor", "local", "--workers", "2",
+            "--quiet"]
+    assert main(argv) == 0
+    before = _snapshot(out)
+    yield out
+    assert _snapshot(out) == before, "a test changed the shared smoke study: copy it first"

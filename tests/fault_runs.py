@@ -7,24 +7,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from support import tiny_study
+
 #: the long life: four segments of longrun's 1000 epochs
 LONG_EPOCHS, SEGMENT = 4000, 1000
 
 #: a tiny study: AAA, two runs of three generations, on one worker
-TINY_STUDY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = false
-extended_epochs = 0
-
-[set]
-"evolution.generations" = 3
-"world.epoch_steps" = 50
-"""
+TINY_STUDY = tiny_study(archs=["aaa"], generations=3, frozen_control=False)
 
 
 def longrun_argv(champion: Path, out: Path) -> list[str]:

@@ -25,35 +25,10 @@ from anticipate.calibration import spec
 from anticipate.calibration.search import trial_seed
 from anticipate.cli import main
 from anticipate.config import ConfigError
+from support import default_sigint, tiny_calibration
 
 pytest.importorskip("optuna")
 
-TINY = """\
-# a tiny calibration
-name = "tiny"
-base = "quick"
-archs = ["aaa", "autoteaching"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = false
-trials = 4
-seed = 3
-startup_trials = 2
-confirm_runs = 2
-
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-{extra_set}
-[space]
-"controller.aaa_learning_rate" = {{low = 0.03, high = 0.3, log = true}}
-"world.max_speed" = {{choices = [0.08, 0.144]}}
-{extra_space}
-[target]
-"aaa.crashes_mean" = {{value = 1, scale = 5}}
-"autoteaching.crashes_mean" = 5
-{extra_target}"""
 
 # the random moment of the kill: after this many jobs have finished, plus a fraction of a
 # second (drawn once from a fixed seed, so that a failure can be replayed; counted in jobs,
@@ -64,7 +39,8 @@ KILL_AFTER_JOBS = _R.randint(1, 6)
 
 def tiny(d: Path, name: str = "tiny.toml", *, extra_set: str = "", extra_space: str = "",
          extra_target: str = "", replace: tuple[str, str] | None = None) -> Path:
-    text = TINY.format(extra_set=extra_set, extra_space=extra_space, extra_target=extra_target)
+    text = tiny_calibration(extra_set=extra_set, extra_space=extra_space,
+                            extra_target=extra_target)
     if replace:
         assert replace[0] in text
         text = text.replace(*replace)
@@ -265,10 +241,6 @@ def test_more_trials_extend_the_search(reference, tmp_path):
     assert (out / "trials.csv").read_bytes() == (ref / "trials.csv").read_bytes()
 
 
-def _default_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def test_a_killed_calibration_resumes_with_no_trial_lost_or_counted_twice(reference, tmp_path):
     """SIGKILL of the calibration at a named moment (its driver has taken in a seeded number
     of finished jobs), then the same command: every
@@ -281,7 +253,7 @@ def test_a_killed_calibration_resumes_with_no_trial_lost_or_counted_twice(refere
     proc = subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, faults.ENV: f"result:{KILL_AFTER_JOBS}:kill"},
-                            preexec_fn=_default_sigint)
+                            preexec_fn=default_sigint)
     proc.communicate(timeout=600)
     assert proc.returncode == -signal.SIGKILL
     assert not (out / "summary.md").exists(), "it finished before the kill"

@@ -22,11 +22,15 @@ import pytest
 
 from anticipate import faults
 from anticipate.cli import main
-from anticipate.studies import executors, jobs
+from anticipate.studies import executors
+from support import WALL_CLOCK, byte_tree
 
 ray = pytest.importorskip("ray")
 
 SMOKE = "smoke"  # the packaged study (src/anticipate/studies/files/smoke.toml)
+#: what a comparison of two study directories leaves out: wall-clock seconds and the executor's
+#: name (timing.csv, timing.json) and Ray's own log (executors.RAY_LOG)
+LEAVE_OUT = (*WALL_CLOCK, executors.RAY_LOG)
 
 # the moments of the stops, named: the driver has taken in its K-th finished job of the 12
 # (they come in batches of 3: a cell's and architecture's runs go together)
@@ -46,28 +50,13 @@ def _study(argv: list[str]) -> int:
     return main(["study", *argv, "--quiet"])
 
 
-def _tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` by relative path, timing.csv and timing.json (wall-clock
-    seconds, the executor's name) and Ray's own log (executors.RAY_LOG) left out."""
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name not in ("timing.csv", "timing.json", executors.RAY_LOG)}
-
-
-@pytest.fixture(scope="module")
-def smoke_local(tmp_path_factory) -> Path:
-    """The packaged smoke study on the local executor, 2 workers: the reference."""
-    out = tmp_path_factory.mktemp("smoke") / "local"
-    assert _study([SMOKE, "--out", str(out), "--executor", "local", "--workers", "2"]) == 0
-    return out
-
-
 def test_local_and_ray_give_byte_identical_results(smoke_local, ray_instance, tmp_path):
     """The smoke study on 2 local worker processes and on Ray: the same results.csv, and every
     job's files the same bytes (timing aside)."""
     out = tmp_path / "ray"
     assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
     assert (out / "results.csv").read_bytes() == (smoke_local / "results.csv").read_bytes()
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out, LEAVE_OUT) == byte_tree(smoke_local, LEAVE_OUT)
     assert len((out / "results.csv").read_text().splitlines()) == 1 + 2 * 2 * 3
 
 
@@ -90,7 +79,7 @@ def test_a_ray_worker_killed_mid_job_is_retried(smoke_local, ray_instance, tmp_p
     assert _study([SMOKE, "--out", str(out), "--executor", "ray", "--workers", "2",
                    "--checkpoint-seconds", "0"]) == 0
     assert marker.exists(), "no worker was killed"
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out, LEAVE_OUT) == byte_tree(smoke_local, LEAVE_OUT)
 
 
 def test_a_local_worker_killed_mid_job_gets_a_new_pool(smoke_local, tmp_path, monkeypatch):
@@ -102,7 +91,7 @@ def test_a_local_worker_killed_mid_job_gets_a_new_pool(smoke_local, tmp_path, mo
     out = tmp_path / "local"
     assert _study([SMOKE, "--out", str(out), "--workers", "2", "--checkpoint-seconds", "0"]) == 0
     assert marker.exists(), "no worker was killed"
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out, LEAVE_OUT) == byte_tree(smoke_local, LEAVE_OUT)
 
 
 @pytest.mark.parametrize("name", ["local", "ray"])
@@ -163,7 +152,7 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
         cluster.shutdown()
     assert proc.returncode == 0, stderr
     assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
-    assert _tree(out / "jobs") == _tree(ref / "jobs")
+    assert byte_tree(out / "jobs", LEAVE_OUT) == byte_tree(ref / "jobs", LEAVE_OUT)
     log = (out / executors.RAY_LOG).read_text()
     assert "retried" in log, log  # the lost task, retried
     ours = ("study ", "study: ", f"ray: Ray's own log lines -> {out / executors.RAY_LOG}")
@@ -189,7 +178,7 @@ def test_kernels_compile_once_per_machine(tmp_path):
     log, done, lock = tmp_path / "log", tmp_path / "compiled", tmp_path / "compile.lock"
     code = textwrap.dedent(f"""
         import pathlib, time
-        from anticipate.studies.jobs import compile_once
+        from anticipate.kernel.compile_lock import compile_once
         done, log = pathlib.Path({str(done)!r}), pathlib.Path({str(log)!r})
         def compile_(todo):
             with open(log, "a") as f:
@@ -205,8 +194,10 @@ def test_kernels_compile_once_per_machine(tmp_path):
 
 
 def test_the_compile_lock_lives_in_the_numba_cache(monkeypatch, tmp_path):
+    from anticipate.kernel.compile_lock import lock_path
+
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
-    assert jobs.lock_path() == tmp_path / "cache" / "anticipate-compile.lock"
+    assert lock_path() == tmp_path / "cache" / "anticipate-compile.lock"
 
 
 # ------------------------------------------------------------------------------ interrupts
@@ -281,7 +272,7 @@ def test_sigkill_of_the_study_then_rerun_is_byte_identical(long_smoke, tmp_path,
     assert not any(_alive(w) for w in workers), "worker processes outlived the study"
     assert _study(argv) == 0
     assert (out / "results.csv").read_bytes() == (ref / "results.csv").read_bytes()
-    assert _tree(out) == _tree(ref)
+    assert byte_tree(out, LEAVE_OUT) == byte_tree(ref, LEAVE_OUT)
     assert not list(out.rglob(".*.tmp"))
 
 
@@ -297,4 +288,4 @@ def test_ctrl_c_keeps_the_finished_jobs_and_says_how_to_resume(long_smoke, tmp_p
     assert "4 of 12 jobs finished" in err and "resume with: anticipate study" in err
     assert not (out / "results.csv").exists()
     assert _study(argv) == 0
-    assert _tree(out) == _tree(ref)
+    assert byte_tree(out, LEAVE_OUT) == byte_tree(ref, LEAVE_OUT)

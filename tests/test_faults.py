@@ -9,13 +9,13 @@ import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from anticipate import faults
 from anticipate.cli import main
 from fault_runs import study_argv
+from support import byte_tree
 
 
 @pytest.mark.parametrize("spec, want", [
@@ -140,10 +140,7 @@ def test_a_worker_killed_between_two_jobs_loses_nothing(tiny_study, tmp_path, mo
     assert main([*study, "--out", str(out)]) == 0
     assert marker.exists(), "no worker was killed"
 
-    def tree(d: Path) -> dict[str, bytes]:
-        return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-                if p.is_file() and p.name not in ("timing.csv", "timing.json")}
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
     assert not list(out.rglob(".*.tmp"))
 
 
@@ -162,7 +159,4 @@ def test_a_worker_killed_writing_a_long_life_leaves_no_temporary_file(tiny_study
     assert marker.exists(), "no worker was killed"
     assert not list(out.rglob(".*.tmp"))
 
-    def tree(d: Path) -> dict[str, bytes]:
-        return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-                if p.is_file() and p.name not in ("timing.csv", "timing.json")}
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)

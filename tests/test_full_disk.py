@@ -29,22 +29,16 @@ from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
 from fault_runs import longrun_argv, study_argv
+from support import byte_tree, tiny_calibration
 
 GENERATIONS = 12
-
-
-def tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` by relative path (timing.csv and timing.json, wall-clock
-    seconds, left out)."""
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name not in ("timing.csv", "timing.json")}
 
 
 def same_files(out: Path, ref: Path) -> bool:
     """Whether ``out`` holds the files of ``ref``, byte for byte, where a file naming its own
     directory (monitor's summary.json) names it."""
-    a = {k: v.replace(str(out).encode(), b"DIR") for k, v in tree(out).items()}
-    return a == {k: v.replace(str(ref).encode(), b"DIR") for k, v in tree(ref).items()}
+    a = {k: v.replace(str(out).encode(), b"DIR") for k, v in byte_tree(out).items()}
+    return a == {k: v.replace(str(ref).encode(), b"DIR") for k, v in byte_tree(ref).items()}
 
 
 def fails_in_one_line(capsys, argv: list[str], fault: str | None, file: str) -> str:
@@ -105,7 +99,7 @@ def test_evolve(evolve_ref, tmp_path, capsys, fault, kept):
     assert int(ckpt["es_generation"]) == kept
     assert not (out / "champion.npz").exists()
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(evolve_ref)
+    assert byte_tree(out) == byte_tree(evolve_ref)
 
 
 # ------------------------------------------------------------------------------------ longrun
@@ -129,7 +123,7 @@ def testlongrun_argv(champion, longrun_ref, tmp_path, capsys, fault, segments):
         assert int(partial["done"]) == segments * 1000 and not (out / "life.npz").exists()
     assert not (out / "summary.json").exists()
     assert main(longrun_argv(champion, out)) == 0
-    assert tree(out) == tree(longrun_ref)
+    assert byte_tree(out) == byte_tree(longrun_ref)
 
 
 # ---------------------------------------------------------------------------------- reproduce
@@ -152,7 +146,7 @@ def test_reproduce(tmp_path, capsys):
     assert (out / champion).read_bytes() == (ref / champion).read_bytes()
     assert not (out / "summary.md").exists()
     assert main(_reproduce(out)) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 # -------------------------------------------------------------------------------------- study
@@ -181,7 +175,7 @@ def test_study(tiny_study, tmp_path, capsys, monkeypatch):
     nothing_partial(out)
     assert len(list((out / "jobs").rglob("result.json"))) == 2
     assert main([*study, "--out", str(out)]) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 # ---------------------------------------------------------------------------- monitor, animate
@@ -221,29 +215,8 @@ def test_animate(champion, tmp_path, capsys):
 
 # ---------------------------------------------------------------------------------- calibrate
 
-CALIBRATION = """\
-name = "tinycal"
-base = "quick"
-archs = ["aaa"]
-runs = 1
-long_epochs = 20
-switch = 10
-frozen_control = false
-trials = 2
-seed = 3
-startup_trials = 2
-confirm_runs = 1
-
-[set]
-"evolution.generations" = 3
-"world.epoch_steps" = 50
-
-[space]
-"controller.aaa_learning_rate" = {low = 0.03, high = 0.3, log = true}
-
-[target]
-"aaa.crashes_mean" = {value = 1, scale = 5}
-"""
+CALIBRATION = tiny_calibration(archs=["aaa"], runs=1, trials=2, confirm_runs=1,
+                               generations=3, name="tinycal")
 
 
 def test_calibrate(tmp_path, capsys, monkeypatch):
@@ -322,7 +295,7 @@ def test_evolve_under_a_real_file_size_limit(fsize_limit_works, evolve_ref, tmp_
     ckpt = runs.load_npz(out / "checkpoint.npz", ("es_generation",), "checkpoint")
     assert int(ckpt["es_generation"]) == GENERATIONS and not (out / "champion.npz").exists()
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(evolve_ref)
+    assert byte_tree(out) == byte_tree(evolve_ref)
 
 
 def test_longrun_under_a_real_file_size_limit(fsize_limit_works, champion, longrun_ref, tmp_path):
@@ -336,4 +309,4 @@ def test_longrun_under_a_real_file_size_limit(fsize_limit_works, champion, longr
     partial = runs.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
     assert int(partial["done"]) == 2000
     assert main(longrun_argv(champion, out)) == 0
-    assert tree(out) == tree(longrun_ref)
+    assert byte_tree(out) == byte_tree(longrun_ref)

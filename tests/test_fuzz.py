@@ -37,6 +37,7 @@ from anticipate.config import PRESETS, SECTIONS
 from anticipate.config._settings import _choices
 from anticipate.protocol import experiments
 from anticipate.studies import runner, spec
+from support import byte_tree
 
 settings.register_profile("ci", max_examples=150, deadline=None, derandomize=True,
                           database=None, print_blob=True,
@@ -290,16 +291,11 @@ def workdir() -> Iterator[Path]:
             os.chdir(here)
 
 
-def _tree(d: Path, leave_out: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and leave_out not in p.parents}
-
-
 def check_command(d: Path, argv: list[str], out: Path | None = None) -> int:
     """Run ``anticipate argv`` in ``d`` (its real work stopped before it starts); assert the
     property; return the exit code (0 also for an input accepted and stopped)."""
     out = out if out is not None else d / "out"
-    before = _tree(d, out)
+    before = byte_tree(d, (), skip=out)
     stdout, stderr = io.StringIO(), io.StringIO()
     with (mock.patch.object(experiments, "evaluate", _stop),
           mock.patch.object(experiments, "reevaluate", _stop),
@@ -315,7 +311,7 @@ def check_command(d: Path, argv: list[str], out: Path | None = None) -> int:
     if rc == 2:
         lines = [line for line in err.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith("error: "), err
-    assert _tree(d, out) == before, "a file outside --out was written or changed"
+    assert byte_tree(d, (), skip=out) == before, "a file outside --out was written or changed"
     if currently_in_test_context():  # what the examples came to (--hypothesis-show-statistics)
         event(f"{argv[0]}: " + ("accepted" if rc == 0 else err[7:].split(":")[0][:60]))
     return rc

@@ -10,35 +10,22 @@ import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from anticipate import faults
 from anticipate.cli import main
 from anticipate.studies.executors import InlineExecutor, get_executor
+from support import byte_tree
 
 SMOKE = "smoke"  # the packaged study: 2 cells x 2 architectures x 3 runs
-
-
-def _tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` but the wall-clock ones (timing.csv, timing.json)."""
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name not in ("timing.csv", "timing.json")}
-
-
-@pytest.fixture(scope="module")
-def smoke_local(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("smoke") / "local"
-    assert main(["study", SMOKE, "--out", str(out), "--workers", "2", "--quiet"]) == 0
-    return out
 
 
 def test_inline_gives_the_local_executors_bytes(smoke_local, tmp_path):
     out = tmp_path / "inline"
     assert main(["study", SMOKE, "--out", str(out), "--executor", "inline", "--quiet"]) == 0
     assert (out / "results.csv").read_bytes() == (smoke_local / "results.csv").read_bytes()
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out) == byte_tree(smoke_local)
     timing = (out / "timing.json").read_text()
     assert '"executor": "inline"' in timing and '"workers": 1' in timing
 
@@ -72,7 +59,7 @@ def test_ctrl_c_stops_an_inline_study_and_the_rerun_is_byte_identical(smoke_loca
     assert "jobs finished" in done.stderr and "resume with: anticipate study" in done.stderr
     assert not (out / "results.csv").exists()
     assert main(argv) == 0
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out) == byte_tree(smoke_local)
 
 
 def test_ctrl_c_in_the_middle_of_an_evolution_then_rerun_is_byte_identical(smoke_local,
@@ -91,4 +78,4 @@ def test_ctrl_c_in_the_middle_of_an_evolution_then_rerun_is_byte_identical(smoke
     assert "0 of 12 jobs finished" in done.stderr, done.stderr
     assert list(out.rglob("checkpoint.npz")), "no run had checkpointed"
     assert main(argv) == 0
-    assert _tree(out) == _tree(smoke_local)
+    assert byte_tree(out) == byte_tree(smoke_local)

@@ -26,6 +26,7 @@ from anticipate import faults
 from anticipate.cli import main
 from anticipate.protocol import runs
 from fault_runs import LONG_EPOCHS, SEGMENT, longrun_argv, study_argv
+from support import byte_tree, default_sigint
 
 GENERATIONS = 12
 SEGMENTS = LONG_EPOCHS // SEGMENT
@@ -38,26 +39,15 @@ K_SEGMENT = _R.randint(2, SEGMENTS)
 K_REPRODUCE = _R.randint(1, REPRODUCE_GENERATIONS - 1)
 
 
-def _default_sigint() -> None:  # a background shell starts its children with SIGINT ignored
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def run_faulty(argv: list[str], fault: str, rc: int) -> str:
     """``anticipate argv`` in a subprocess with ``fault`` armed; it must end with ``rc``
     (negative: killed by that signal).  Returns its stderr."""
     env = {k: v for k, v in os.environ.items() if k not in (faults.ENV, faults.ONCE_ENV)}
     env[faults.ENV] = fault
     p = subprocess.run([sys.executable, "-m", "anticipate.cli", *argv], env=env, text=True,
-                       capture_output=True, timeout=300, preexec_fn=_default_sigint)
+                       capture_output=True, timeout=300, preexec_fn=default_sigint)
     assert p.returncode == rc, f"{fault}: exit {p.returncode}, not {rc}: {p.stderr[-3000:]}"
     return p.stderr
-
-
-def tree(d: Path) -> dict[str, bytes]:
-    """Every file under ``d`` by relative path (timing.csv and timing.json, wall-clock
-    seconds, left out)."""
-    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*"))
-            if p.is_file() and p.name not in ("timing.csv", "timing.json")}
 
 
 def temp_files(d: Path) -> list[Path]:
@@ -122,7 +112,7 @@ def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_refs, tmp_path, s
     assert len((out / "timing.csv").read_text().splitlines()) == kept + 1
     assert not (out / "champion.npz").exists() and not temp_files(out)
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 # every optimizer of the ask/tell seam: its checkpoint (the ES's parents, CMA-ES's fitness
@@ -159,7 +149,7 @@ def test_sigkill_during_evolve_then_resume_is_byte_identical(evolve_refs, tmp_pa
     elif point in ("write@champion.npz", "write@reevaluation.csv"):
         assert done == GENERATIONS and not (out / "champion.npz").exists()
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
     assert not temp_files(out)
 
 
@@ -186,7 +176,7 @@ def test_ctrl_c_between_timed_checkpoints_loses_no_generation(evolve_refs, tmp_p
     assert f"{k} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
     assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 def test_sigkill_between_timed_checkpoints_then_resume_is_byte_identical(evolve_refs, tmp_path):
@@ -200,7 +190,7 @@ def test_sigkill_between_timed_checkpoints_then_resume_is_byte_identical(evolve_
     assert not (out / "checkpoint.npz").exists()
     assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 # ------------------------------------------------------------------------------------ longrun
@@ -228,7 +218,7 @@ def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref
     assert f"resume with: anticipate {' '.join(argv)}" in err
     assert not (out / "life.npz").exists() and not temp_files(out)
     assert main(argv) == 0
-    assert tree(out) == tree(longrun_ref)
+    assert byte_tree(out) == byte_tree(longrun_ref)
     assert not (out / "life.npz.partial.npz").exists() and not temp_files(out)
 
 
@@ -248,7 +238,7 @@ def test_sigkill_during_longrun_then_rerun_is_byte_identical(champion, longrun_r
     run_faulty(argv, fault, -signal.SIGKILL)
     assert not (out / "summary.json").exists()
     assert main(argv) == 0
-    assert tree(out) == tree(longrun_ref)
+    assert byte_tree(out) == byte_tree(longrun_ref)
     assert not temp_files(out)
 
 
@@ -281,7 +271,7 @@ def test_ctrl_c_during_reproduce_keeps_finished_work(reproduce_ref, tmp_path):
     assert f"resume with: anticipate {' '.join(argv)}" in err
     assert generations_in(out / CKPT) == K_REPRODUCE and not (out / "summary.md").exists()
     assert main(argv) == 0
-    assert tree(out) == tree(reproduce_ref)
+    assert byte_tree(out) == byte_tree(reproduce_ref)
     assert not temp_files(out)
 
 
@@ -299,7 +289,7 @@ def test_sigkill_during_reproduce_then_rerun_is_byte_identical(reproduce_ref, tm
     run_faulty(argv, fault, -signal.SIGKILL)
     assert not (out / "summary.md").exists()
     assert main(argv) == 0
-    assert tree(out) == tree(reproduce_ref)
+    assert byte_tree(out) == byte_tree(reproduce_ref)
     assert not temp_files(out)
 
 
@@ -321,7 +311,7 @@ def test_ctrl_c_in_a_studys_summary_says_how_to_resume(tiny_study, tmp_path):
     assert (out / "results.csv").exists() and not (out / "comparisons.csv").exists()
     assert not temp_files(out)
     assert main(argv) == 0
-    assert tree(out) == tree(ref)
+    assert byte_tree(out) == byte_tree(ref)
 
 
 def test_ctrl_c_before_a_studys_jobs_says_how_to_resume(tiny_study, tmp_path):
@@ -335,4 +325,4 @@ def test_ctrl_c_before_a_studys_jobs_says_how_to_resume(tiny_study, tmp_path):
         f"interrupted: what is finished is kept in {out}; resume with: "
         f"anticipate {' '.join(argv)}"]
     assert main(argv) == 0
-    assert tree(out) == tree(tiny_study[1])
+    assert byte_tree(out) == byte_tree(tiny_study[1])

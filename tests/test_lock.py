@@ -31,48 +31,13 @@ import pytest
 
 from anticipate import files
 from anticipate.cli import main
+from support import default_sigint, tiny_calibration, tiny_study
 
 #: a tiny study (tests/test_study_files.py): a few seconds on one worker
-TINY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa", "autoteaching"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = true
-extended_epochs = 0
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-"""
+TINY = tiny_study()
 
 #: a tiny calibration (tests/test_calibrate.py)
-TINY_CALIBRATION = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa", "autoteaching"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = false
-trials = 4
-seed = 3
-startup_trials = 2
-confirm_runs = 2
-
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-
-[space]
-"controller.aaa_learning_rate" = {low = 0.03, high = 0.3, log = true}
-"world.max_speed" = {choices = [0.08, 0.144]}
-
-[target]
-"aaa.crashes_mean" = {value = 1, scale = 5}
-"autoteaching.crashes_mean" = 5
-"""
+TINY_CALIBRATION = tiny_calibration()
 
 #: a process that holds the lock of argv[1] as command argv[2] until its stdin closes
 HOLDER = """\
@@ -105,14 +70,10 @@ def _file(d: Path, text: str, name: str) -> Path:
     return p
 
 
-def _default_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _start(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_sigint, env=env)
+                            preexec_fn=default_sigint, env=env)
 
 
 def _wait_until_it_holds(proc: subprocess.Popen, d: Path, timeout: float = 300.0) -> dict:

@@ -28,25 +28,14 @@ from anticipate import config as config_mod
 from anticipate.cli import build_parser, main
 from anticipate.protocol import runs
 from anticipate.studies import executors, jobs, runner, spec
+from support import tiny_study
 
 PKG = Path(__file__).resolve().parents[1] / "src" / "anticipate"
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z0-9-]*")
 #: a command of another tool quoted in a message: its flags are that tool's
 FOREIGN = re.compile(r"`(?!anticipate )[a-z][^`]*`")
 
-TINY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa"]
-runs = 1
-long_epochs = 20
-switch = 10
-frozen_control = false
-extended_epochs = 0
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-"""
+TINY = tiny_study(archs=["aaa"], runs=1, frozen_control=False)
 
 
 # ----------------------------------------------------------------------------- the parser

@@ -19,21 +19,10 @@ from anticipate import data
 from anticipate.cli import main
 from anticipate.protocol import runs
 from anticipate.studies import runner, spec
+from support import tiny_study
 
 #: a tiny study: a few seconds on one worker
-TINY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa", "autoteaching"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = true
-extended_epochs = 0
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-"""
+TINY = tiny_study()
 
 
 def _file(tmp_path: Path, text: str, name: str = "study.toml") -> Path:

@@ -27,6 +27,7 @@ from anticipate.studies import jobs, scenarios, spec, tables
 from anticipate.studies.summary import summarize
 from anticipate.studies.tables import RESULT_COLUMNS
 from anticipate.viz import plots
+from support import tiny_study
 
 NAMES = ("white_then_dark", "white_then_alternate", "dark_then_alternate")
 LIFE_FIELDS = ("outcome", "step", "fitness", "error", "weight_norm", "final_weights")
@@ -301,19 +302,7 @@ def test_lives_of_other_windows_in_one_group_are_refused(tmp_path):
 
 # ------------------------------------------------------------------ a tiny study, for real
 
-TINY = """\
-name = "tiny"
-base = "quick"
-archs = ["aaa"]
-runs = 2
-long_epochs = 20
-switch = 10
-frozen_control = true
-extended_epochs = 0
-[set]
-"evolution.generations" = 2
-"world.epoch_steps" = 50
-"""
+TINY = tiny_study(archs=["aaa"])
 
 
 def _study(f: Path, out: Path) -> None:
