@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import kernel
-from anticipate.protocol import runs, stats
+from anticipate import files, kernel
+from anticipate.protocol import stats
 
 
 def _crashes(npz: Path) -> np.ndarray:
-    t = runs.load_npz(npz, ("outcome",), "long life")
+    t = files.load_npz(npz, ("outcome",), "long life")
     return (t["outcome"] == kernel.CRASH).sum(axis=1)
 
 
@@ -38,14 +38,14 @@ def main() -> int:
     for d in a.dirs:
         for npz in sorted((d / "longlife").glob("*.npz")):
             arch = npz.stem
-            t = runs.load_npz(npz, ("outcome", "step"), "long life")
+            t = files.load_npz(npz, ("outcome", "step"), "long life")
             crash = t["outcome"] == kernel.CRASH
             crashes[arch] = crash.sum(axis=1)
             late[arch] = (crash & (t["step"] > a.start_steps)).sum(axis=1)
             if (d / "frozen" / f"{arch}.npz").exists():
                 frozen[arch] = _crashes(d / "frozen" / f"{arch}.npz")
             # as summary.md: the best fitness of the last tenth of the generations, mean of runs
-            best = [np.asarray(runs.read_csv(g / "generations.csv")["best"], dtype=float)
+            best = [np.asarray(files.read_csv(g / "generations.csv")["best"], dtype=float)
                     for g in sorted((d / "evolve" / arch).glob("seed*"))]
             online[arch] = (float(np.mean([b[-max(1, len(b) // 10):].mean() for b in best]))
                             if best else float("nan"))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers
+from anticipate import controllers, files
 from anticipate.protocol import experiments, longlife, runs
 
 
@@ -42,8 +42,8 @@ def test_runs_evolved_in_lockstep_are_byte_identical_to_each_alone(tmp_path, arc
     for r, a, b in zip(res, alone, batch, strict=True):
         assert _files(a) == _files(b)
         assert r.champion.seed == runs.load_champion(a).seed
-    steps = runs.read_csv(batch[0] / "timing.csv")["robot_steps"]
-    assert np.array_equal(steps, runs.read_csv(alone[0] / "timing.csv")["robot_steps"])
+    steps = files.read_csv(batch[0] / "timing.csv")["robot_steps"]
+    assert np.array_equal(steps, files.read_csv(alone[0] / "timing.csv")["robot_steps"])
 
 
 def test_lockstep_refuses_runs_that_cannot_share_a_kernel_call(tmp_path):

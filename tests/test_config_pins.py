@@ -19,6 +19,7 @@ from typing import ClassVar
 
 import pytest
 
+from anticipate import files
 from anticipate.config import Config, _toml, config_hash, load_config, to_toml
 from anticipate.config._settings import _Section, _setting
 
@@ -109,5 +110,5 @@ def test_a_run_whose_comments_were_reworded_resumes(tmp_path):
     runs.prepare_run_dir(tmp_path, today, resume=True, force=False)
     assert (tmp_path / "config.toml").read_text() == today
     other = to_toml(load_config("quick", overrides=["evolution.generations=7"]))
-    with pytest.raises(runs.RunError, match="holds a different run"):
+    with pytest.raises(files.RunError, match="holds a different run"):
         runs.prepare_run_dir(tmp_path, other, resume=True, force=False)

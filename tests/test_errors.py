@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers
+from anticipate import controllers, files
 from anticipate.cli import main
 from anticipate.protocol import experiments, runs
 
@@ -290,13 +290,13 @@ def test_champion_of_another_architecture(run_dir, tmp_path, capsys):
 
 def test_altered_champion(private_champion, tmp_path, capsys):
     champion = private_champion
-    d = runs.load_npz(champion, runs.CHAMPION_KEYS, "champion")
+    d = files.load_npz(champion, runs.CHAMPION_KEYS, "champion")
     d["config"] = np.array(str(d["config"]).replace("generations = 3", "generations = 4"))
-    runs.save_npz(champion, d)
+    files.save_npz(champion, d)
     expect(capsys, ["longrun", str(champion), "--out", str(tmp_path / "l")],
            "its config does not match its config hash")
     d["genome"] = np.zeros(20)
-    runs.save_npz(champion, d)
+    files.save_npz(champion, d)
     expect(capsys, ["longrun", str(champion), "--out", str(tmp_path / "l")],
            "genome has shape (20,)")
 
@@ -463,22 +463,22 @@ def test_failed_write_keeps_the_previous_version(tmp_path, monkeypatch, where):
     """A write that fails (disk full at the rename or while flushing) leaves the previous
     checkpoint.npz byte for byte, no temporary file, and an error that says so."""
     p = tmp_path / "checkpoint.npz"
-    runs.save_npz(p, {"x": np.arange(5)})
+    files.save_npz(p, {"x": np.arange(5)})
     before = p.read_bytes()
 
     def full(*a, **k):
         raise OSError(errno.ENOSPC, "No space left on device")
     monkeypatch.setattr(os, where, full)
-    with pytest.raises(runs.RunError) as e:
-        runs.save_npz(p, {"x": np.arange(6)})
+    with pytest.raises(files.RunError) as e:
+        files.save_npz(p, {"x": np.arange(6)})
     msg = str(e.value)
     assert "could not write" in msg and "checkpoint.npz" in msg and "No space left on device" in msg
     assert "its previous version is intact" in msg and "free some disk space" in msg
     assert p.read_bytes() == before
     assert sorted(q.name for q in tmp_path.iterdir()) == ["checkpoint.npz"]
     # a first version that cannot be written says that nothing was written
-    with pytest.raises(runs.RunError, match="nothing was written there"):
-        runs.save_npz(tmp_path / "new.npz", {"x": np.arange(6)})
+    with pytest.raises(files.RunError, match="nothing was written there"):
+        files.save_npz(tmp_path / "new.npz", {"x": np.arange(6)})
     assert sorted(q.name for q in tmp_path.iterdir()) == ["checkpoint.npz"]
 
 
@@ -503,7 +503,8 @@ def test_evolve_on_a_full_disk_keeps_the_last_checkpoint_and_resumes(tmp_path, c
                   "checkpoint.npz", "No space left on device", "its previous version is intact")
     assert "free some disk space" in line
     monkeypatch.setattr(os, "replace", real_replace)
-    assert int(runs.load_npz(out / "checkpoint.npz", ("es_generation",), "c")["es_generation"]) == 2
+    ckpt = files.load_npz(out / "checkpoint.npz", ("es_generation",), "c")
+    assert int(ckpt["es_generation"]) == 2
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
     for f in ("generations.csv", "checkpoint.npz", "reevaluation.csv", "champion.npz"):
@@ -513,7 +514,7 @@ def test_evolve_on_a_full_disk_keeps_the_last_checkpoint_and_resumes(tmp_path, c
 def test_written_files_get_the_usual_mode(tmp_path):
     """Atomic writes go through mkstemp (mode 0600); the result has a plain file's mode."""
     p = tmp_path / "a.txt"
-    runs.atomic_write_text(p, "x")
+    files.atomic_write_text(p, "x")
     umask = os.umask(0)
     os.umask(umask)
     assert p.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
+from anticipate import files
 from anticipate.cli import main
 from anticipate.protocol import experiments, runs
 
@@ -29,7 +30,7 @@ def test_same_seed_gives_byte_identical_files(tmp_path):
     assert _evolve(tmp_path / "a") == 0
     assert _evolve(tmp_path / "b") == 0
     assert _bytes(tmp_path / "a") == _bytes(tmp_path / "b")
-    rows = runs.read_csv(tmp_path / "a" / "generations.csv")
+    rows = files.read_csv(tmp_path / "a" / "generations.csv")
     assert list(rows["generation"]) == list(range(8))
     assert list(rows["colour"]) == ["dark", "white"] * 4
     assert np.all(rows["evaluations"] == 12 + 4)
@@ -50,7 +51,7 @@ def test_stopped_and_resumed_run_is_byte_identical(tmp_path):
     experiments.evolve(cfg, tmp_path / "full", progress=False)
     assert experiments.evolve(cfg, tmp_path / "cut", progress=False, stop_after=3) is None
     assert not (tmp_path / "cut" / "champion.npz").exists()
-    assert len(runs.read_csv(tmp_path / "cut" / "generations.csv")["generation"]) == 3
+    assert len(files.read_csv(tmp_path / "cut" / "generations.csv")["generation"]) == 3
     experiments.evolve(cfg, tmp_path / "cut", resume=True, progress=False)
     assert _bytes(tmp_path / "full") == _bytes(tmp_path / "cut")
 
@@ -60,12 +61,12 @@ def test_champion_is_the_best_mean_of_the_reevaluation(tmp_path):
     lives, its architecture, config and hash; loading checks all of them."""
     assert _evolve(tmp_path / "a") == 0
     champ = runs.load_champion(tmp_path / "a")
-    table = runs.read_csv(tmp_path / "a" / "reevaluation.csv")
+    table = files.read_csv(tmp_path / "a" / "reevaluation.csv")
     assert champ.score == pytest.approx(table["mean"].max())
     assert champ.arch == "aaa" and champ.genome.shape == (101,)
     assert champ.config_hash == config_mod.config_hash(champ.config)
     assert np.all(np.abs(champ.genome) <= 10.0)
-    with pytest.raises(runs.RunError, match="is an 'aaa' controller, not 'reactive'"):
+    with pytest.raises(files.RunError, match="is an 'aaa' controller, not 'reactive'"):
         runs.load_champion(tmp_path / "a", arch="reactive")
 
 

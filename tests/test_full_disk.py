@@ -25,9 +25,8 @@ from pathlib import Path
 
 import pytest
 
-from anticipate import faults
+from anticipate import faults, files
 from anticipate.cli import main
-from anticipate.protocol import runs
 from fault_runs import longrun_argv, study_argv
 from support import byte_tree, tiny_calibration
 
@@ -95,7 +94,7 @@ def test_evolve(evolve_ref, tmp_path, capsys, fault, kept):
     file = fault.split("@")[1].split(":")[0]
     fails_in_one_line(capsys, [*EVOLVE, "--out", str(out)], fault, str(out / file))
     nothing_partial(out)
-    ckpt = runs.load_npz(out / "checkpoint.npz", ("es_generation",), "checkpoint")
+    ckpt = files.load_npz(out / "checkpoint.npz", ("es_generation",), "checkpoint")
     assert int(ckpt["es_generation"]) == kept
     assert not (out / "champion.npz").exists()
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
@@ -119,7 +118,7 @@ def testlongrun_argv(champion, longrun_ref, tmp_path, capsys, fault, segments):
     fails_in_one_line(capsys, longrun_argv(champion, out), fault, str(out / file))
     nothing_partial(out)
     if segments is not None:
-        partial = runs.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
+        partial = files.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
         assert int(partial["done"]) == segments * 1000 and not (out / "life.npz").exists()
     assert not (out / "summary.json").exists()
     assert main(longrun_argv(champion, out)) == 0
@@ -292,7 +291,7 @@ def test_evolve_under_a_real_file_size_limit(fsize_limit_works, evolve_ref, tmp_
     line = run_limited([*EVOLVE, "--out", str(out)], 20_000)
     assert str(out / "champion.npz") in line and "nothing was written there" in line
     nothing_partial(out)
-    ckpt = runs.load_npz(out / "checkpoint.npz", ("es_generation",), "checkpoint")
+    ckpt = files.load_npz(out / "checkpoint.npz", ("es_generation",), "checkpoint")
     assert int(ckpt["es_generation"]) == GENERATIONS and not (out / "champion.npz").exists()
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
     assert byte_tree(out) == byte_tree(evolve_ref)
@@ -306,7 +305,7 @@ def test_longrun_under_a_real_file_size_limit(fsize_limit_works, champion, longr
     line = run_limited(longrun_argv(champion, out), 60_000)
     assert str(out / "life.npz.partial.npz") in line and "its previous version is intact" in line
     nothing_partial(out)
-    partial = runs.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
+    partial = files.load_npz(out / "life.npz.partial.npz", ("done",), "partial")
     assert int(partial["done"]) == 2000
     assert main(longrun_argv(champion, out)) == 0
     assert byte_tree(out) == byte_tree(longrun_ref)

@@ -22,9 +22,8 @@ from pathlib import Path
 
 import pytest
 
-from anticipate import faults
+from anticipate import faults, files
 from anticipate.cli import main
-from anticipate.protocol import runs
 from fault_runs import LONG_EPOCHS, SEGMENT, longrun_argv, study_argv
 from support import byte_tree, default_sigint
 
@@ -55,7 +54,7 @@ def temp_files(d: Path) -> list[Path]:
 
 
 def generations_in(ckpt: Path) -> int:
-    return int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
+    return int(files.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
 
 
 # ------------------------------------------------------------------------------------- evolve
@@ -108,7 +107,7 @@ def test_ctrl_c_during_evolve_keeps_the_last_generation(evolve_refs, tmp_path, s
     assert f"resume with: anticipate evolve --resume {out}" in err
     assert generations_in(out / "checkpoint.npz") == kept
     assert f"{kept} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
-    assert len(runs.read_csv(out / "generations.csv")["generation"]) == kept
+    assert len(files.read_csv(out / "generations.csv")["generation"]) == kept
     assert len((out / "timing.csv").read_text().splitlines()) == kept + 1
     assert not (out / "champion.npz").exists() and not temp_files(out)
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
@@ -174,7 +173,7 @@ def test_ctrl_c_between_timed_checkpoints_loses_no_generation(evolve_refs, tmp_p
     err = run_faulty(_rarely(_evolve("es", out)), f"write@timing.csv:{k + 1}:{point}", code)
     assert generations_in(out / "checkpoint.npz") == k
     assert f"{k} of {GENERATIONS} generations are in {out / 'checkpoint.npz'}" in err
-    assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
+    assert len(files.read_csv(out / "generations.csv")["generation"]) == k
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
     assert byte_tree(out) == byte_tree(ref)
 
@@ -188,7 +187,7 @@ def test_sigkill_between_timed_checkpoints_then_resume_is_byte_identical(evolve_
     k = K_EVOLVE[4]
     run_faulty(_rarely(_evolve("es", out)), f"write@timing.csv:{k + 1}:kill", -signal.SIGKILL)
     assert not (out / "checkpoint.npz").exists()
-    assert len(runs.read_csv(out / "generations.csv")["generation"]) == k
+    assert len(files.read_csv(out / "generations.csv")["generation"]) == k
     assert main(["evolve", "--resume", str(out), "--quiet"]) == 0
     assert byte_tree(out) == byte_tree(ref)
 
@@ -211,7 +210,7 @@ def test_ctrl_c_during_longrun_keeps_the_finished_segments(champion, longrun_ref
     out = tmp_path / "life"
     argv = longrun_argv(champion, out)
     err = run_faulty(argv, fault, code)
-    partial = runs.load_npz(out / "life.npz.partial.npz", ("done", "outcome"), "partial")
+    partial = files.load_npz(out / "life.npz.partial.npz", ("done", "outcome"), "partial")
     done = int(partial["done"])
     assert done == segments * SEGMENT and partial["outcome"].shape == (1, done)
     assert f"{done} of {LONG_EPOCHS} epochs are in {out / 'life.npz.partial.npz'}" in err

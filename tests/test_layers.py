@@ -215,6 +215,18 @@ def test_modules_are_small(module):
     assert n <= MAX_LINES, f"{MODULES[module]} has {n} lines of code (at most {MAX_LINES})"
 
 
+def test_protocol_runs_reexports_nothing_of_files():
+    """The files layer's helpers are imported from ``anticipate.files``, where a newcomer
+    finds them: ``anticipate.protocol.runs`` (run directories) hands out none of them."""
+    from anticipate import files
+    from anticipate.protocol import runs
+
+    own = {n for n, v in vars(files).items() if not n.startswith("_")
+           and getattr(v, "__module__", None) == files.__name__}
+    shared = sorted(own & set(vars(runs)))
+    assert not shared, f"anticipate.protocol.runs re-exports {shared} of anticipate.files"
+
+
 # ------------------------------------------------------------------------ the layer table
 
 def _layers() -> list[tuple[int, str, str]]:

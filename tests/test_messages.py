@@ -25,6 +25,7 @@ from pathlib import Path
 import pytest
 
 from anticipate import config as config_mod
+from anticipate import files
 from anticipate.cli import build_parser, main
 from anticipate.protocol import runs
 from anticipate.studies import executors, jobs, runner, spec
@@ -203,10 +204,10 @@ def test_a_study_s_output_directory_checks_advise_only_its_options(tmp_path):
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine\n")
-    with pytest.raises(runs.RunError) as e:
+    with pytest.raises(files.RunError) as e:
         runs.prepare_out(foreign, runner.OWN_FILES, False, "study", can_force=False)
     assert _advice(e) <= STUDY_OPTIONS, e.value
-    with pytest.raises(runs.RunError, match="pass --force") as e:
+    with pytest.raises(files.RunError, match="pass --force") as e:
         runs.prepare_out(foreign, runner.OWN_FILES, False, "study")
     cfg = config_mod.load_config("quick")
     other = config_mod.to_toml(config_mod.with_overrides(cfg, {"run.seed": 9}))
@@ -214,11 +215,11 @@ def test_a_study_s_output_directory_checks_advise_only_its_options(tmp_path):
     job.mkdir()
     (job / "config.toml").write_text(other)
     for d in (job, foreign):
-        with pytest.raises(runs.RunError) as e:
+        with pytest.raises(files.RunError) as e:
             runs.prepare_run_dir(d, config_mod.to_toml(cfg), resume=True, force=False,
                                  options=False)
         assert _advice(e) <= STUDY_OPTIONS and "delete that directory" in str(e.value), e.value
-        with pytest.raises(runs.RunError, match="--force"):
+        with pytest.raises(files.RunError, match="--force"):
             runs.prepare_run_dir(d, config_mod.to_toml(cfg), resume=True, force=False)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, kernel
+from anticipate import controllers, files, kernel
 from anticipate.cli import main
 from anticipate.controllers import aaa
 from anticipate.protocol import experiments, longlife, monitor, runs
@@ -64,7 +64,7 @@ def test_monitor_cli_writes_what_longrun_would(champion, tmp_path):
     assert main(["longrun", str(champion), *args, "--out", str(ref), "--quiet"]) == 0
     for name in monitor.MONITOR_FILES:
         assert (out / name).is_file(), name
-    w = runs.load_npz(out / "weights.npz", ("weights",), "weights")
+    w = files.load_npz(out / "weights.npz", ("weights",), "weights")
     c = runs.load_champion(champion)
     ctrl = controllers.get(c.arch)
     assert w["weights"].dtype == np.float32 and w["weights"].shape == (12, ctrl.n_genes)
@@ -73,10 +73,10 @@ def test_monitor_cli_writes_what_longrun_would(champion, tmp_path):
     assert w["block_start"].tolist() == [b.start for b in ctrl.blocks]
     assert (w["block_rows"] * w["block_cols"]).sum() == ctrl.n_genes
     assert np.array_equal(w["genome"], c.genome.astype(np.float32).astype(np.float64))
-    life = runs.load_npz(ref / "life.npz", ("outcome",), "life")
+    life = files.load_npz(ref / "life.npz", ("outcome",), "life")
     assert np.array_equal(w["weights"][-1], life["final_weights"][0].astype(np.float32))
     assert np.array_equal(w["outcome"], life["outcome"][0])
-    csv, lcsv = runs.read_csv(out / "monitor.csv"), runs.read_csv(ref / "life.csv")
+    csv, lcsv = files.read_csv(out / "monitor.csv"), files.read_csv(ref / "life.csv")
     for a, b in (("outcome", "outcome"), ("step", "step"), ("colour", "colour"),
                  ("error", "prediction_error"), ("weight_norm", "weight_norm")):
         assert np.array_equal(csv[a], lcsv[b]), a
@@ -107,7 +107,7 @@ def test_monitor_csv_against_an_independent_computation(champion, tmp_path):
     out = tmp_path / "mon"
     assert main(["monitor", str(champion), "--epochs", "11", "--schedule", SCHEDULE, "--every",
                  "3", "--out", str(out), "--quiet"]) == 0
-    w = runs.load_npz(out / "weights.npz", ("weights",), "weights")
+    w = files.load_npz(out / "weights.npz", ("weights",), "weights")
     assert w["epoch"].tolist() == [2, 5, 8, 10]
     ctrl = controllers.get(str(w["arch"]))
     lines = (out / "monitor.csv").read_text().splitlines()

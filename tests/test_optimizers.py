@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers
+from anticipate import controllers, files
 from anticipate.cli import main
 from anticipate.config import ConfigError, EvolutionConfig
 from anticipate.evolution import (
@@ -276,9 +276,9 @@ def test_same_seed_same_bytes(tmp_path, algorithm):
     a = experiments.evolve(cfg, tmp_path / "a", progress=False)
     experiments.evolve(cfg, tmp_path / "b", progress=False)
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
-    rows = runs.read_csv(tmp_path / "a" / "generations.csv")
+    rows = files.read_csv(tmp_path / "a" / "generations.csv")
     assert np.all(rows["evaluations"] == 16) and len(rows["generation"]) == 6
-    re = runs.read_csv(tmp_path / "a" / "reevaluation.csv")
+    re = files.read_csv(tmp_path / "a" / "reevaluation.csv")
     assert len(re["individual"]) == 1 + 16
     champ = runs.load_champion(tmp_path / "a" / "champion.npz")
     assert champ.score == a.champion.score == float(np.max(re["mean"]))
@@ -331,7 +331,7 @@ def test_stopped_and_resumed_run_is_byte_identical(tmp_path, algorithm):
     cfg = _cfg(algorithm)
     experiments.evolve(cfg, tmp_path / "full", progress=False)
     assert experiments.evolve(cfg, tmp_path / "cut", progress=False, stop_after=2) is None
-    d = runs.load_npz(tmp_path / "cut" / "checkpoint.npz", ("es_generation", "es_algorithm"), "c")
+    d = files.load_npz(tmp_path / "cut" / "checkpoint.npz", ("es_generation", "es_algorithm"), "c")
     assert int(d["es_generation"]) == 2 and str(d["es_algorithm"]) == algorithm
     experiments.evolve(cfg, tmp_path / "cut", resume=True, progress=False)
     assert _files(tmp_path / "full") == _files(tmp_path / "cut")
@@ -379,7 +379,7 @@ def test_reproduce_with_set_algorithm(tmp_path, algorithm):
     assert (out / "summary.md").exists()
     run = out / "evolve" / "aaa" / "seed01"
     assert f'algorithm = "{algorithm}"' in (run / "config.toml").read_text()
-    assert len(runs.read_csv(run / "reevaluation.csv")["individual"]) == 1 + 16
+    assert len(files.read_csv(run / "reevaluation.csv")["individual"]) == 1 + 16
 
 
 def test_the_optimizers_study_file_loads():

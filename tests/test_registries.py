@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import toy_controller
-from anticipate import controllers
+from anticipate import controllers, files
 from anticipate.cli import main
 from anticipate.config import (
     PRESET_DOCS,
@@ -162,7 +162,7 @@ def test_a_fourth_architecture_evolves_from_the_command_line(registries, tmp_pat
     stored = tomllib.loads((out / "config.toml").read_text())
     assert stored["controller"]["arch"] == "toy"
     assert runs.stored_config(out).controller.arch == "toy"
-    assert len(runs.read_csv(out / "generations.csv")["generation"]) == 2
+    assert len(files.read_csv(out / "generations.csv")["generation"]) == 2
 
 
 # --- presets ---------------------------------------------------------------------------------

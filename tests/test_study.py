@@ -11,7 +11,7 @@ import shutil
 import numpy as np
 import pytest
 
-from anticipate import controllers, kernel
+from anticipate import controllers, files, kernel
 from anticipate.cli import main
 from anticipate.protocol import longlife, runs
 from anticipate.sim.schedule import DARK, WHITE
@@ -24,7 +24,7 @@ def test_long_life_follows_its_schedule_epoch_by_epoch(champion, tmp_path):
     white for epochs 0-29, then dark 30-49, white 50-69, dark 70-89, ..."""
     assert main(["longrun", str(champion), "--epochs", "110", "--schedule", "white:30,alternate:20",
                  "--out", str(tmp_path / "l"), "--quiet"]) == 0
-    t = runs.read_csv(tmp_path / "l" / "life.csv")
+    t = files.read_csv(tmp_path / "l" / "life.csv")
     expected = ["white"] * 30 + (["dark"] * 20 + ["white"] * 20) * 2
     assert list(t["colour"]) == expected
     assert list(t["epoch"]) == list(range(110))
@@ -56,8 +56,8 @@ def test_a_long_life_killed_after_its_last_segment_finishes_on_rerun(champion, t
     whole = longlife.long_lives([c], 30, "alternate:10", tmp_path / "a.npz", progress=False)
     longlife.long_lives([c], 30, "alternate:10", tmp_path / "b.npz", progress=False)
     b, partial = tmp_path / "b.npz", tmp_path / "b.npz.partial.npz"
-    d = runs.load_npz(b, ("outcome",), "t")
-    runs.save_npz(partial, {**{k: d[k] for k in ("outcome", "step", "fitness", "error",
+    d = files.load_npz(b, ("outcome",), "t")
+    files.save_npz(partial, {**{k: d[k] for k in ("outcome", "step", "fitness", "error",
                                                  "weight_norm")},
                             "weights": d["final_weights"], "done": np.array(30),
                             "schedule": np.array("alternate:10"),
@@ -111,7 +111,7 @@ def test_an_extended_life_is_the_long_life_continued(champion, tmp_path, monkeyp
     for k in (*fields, "final_weights"):
         assert np.array_equal(resumed[k], ext[k]), k
     # a table of lives started afresh is not taken for the continued one
-    with pytest.raises(runs.RunError, match="holds other lives"):
+    with pytest.raises(files.RunError, match="holds other lives"):
         longlife.long_lives([champ], 75, sched, tmp_path / "whole.npz", progress=False,
                             lived=longlife.continued(long, [2]))
 
@@ -130,7 +130,8 @@ def test_trajectories_share_their_start_points(champion, tmp_path):
     """Fig. 6: initial and adapted trajectories, dark and white, start from the same points."""
     assert main(["trajectories", str(champion), "--starts", "3", "--adapt", "white:20",
                  "--out", str(tmp_path / "t")]) == 0
-    t = runs.load_npz(tmp_path / "t" / "trajectories.npz", ("traces_initial_dark",), "trajectories")
+    t = files.load_npz(tmp_path / "t" / "trajectories.npz", ("traces_initial_dark",),
+                       "trajectories")
     ix = kernel.TRACE_FIELDS.index("x")
     first = [t[f"traces_{w}_{c}"][:, 0, ix]
              for w in ("initial", "adapted") for c in ("dark", "white")]
@@ -188,12 +189,12 @@ def test_reproduce_quick_end_to_end_then_plot_from_tables_alone(tmp_path, capsys
     for k in ("evolve", "long_lives", "scenarios", "extended"):
         assert sum(by_arch[a].get(k, {"robot_steps": 0})["robot_steps"]
                    for a in by_arch) == ph[k]["robot_steps"], k
-    per_gen = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
+    per_gen = files.read_csv(out / "evolve" / "aaa" / "seed01" / "timing.csv")
     assert list(per_gen) == ["generation", "seconds", "robot_steps"]
-    gens = runs.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")
+    gens = files.read_csv(out / "evolve" / "aaa" / "seed01" / "generations.csv")
     assert len(per_gen["robot_steps"]) == len(gens["generation"])
     assert (per_gen["robot_steps"] > 0).all()
-    t = runs.load_npz(out / "longlife" / "aaa.npz", ("outcome", "colour"), "table")
+    t = files.load_npz(out / "longlife" / "aaa.npz", ("outcome", "colour"), "table")
     assert list(t["colour"][:20]) == [DARK] * 10 + [WHITE] * 10
     # rerunning skips what is finished
     before = (out / "longlife" / "aaa.npz").stat().st_mtime_ns

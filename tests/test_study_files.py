@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anticipate import data
+from anticipate import data, files
 from anticipate.cli import main
 from anticipate.protocol import runs
 from anticipate.studies import runner, spec
@@ -302,7 +302,7 @@ def test_the_study_directory_and_results_csv(dedupe_study):
     job = out / "jobs" / "c00" / "aaa" / "seed01"
     res = json.loads((job / "result.json").read_text())
     assert res["config_hash"] == r["config_hash"] and res["crashes"] == int(r["crashes"])
-    gens = runs.read_csv(job / "generations.csv")
+    gens = files.read_csv(job / "generations.csv")
     assert float(r["online_best"]) == gens["best"][-1]
     assert float(r["reeval_score"]) == runs.load_champion(job).score
     life = job.parent / "life"
@@ -351,8 +351,8 @@ def test_a_crash_free_champion_lives_its_extended_life(tmp_path):
         if r["crash_free"] == "yes":
             assert r["extended_epochs"] == "80" and r["extended_crashes"] != ""
             fields = ("outcome", "step", "fitness", "error", "weight_norm")
-            ext = runs.load_npz(job / "extended.npz", fields, "extended")
-            long = runs.load_npz(job / "long.npz", fields, "long")
+            ext = files.load_npz(job / "extended.npz", fields, "extended")
+            long = files.load_npz(job / "long.npz", fields, "long")
             for k in fields:  # the same life: its first long_epochs epochs bit for bit
                 assert np.array_equal(ext[k][:, :50], long[k]), k
             assert int(r["extended_crashes"]) == int((ext["outcome"] == 2).sum())
@@ -382,15 +382,15 @@ def test_jobs_run_together_are_the_jobs_run_alone_byte_for_byte(tmp_path):
     assert _study([str(f), "--out", str(together), "--workers", "1"]) == 0
     assert (alone / "results.csv").read_bytes() == (together / "results.csv").read_bytes()
     assert any(r["crash_free"] == "yes" for r in _rows(together / "results.csv"))
-    files = sorted(p.relative_to(alone) for p in (alone / "jobs").rglob("*") if p.is_file())
-    assert files == sorted(p.relative_to(together) for p in (together / "jobs").rglob("*")
+    names = sorted(p.relative_to(alone) for p in (alone / "jobs").rglob("*") if p.is_file())
+    assert names == sorted(p.relative_to(together) for p in (together / "jobs").rglob("*")
                            if p.is_file())
-    for rel in files:
+    for rel in names:
         if rel.name != "timing.csv":
             assert (alone / rel).read_bytes() == (together / rel).read_bytes(), rel
     t = json.loads((together / "timing.json").read_text())
     assert (t["batch"], t["workers"], t["jobs_run"]) == (8, 1, 3)
-    evolved = sum(int(sum(runs.read_csv(p)["robot_steps"]))
+    evolved = sum(int(sum(files.read_csv(p)["robot_steps"]))
                   for p in (together / "jobs").rglob("timing.csv"))
     ph = t["phases"]
     assert 0 < evolved <= ph["evolve"]["robot_steps"]  # + the final re-evaluations

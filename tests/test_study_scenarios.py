@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from anticipate import kernel
+from anticipate import files, kernel
 from anticipate.cli import main
 from anticipate.config import ConfigError
+from anticipate.files import RunError
 from anticipate.protocol import longlife, reproduce, runs, stats
-from anticipate.protocol.runs import RunError
 from anticipate.studies import jobs, scenarios, spec, tables
 from anticipate.studies.summary import summarize
 from anticipate.studies.tables import RESULT_COLUMNS
@@ -381,7 +381,7 @@ def test_scenarios_csv_rows_and_the_lives_behind_them(tiny, tmp_path):
     for (name, schedule) in jobs.scenario_schedules():
         for seed in (1, 2):
             job = d / "jobs" / "c00" / "aaa" / f"seed{seed:02d}"
-            stored = runs.load_npz(job / f"scenario_{name}.npz", LIFE_FIELDS, "scenario")
+            stored = files.load_npz(job / f"scenario_{name}.npz", LIFE_FIELDS, "scenario")
             assert stored["outcome"].shape == (1, 1000)
             crash = stored["outcome"][0] == kernel.CRASH
             got = [int(r["crashes"]) for r in rows if (r["seed"], r["scenario"]) == (str(seed),

@@ -14,8 +14,8 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
+from anticipate.files import RunError
 from anticipate.protocol import stats
-from anticipate.protocol.runs import RunError
 from anticipate.studies import tables
 from anticipate.studies.summary import summarize
 from anticipate.viz import study_figures, style

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import controllers, kernel
+from anticipate import controllers, files, kernel
 from anticipate.controllers import aaa, aaa_errin, aaa_hidden, recurrent
 from anticipate.sim.codes import DARK, WHITE
 from anticipate.sim.lanes import (
@@ -445,7 +445,7 @@ def test_evolve_longrun_and_trajectories_run_for_the_new_archs(arch, tmp_path):
     assert champ.arch == arch and champ.genome.shape == (controllers.get(arch).n_genes,)
     assert main(["longrun", str(run / "champion.npz"), "--epochs", "40", "--schedule",
                  "alternate:10", "--out", str(tmp_path / "l"), "--quiet"]) == 0
-    t = runs.read_csv(tmp_path / "l" / "life.csv")
+    t = files.read_csv(tmp_path / "l" / "life.csv")
     s = json.loads((tmp_path / "l" / "summary.json").read_text())
     assert len(t["epoch"]) == 40 and s["crashes"] == int(np.sum(t["outcome"] == "crash"))
     assert main(["trajectories", str(run / "champion.npz"), "--starts", "2", "--adapt",

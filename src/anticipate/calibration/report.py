@@ -22,9 +22,9 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from anticipate import files
 from anticipate.config import SECTIONS
 from anticipate.config._toml import _toml_value
-from anticipate.protocol import runs
 from anticipate.studies.spec import format_value
 from anticipate.viz.style import save_png
 
@@ -202,11 +202,11 @@ def write(run: CalibrationRun) -> list[Path]:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
     w.writerows(rows)
-    runs.atomic_write_text(out / "trials.csv", buf.getvalue())
+    files.atomic_write_text(out / "trials.csv", buf.getvalue())
     written = [out / "trials.csv"]
     best = run.best()
     if best is not None:
-        runs.atomic_write_text(out / "best.toml", best_toml(run, *best))
+        files.atomic_write_text(out / "best.toml", best_toml(run, *best))
         written.append(out / "best.toml")
     figures = _figures(run, out / "figures") if rows else []
     confirmed = None
@@ -216,5 +216,5 @@ def write(run: CalibrationRun) -> list[Path]:
         st = tables.read_study(out / "confirm")
         if st.cells and st.cells[0][1] == {p.key: best[1].params[p.key] for p in run.cal.space}:
             confirmed = tables.cell_rows(st)
-    runs.atomic_write_text(out / "summary.md", _markdown(run, header, rows, confirmed, figures))
+    files.atomic_write_text(out / "summary.md", _markdown(run, header, rows, confirmed, figures))
     return [*written, *figures, out / "summary.md"]

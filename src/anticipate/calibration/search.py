@@ -40,9 +40,10 @@ from typing import Any
 
 import numpy as np
 
+from anticipate import files
 from anticipate.calibration.spec import Calibration, identity_text
+from anticipate.files import RunError
 from anticipate.protocol import runs
-from anticipate.protocol.runs import RunError
 from anticipate.studies import runner, tables
 from anticipate.studies.executors import Executor
 from anticipate.studies.jobs import Job, finished, read_result
@@ -94,8 +95,8 @@ def _prepare_out(cal: Calibration, out: Path) -> Path:
                            f"{', '.join(differ)}); choose another --out")
     elif (out / "optuna.db").exists() or (out / "jobs").exists():
         raise RunError(f"--out {out} holds trials but no calibration.json; choose another --out")
-    runs.atomic_write_text(out / "calibration.toml", cal.text)
-    runs.atomic_write_text(stored, identity_text(cal))
+    files.atomic_write_text(out / "calibration.toml", cal.text)
+    files.atomic_write_text(stored, identity_text(cal))
     return out
 
 
@@ -140,7 +141,7 @@ class CalibrationRun:
         self.optuna = _optuna()
         self._lock = contextlib.ExitStack()
         try:
-            self._lock.enter_context(runs.hold_lock(runs.make_out(out), "calibrate"))
+            self._lock.enter_context(files.hold_lock(runs.make_out(out), "calibrate"))
             self.out = _prepare_out(cal, Path(out))
             self.storage = self.optuna.storages.RDBStorage(storage_url(self.out))
             self.study = self.optuna.create_study(study_name=cal.name, storage=self.storage,
@@ -233,7 +234,7 @@ class CalibrationRun:
     def _write_study(self, study, rows, results, d: Path) -> list[dict]:
         """A study directory ``d`` (results.csv, cells.json) and its rows of statistics."""
         d.mkdir(parents=True, exist_ok=True)
-        runs.atomic_write_text(d / "cells.json", json.dumps(study.identity(), indent=1) + "\n")
+        files.atomic_write_text(d / "cells.json", json.dumps(study.identity(), indent=1) + "\n")
         runner.write_results(study, rows, results, d / "results.csv")
         if study.scenarios:
             runner.write_scenarios(rows, results, d / runner.SCENARIOS)

@@ -57,7 +57,7 @@ class _Parser(argparse.ArgumentParser):
 def _user_errors() -> tuple[type[BaseException], ...]:
     """The exceptions that are a mistake the user can fix: one line ``error: ...``, exit 2."""
     from anticipate.config import ConfigError
-    from anticipate.protocol.runs import RunError
+    from anticipate.files import RunError
     from anticipate.sim.schedule import ScheduleError
 
     errors: tuple[type[BaseException], ...] = (UserError, ConfigError, RunError, ScheduleError)
@@ -163,4 +163,3 @@ class _sigterm_as_interrupt:
     def __exit__(self, *exc) -> None:
         if self.previous is not None:
             signal.signal(signal.SIGTERM, self.previous)
-

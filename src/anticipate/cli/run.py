@@ -15,6 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from anticipate import files
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
     MAX_EPOCHS,
@@ -93,7 +94,7 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
         out = Path(args.out)
         resume = False
     experiments.kernel_params(cfg)  # a bad sensors.table_file fails before the directory is made
-    with runs.hold_lock(runs.make_run_dir(out), "evolve", flag=flag):
+    with files.hold_lock(runs.make_run_dir(out), "evolve", flag=flag):
         try:
             res = experiments.evolve(cfg, out, resume=resume, force=args.force,
                                      progress=not args.quiet,
@@ -111,7 +112,6 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
 def _evolve_state(out: Path, generations: int | None, argv: list[str]) -> str:
     """What an interrupted evolve left on disk, and how to go on (``argv``: the command
     line, which resumes it while nothing is written)."""
-    from anticipate.protocol import runs
 
     if not (out / "config.toml").exists():
         return f"nothing was written yet; resume with: {resume_command(argv)}"
@@ -120,8 +120,8 @@ def _evolve_state(out: Path, generations: int | None, argv: list[str]) -> str:
     if not ckpt.exists():
         return f"no generation was completed yet; {resume}"
     try:
-        done = int(runs.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
-    except runs.RunError:
+        done = int(files.load_npz(ckpt, ("es_generation",), "checkpoint")["es_generation"])
+    except files.RunError:
         done = None
     if done is None:
         what = "the last completed generation"
@@ -159,14 +159,13 @@ def _longrun(args: argparse.Namespace) -> int:
         for name in LONGRUN_FILES:
             (out / name).unlink(missing_ok=True)
     _remove_stale_partials(out)
-    from anticipate.protocol import runs
     for name in ("life.npz", "life.npz.partial.npz"):  # damaged on disk: say how to recover
         if (out / name).exists():
             try:
-                runs.load_npz(out / name, ("outcome",), "long-life table")
-            except runs.RunError as e:
-                raise runs.RunError(f"{str(e).split('; rerun or resume')[0]}; pass --force to "
-                                    "compute the long life again") from None
+                files.load_npz(out / name, ("outcome",), "long-life table")
+            except files.RunError as e:
+                raise files.RunError(f"{str(e).split('; rerun or resume')[0]}; pass --force to "
+                                     "compute the long life again") from None
     try:
         s = longlife.longrun(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                           learning=not args.frozen, force=args.force, progress=not args.quiet)
@@ -180,7 +179,6 @@ def _longrun(args: argparse.Namespace) -> int:
 
 
 def _longrun_state(out: Path, epochs: int) -> str:
-    from anticipate.protocol import runs
 
     if (out / "life.npz").exists():
         return f"the whole life is in {out / 'life.npz'} (its tables were not all written)"
@@ -188,14 +186,14 @@ def _longrun_state(out: Path, epochs: int) -> str:
     if not partial.exists():
         return "no segment of the life was finished yet"
     try:
-        done = int(runs.load_npz(partial, ("done",), "partial long life")["done"])
-    except runs.RunError:
+        done = int(files.load_npz(partial, ("done",), "partial long life")["done"])
+    except files.RunError:
         return f"the finished segments are in {partial}"
     return f"{done} of {epochs} epochs are in {partial}"
 
 
 def cmd_trajectories(args: argparse.Namespace) -> int:
-    from anticipate.protocol import longlife, runs
+    from anticipate.protocol import longlife
     from anticipate.viz import plots
 
     check_count("--starts", args.starts, 1, 200)
@@ -214,12 +212,12 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
                         "starts": args.starts, "adapt": args.adapt, "seed": args.seed})
     if npz.exists() and (not marker.exists() or marker.read_text() != ident):
         if not args.force:
-            raise runs.RunError(f"--out {out} holds trajectories of another champion or other "
-                                "settings; choose another --out, or pass --force to replace them")
+            raise files.RunError(f"--out {out} holds trajectories of another champion or other "
+                                 "settings; choose another --out, or pass --force to replace them")
         npz.unlink()
     elif npz.exists() and args.force:
         npz.unlink()
-    runs.atomic_write_text(marker, ident)
+    files.atomic_write_text(marker, ident)
     t = longlife.trajectories(champ, args.starts, args.adapt, npz, seed=args.seed)
     moving = champ.config.task.kind == "tracking"
     paths = plots.plot_trajectories(
@@ -270,7 +268,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             configs[a, seed] = reproduce.run_config(scale, args.overrides, a, seed)
     experiments.kernel_params(next(iter(configs.values())))
     out = Path(args.out or f"runs/{args.scale}")
-    with runs.hold_lock(runs.make_out(out), "reproduce"):  # before --force deletes anything
+    with files.hold_lock(runs.make_out(out), "reproduce"):  # before --force deletes anything
         if args.force:
             for name in REPRODUCE_PARTS:
                 p = out / name
@@ -305,31 +303,31 @@ def _remove_stale_partials(d: Path, recursive: bool = False) -> None:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from anticipate.protocol import longlife, reproduce, runs
+    from anticipate.protocol import longlife, reproduce
     from anticipate.viz import plots
 
     d = Path(args.dir)
     if not d.exists():
-        raise runs.RunError(f"{d} does not exist; allowed: a reproduce, longrun or trajectories "
-                            "output directory")
+        raise files.RunError(f"{d} does not exist; allowed: a reproduce, longrun or trajectories "
+                             "output directory")
     if not d.is_dir():
-        raise runs.RunError(f"{d} is not a directory; allowed: a reproduce, longrun or "
-                            "trajectories output directory")
+        raise files.RunError(f"{d} is not a directory; allowed: a reproduce, longrun or "
+                             "trajectories output directory")
     if (d / "reproduce.json").exists():
         paths = reproduce.plot_study(d, workers=reproduce.FIGURE_WORKERS)
     elif (d / "life.npz").exists():
-        t = runs.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"),
-                          "long-life table")
+        t = files.load_npz(d / "life.npz", ("outcome", "step", "colour", "schedule"),
+                           "long-life table")
         paths = plots.plot_lifetime_bars(t["outcome"][0], t["step"][0], t["colour"], d / "lifetime",
                                          title=f"long life ({t['schedule']})")
     elif (d / "trajectories.npz").exists():
-        t = runs.load_npz(d / "trajectories.npz", ("traces_initial_dark", "adapt"), "trajectories")
+        t = files.load_npz(d / "trajectories.npz", ("traces_initial_dark", "adapt"), "trajectories")
         paths = plots.plot_trajectories(longlife.trajectory_panels(t, str(t["adapt"])),
                                         d / "trajectories")
     else:
-        raise runs.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or "
-                            "trajectories.npz); allowed: a reproduce, longrun or trajectories "
-                            "output directory")
+        raise files.RunError(f"{d} holds nothing to plot (no reproduce.json, life.npz or "
+                             "trajectories.npz); allowed: a reproduce, longrun or trajectories "
+                             "output directory")
     for p in paths:
         print(p)
     return 0
@@ -400,4 +398,3 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="redraw the figures from stored tables")
     p.add_argument("dir", help="a reproduce, longrun or trajectories output directory")
     p.set_defaults(func=cmd_plot)
-

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from anticipate import files
 from anticipate.cli.common import (
     UserError,
     add_batch_option,
@@ -85,7 +86,6 @@ def _list(args: argparse.Namespace) -> int:
 
 def _replot(args: argparse.Namespace) -> int:
     """``study --replot DIR``: the statistics and figures from DIR/results.csv alone."""
-    from anticipate.protocol import runs
     from anticipate.studies import runner
 
     if args.file or args.out:
@@ -93,8 +93,8 @@ def _replot(args: argparse.Namespace) -> int:
                         "with it")
     d = Path(args.replot)
     if not (d / "results.csv").is_file():
-        raise runs.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
-                            "of an `anticipate study` that ran to the end")
+        raise files.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
+                             "of an `anticipate study` that ran to the end")
     written = runner.summarize(d)
     if written is None:
         raise UserError("--replot needs anticipate.studies.summary, which this build lacks")

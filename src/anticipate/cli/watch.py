@@ -8,6 +8,7 @@ import argparse
 import json
 import sys
 
+from anticipate import files
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
     MAX_EPOCHS,
@@ -41,7 +42,7 @@ def _epoch_list(text: str, flag: str, epochs: int | None = None) -> list[int]:
 
 
 def cmd_monitor(args: argparse.Namespace) -> int:
-    from anticipate.protocol import monitor, runs
+    from anticipate.protocol import monitor
     from anticipate.protocol.runs import prepare_out
 
     check_count("--epochs", args.epochs, 1, MAX_EPOCHS)
@@ -60,9 +61,9 @@ def cmd_monitor(args: argparse.Namespace) -> int:
                         "learning": not args.frozen, "every": args.every, "trace": trace})
     marker = out / "monitor.json"
     if marker.exists() and marker.read_text() != ident and not args.force:
-        raise runs.RunError(f"--out {out} holds another monitored life; choose another --out, "
-                            "or pass --force to replace it")
-    runs.atomic_write_text(marker, ident)
+        raise files.RunError(f"--out {out} holds another monitored life; choose another --out, "
+                             "or pass --force to replace it")
+    files.atomic_write_text(marker, ident)
     try:
         s = monitor.monitor(args.champion, args.epochs, args.schedule, out, seed=args.seed,
                             learning=not args.frozen, every=args.every, trace_epochs=trace,

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate import controllers, faults, kernel
+from anticipate import controllers, faults, files, kernel
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
 from anticipate.kernel import KernelParams, Lives
 from anticipate.protocol import runs
@@ -107,15 +107,15 @@ def _table_setting(key: str, path: str) -> sensors.SampleTable:
     """The sample table a setting names, or a RunError naming the setting and the file."""
     try:
         return _load_table(path)
-    except runs.RunError as e:  # not found in any data folder
-        raise runs.RunError(f"{e} (the file of {key}; allowed: the path of a readable "
-                            "EvoRobot .sample file, or its name in a data folder)") from None
+    except files.RunError as e:  # not found in any data folder
+        raise files.RunError(f"{e} (the file of {key}; allowed: the path of a readable "
+                             "EvoRobot .sample file, or its name in a data folder)") from None
     except sensors.SampleFileError as e:
         if e.line == 0:  # not readable at all
             why = str(e).split(": line 0: ", 1)[-1]
-            raise runs.RunError(f"{key} {e.path}: {why}; allowed: the path of "
-                                "a readable EvoRobot .sample file") from None
-        raise runs.RunError(f"malformed {key} {e}") from None
+            raise files.RunError(f"{key} {e.path}: {why}; allowed: the path of "
+                                 "a readable EvoRobot .sample file") from None
+        raise files.RunError(f"malformed {key} {e}") from None
 
 
 def colour_of(name: str) -> int:
@@ -264,8 +264,8 @@ def _generation_cells(r) -> list:
 
 
 def _write_generations(out: Path, rows: np.ndarray, durable: bool = True) -> None:
-    runs.write_csv(out / "generations.csv", GENERATION_COLUMNS,
-                   [_generation_cells(r) for r in rows], durable)
+    files.write_csv(out / "generations.csv", GENERATION_COLUMNS,
+                    [_generation_cells(r) for r in rows], durable)
 
 
 TIMING_HEADER = "generation,seconds,robot_steps"
@@ -317,20 +317,20 @@ class Evolution:
                       "or restore the run's own checkpoint")
         if resume and ckpt.exists():
             try:
-                d = runs.load_npz(ckpt, ("rows", "config_hash", "es_generation"), "checkpoint")
-            except runs.RunError as e:
+                d = files.load_npz(ckpt, ("rows", "config_hash", "es_generation"), "checkpoint")
+            except files.RunError as e:
                 why = str(e).split("; rerun or resume")[0]
-                raise runs.RunError(f"{why}; {start_over}") from None
+                raise files.RunError(f"{why}; {start_over}") from None
             if str(d["config_hash"]) != self.cfg_hash:
-                raise runs.RunError(f"checkpoint {ckpt} belongs to another config "
-                                    f"(hash {d['config_hash']}, this run {self.cfg_hash}); "
-                                    f"{start_over}")
+                raise files.RunError(f"checkpoint {ckpt} belongs to another config "
+                                     f"(hash {d['config_hash']}, this run {self.cfg_hash}); "
+                                     f"{start_over}")
             arrays = {k[3:]: v for k, v in d.items() if k.startswith("es_")}
             try:
                 self.es: Optimizer = optimizer_from_arrays(cfg, arrays, ctrl.n_genes)
             except (ValueError, KeyError) as e:
                 why = f"lacks {e}" if isinstance(e, KeyError) else str(e)
-                raise runs.RunError(f"checkpoint {ckpt}: {why}; {start_over}") from None
+                raise files.RunError(f"checkpoint {ckpt}: {why}; {start_over}") from None
             self.rows = d["rows"].tolist()
         else:
             self.es = make_optimizer(cfg, ctrl.n_genes)
@@ -338,7 +338,7 @@ class Evolution:
         _write_generations(out, np.array(self.rows).reshape(-1, len(GENERATION_COLUMNS)))
         self.timing = out / "timing.csv"
         self.times = _read_timing(self.timing, len(self.rows))
-        runs.atomic_write_text(self.timing, _timing_text(self.times))
+        files.atomic_write_text(self.timing, _timing_text(self.times))
         self.checkpoint_s = checkpoint_s
         self.saved = self.es.generation  # generations in checkpoint.npz
         self._saved_at = time.monotonic()
@@ -359,7 +359,7 @@ class Evolution:
         """Select from this generation's ``lives`` (of the genomes ``X``), then write: the
         checkpoint when ``checkpoint_s`` seconds have passed since the last one (or this is
         the last generation), and the generation's rows of generations.csv and timing.csv."""
-        with runs.deferred_signals():  # Ctrl-C lands between generations, never inside one
+        with files.deferred_signals():  # Ctrl-C lands between generations, never inside one
             g = self.es.generation
             m = self.es.tell(X, lives.life_fitness.astype(np.float64))
             colour = generation_colour(self.cfg, g)
@@ -370,8 +370,8 @@ class Evolution:
             if due:
                 self._write_checkpoint()
             # rebuilt from the checkpoint on resume / informative: appended, no fsync
-            runs.append_csv_row(self.out / "generations.csv", _generation_cells(self.rows[-1]))
-            runs.append_text(self.timing, self.times[-1] + "\n")
+            files.append_csv_row(self.out / "generations.csv", _generation_cells(self.rows[-1]))
+            files.append_text(self.timing, self.times[-1] + "\n")
         if due:
             faults.at("checkpoint", self.ckpt)  # a test's kill or Ctrl-C after this checkpoint
         m["colour"] = colour
@@ -379,7 +379,7 @@ class Evolution:
 
     def _write_checkpoint(self) -> None:
         self._failed = True  # until the write is through: save() does not try it again
-        runs.save_npz(self.ckpt, _checkpoint_arrays(self.es, self.rows, self.cfg_hash))
+        files.save_npz(self.ckpt, _checkpoint_arrays(self.es, self.rows, self.cfg_hash))
         self.saved, self._saved_at, self._failed = self.es.generation, time.monotonic(), False
 
     def save(self) -> None:
@@ -389,7 +389,7 @@ class Evolution:
         the last ``tell``: ``ask`` is idempotent.)  Not after a checkpoint write failed (a full
         disk): the older checkpoint stays, and so does that error."""
         if self.es.generation != self.saved and not self._failed:
-            with runs.deferred_signals():
+            with files.deferred_signals():
                 self._write_checkpoint()
 
     def population(self) -> np.ndarray:
@@ -525,7 +525,7 @@ def write_champion(cfg: config_mod.Config, population: np.ndarray, scores: np.nd
     header = ["individual", "mean", "max", "min"] + [f"life{j}" for j in range(scores.shape[1])]
     rows = [[i, float(scores[i].mean()), int(scores[i].max()), int(scores[i].min()),
              *[int(v) for v in scores[i]]] for i in range(scores.shape[0])]
-    runs.write_csv(out / "reevaluation.csv", header, rows)
+    files.write_csv(out / "reevaluation.csv", header, rows)
     champ = runs.Champion(
         genome=population[best].copy(), arch=cfg.controller.arch, config=cfg,
         config_hash=config_mod.config_hash(cfg), scores=scores[best].astype(np.float64),

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import controllers, faults, kernel
+from anticipate import controllers, faults, files, kernel
 from anticipate.protocol import runs, stats
 from anticipate.protocol.experiments import (
     Progress,
@@ -129,8 +129,8 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000, progress: boo
     open_ = [st for st in state if st.table is None]
     keys = {batch_key(st.cfg) for st in open_}
     if len(keys) > 1:
-        raise runs.RunError("a batch of long lives must share the architecture and the world "
-                            f"and sensor settings; got {len(keys)} kinds")
+        raise files.RunError("a batch of long lives must share the architecture and the world "
+                             f"and sensor settings; got {len(keys)} kinds")
     bars = {id(st): Progress(st.job.epochs, st.job.label, progress) for st in open_}
     while open_:
         done = min(st.done for st in open_)
@@ -176,21 +176,21 @@ class _LongLifeState:
         self.table: dict[str, np.ndarray] | None = None
         if out_npz.exists():
             self.partial.unlink(missing_ok=True)  # left by a kill between the two last writes
-            self.table = runs.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
+            self.table = files.load_npz(out_npz, ("outcome", "step", "colour"), "long-life table")
             if job.lived is not None and str(self.table.get("ident", "")) != self._ident(job):
-                raise runs.RunError(f"{out_npz} holds other lives than these, continued (an "
-                                    "extended life of an earlier build started afresh); delete "
-                                    "it to live them on")
+                raise files.RunError(f"{out_npz} holds other lives than these, continued (an "
+                                     "extended life of an earlier build started afresh); delete "
+                                     "it to live them on")
             return
         out_npz.parent.mkdir(parents=True, exist_ok=True)
         champions = job.champions
         if not champions:
-            raise runs.RunError("no champion to live a long life")
+            raise files.RunError("no champion to live a long life")
         self.cfg = champions[0].config
         arch = champions[0].arch
         for c in champions:
             if c.arch != arch:
-                raise runs.RunError(f"long lives of mixed architectures ({c.arch} and {arch})")
+                raise files.RunError(f"long lives of mixed architectures ({c.arch} and {arch})")
         self.colours = parse_schedule(job.schedule).colours(job.epochs)
         kernel_params(self.cfg, learning=job.learning)  # a bad table file fails here
         self.n = n = len(champions)
@@ -199,18 +199,18 @@ class _LongLifeState:
             self.start_keys, self.noise_keys = long_life_keys(job.seed, n)
         else:
             if len(lived.weights) != n or not 0 < lived.epochs <= job.epochs:
-                raise runs.RunError(f"{job.label}: {len(lived.weights)} lives of "
-                                    f"{lived.epochs} epochs cannot go on as {n} lives of "
-                                    f"{job.epochs}")
+                raise files.RunError(f"{job.label}: {len(lived.weights)} lives of "
+                                     f"{lived.epochs} epochs cannot go on as {n} lives of "
+                                     f"{job.epochs}")
             self.start_keys, self.noise_keys = lived.start_keys, lived.noise_keys
         # what this long life is: a partial file of another one must not be continued
         self.ident = self._ident(job)
         if self.partial.exists():
-            d = runs.load_npz(self.partial, (*_FIELDS, "weights", "done", "schedule", "ident"),
-                              "partial long life")
+            d = files.load_npz(self.partial, (*_FIELDS, "weights", "done", "schedule", "ident"),
+                               "partial long life")
             if str(d["ident"]) != self.ident:
-                raise runs.RunError(f"{self.partial} belongs to another long life; delete it to "
-                                    "start over")
+                raise files.RunError(f"{self.partial} belongs to another long life; delete it to "
+                                     "start over")
             self.done = int(d["done"])
             self.merged = {k: d[k] for k in _FIELDS}
             self.weights = d["weights"]
@@ -246,9 +246,10 @@ class _LongLifeState:
         self.weights = weights
         self.done += span
         self.job.robot_steps += int(rows["step"].sum(dtype=np.int64))
-        runs.save_npz(self.partial, {**self.merged, "weights": weights, "done": np.array(self.done),
-                                     "schedule": np.array(self.job.schedule),
-                                     "ident": np.array(self.ident)})
+        files.save_npz(self.partial, {**self.merged, "weights": weights,
+                                      "done": np.array(self.done),
+                                      "schedule": np.array(self.job.schedule),
+                                      "ident": np.array(self.ident)})
 
     def finish(self) -> None:
         """The table from the rows and weights in hand (what the partial file holds)."""
@@ -256,7 +257,7 @@ class _LongLifeState:
         table.update(colour=self.colours, final_weights=self.weights,
                      schedule=np.array(self.job.schedule), learning=np.array(self.job.learning),
                      ident=np.array(self.ident))
-        runs.save_npz(self.job.out_npz, table)
+        files.save_npz(self.job.out_npz, table)
         self.partial.unlink(missing_ok=True)
         self.table = table
 
@@ -267,7 +268,7 @@ def write_life_table(table: dict[str, np.ndarray], life: int, path: str | Path) 
              int(table["step"][life, e]), int(table["fitness"][life, e]),
              float(table["error"][life, e]), float(table["weight_norm"][life, e])]
             for e in range(table["outcome"].shape[1])]
-    runs.write_csv(path, LIFE_COLUMNS, rows)
+    files.write_csv(path, LIFE_COLUMNS, rows)
 
 
 def life_summary(table: dict[str, np.ndarray], start_crash_steps: int = 5) -> list[dict]:
@@ -290,10 +291,10 @@ def longrun(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
     out.mkdir(parents=True, exist_ok=True)
     if marker.exists() and marker.read_text() != ident:
         if not force:
-            raise runs.RunError(f"{out} holds another long life; choose another --out or --force")
+            raise files.RunError(f"{out} holds another long life; choose another --out or --force")
         for f in ("life.npz", "life.npz.partial.npz", "life.csv", "summary.json"):
             (out / f).unlink(missing_ok=True)
-    runs.atomic_write_text(marker, ident)
+    files.atomic_write_text(marker, ident)
     table = long_lives([champ], epochs, schedule, out / "life.npz", seed=seed, learning=learning,
                        progress=progress, label=f"longrun {champ.arch}")
     write_life_table(table, 0, out / "life.csv")
@@ -303,7 +304,7 @@ def longrun(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
     if champ.config.task.kind != "target":  # what the epochs scored under this task
         summary.update(task=champ.config.task.kind,
                        mean_epoch_score=float(table["fitness"][0].mean()))
-    runs.atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    files.atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
 
 
@@ -320,14 +321,14 @@ def trajectories(champion: runs.Champion, starts: int, adapt: str, out_npz: str 
     """
     out_npz = Path(out_npz)
     if out_npz.exists():
-        return runs.load_npz(out_npz, ("traces_initial_dark",), "trajectories")
+        return files.load_npz(out_npz, ("traces_initial_dark",), "trajectories")
     out_npz.parent.mkdir(parents=True, exist_ok=True)
     cfg = champion.config
     ctrl = controllers.get(champion.arch)
     sched = parse_schedule(adapt)
     n_adapt = sched.covered_epochs
     if n_adapt is None:
-        raise runs.RunError(f"--adapt {adapt!r} must be a fixed number of epochs, e.g. white:100")
+        raise files.RunError(f"--adapt {adapt!r} must be a fixed number of epochs, e.g. white:100")
     params = kernel_params(cfg)
     adapt_life = kernel.run_lives(ctrl, champion.genome[None], sched.colours(n_adapt),
                                     life_keys((seed, LONG_STARTS, 1), 1),
@@ -344,7 +345,7 @@ def trajectories(champion: runs.Champion, starts: int, adapt: str, out_npz: str 
             name = f"{when}_{COLOURS[colour]}"
             result[f"traces_{name}"] = r.traces
             result[f"outcome_{name}"] = r.outcome[:, 0]
-    runs.save_npz(out_npz, result)
+    files.save_npz(out_npz, result)
     return result
 
 

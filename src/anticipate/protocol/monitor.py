@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import controllers, kernel
+from anticipate import controllers, files, kernel
 from anticipate.controllers import Controller
 from anticipate.protocol import runs
 from anticipate.protocol.experiments import Progress, kernel_params
@@ -235,7 +235,7 @@ def _csv_rows(life: MonitoredLife) -> tuple[list[str], list[list]]:
 def save(life: MonitoredLife, out: Path) -> None:
     """weights.npz, monitor.csv and (with trace epochs) traces.npz into ``out``."""
     b = life.blocks
-    runs.save_npz(out / "weights.npz", {
+    files.save_npz(out / "weights.npz", {
         "weights": life.weights.astype(np.float32), "epoch": life.record,
         "genome": life.genome, "arch": np.array(life.arch),
         "block_name": np.array([x.name for x in b]), "block_start": np.array([x.start for x in b]),
@@ -243,9 +243,9 @@ def save(life: MonitoredLife, out: Path) -> None:
         "colour": life.colour, "outcome": life.outcome, "schedule": np.array(life.schedule),
         "learning": np.array(life.learning), "every": np.array(life.every)})
     header, rows = _csv_rows(life)
-    runs.write_csv(out / "monitor.csv", header, rows)
+    files.write_csv(out / "monitor.csv", header, rows)
     if life.trace_epochs.size:
-        runs.save_npz(out / "traces.npz", {"traces": life.traces, "epoch": life.trace_epochs,
+        files.save_npz(out / "traces.npz", {"traces": life.traces, "epoch": life.trace_epochs,
                                            "fields": np.array(life.trace_fields),
                                            "colour": life.colour[life.trace_epochs]})
 
@@ -289,7 +289,7 @@ def monitor(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
         from anticipate.viz import monitor_figures
 
         s["figures"] = [str(p) for p in monitor_figures.plot_monitor(life, block_table(life), out)]
-    runs.atomic_write_text(out / "summary.json", json.dumps(s, indent=1) + "\n")
+    files.atomic_write_text(out / "summary.json", json.dumps(s, indent=1) + "\n")
     return s
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate import controllers, kernel
+from anticipate import controllers, files, kernel
 from anticipate.protocol import runs, stats
 from anticipate.protocol.experiments import (
     evolve_batch,
@@ -86,7 +86,7 @@ def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | Non
     of ``out`` meanwhile (:func:`~anticipate.files.hold_lock`): a second reproduction there
     refuses at once.  ``checkpoint_s``: the evolutions' (:func:`evolve_batch`)."""
     out = runs.make_out(out)
-    with runs.hold_lock(out, "reproduce"):
+    with files.hold_lock(out, "reproduce"):
         return _reproduce(out, scale, archs, n_runs, overrides, progress, checkpoint_s)
 
 
@@ -100,9 +100,9 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
             "config_hash": config_mod.config_hash(base)}
     plan_path = out / "reproduce.json"
     if plan_path.exists() and json.loads(plan_path.read_text()) != plan:
-        raise runs.RunError(f"{out} holds a reproduction with other settings "
-                            f"({plan_path}); choose another --out")
-    runs.atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
+        raise files.RunError(f"{out} holds a reproduction with other settings "
+                             f"({plan_path}); choose another --out")
+    files.atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
     t0 = time.perf_counter()
     adaptive = [a for a in archs if controllers.get(a).learns]
     # one overall count of the protocol's steps: evolutions, long lives (+ frozen, + extended),
@@ -195,7 +195,7 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
     with meter.phase("figures"):
         write_summary(out, drawn)
     timing = meter.as_dict()
-    runs.atomic_write_text(out / "timing.json", json.dumps(timing, indent=1) + "\n")
+    files.atomic_write_text(out / "timing.json", json.dumps(timing, indent=1) + "\n")
     tot = timing["total"]
     say(f"done: {out / 'summary.md'}", counts=False)
     if progress:
@@ -211,7 +211,7 @@ def _extended_lives(champions: list[runs.Champion], epochs: int, schedule: str, 
     lanes of one unit), then the list of their runs beside them."""
     long_lives(champions, epochs, schedule, path, progress=False,
                label=f"extended {path.stem}", lived=lived, threads=1)
-    runs.atomic_write_text(runs_path, json.dumps(free) + "\n")
+    files.atomic_write_text(runs_path, json.dumps(free) + "\n")
 
 
 class _Background:
@@ -314,7 +314,7 @@ class _PhaseMeter:
 # ------------------------------------------------------------------------------ figures, summary
 
 def _load_dir(d: Path, pattern: str) -> dict[str, dict[str, np.ndarray]]:
-    return {p.name[: -len(".npz")]: runs.load_npz(p, ("outcome",), "table")
+    return {p.name[: -len(".npz")]: files.load_npz(p, ("outcome",), "table")
             for p in sorted(d.glob(pattern)) if not p.name.endswith(".partial.npz")}
 
 
@@ -324,7 +324,7 @@ Figure = tuple[str, str]
 
 def _plan(out: Path) -> tuple[dict, Scale, config_mod.Config]:
     if not (out / "reproduce.json").exists():
-        raise runs.RunError(f"{out} holds no reproduction (no reproduce.json)")
+        raise files.RunError(f"{out} holds no reproduction (no reproduce.json)")
     plan = json.loads((out / "reproduce.json").read_text())
     scale = Scale(**plan["scale"])
     return plan, scale, config_mod.load_config(scale.preset, overrides=plan["overrides"])
@@ -337,7 +337,7 @@ def _curves(out: Path, archs: list[str]) -> dict[str, dict[str, np.ndarray]]:
         best, mean = [], []
         for d in sorted((out / "evolve" / a).glob("seed*")):
             if (d / "generations.csv").exists():
-                g = runs.read_csv(d / "generations.csv")
+                g = files.read_csv(d / "generations.csv")
                 best.append(g["best"])
                 mean.append(g["mean"])
         if best:
@@ -383,7 +383,7 @@ def _draw(out: Path, fig: Figure) -> list[tuple[list[Path], str]]:
     if kind == "lifetime":  # least disastrous and typical auto-teaching, worst AAA (Fig. 1-2, 4)
         bars_what = ("target step (+) or crash step (-)" if task.kind == "target"
                      else f"crash step (-; the {task.kind} task has no target)")
-        t = runs.load_npz(out / "longlife" / f"{key}.npz", ("outcome",), "table")
+        t = files.load_npz(out / "longlife" / f"{key}.npz", ("outcome",), "table")
         c = (t["outcome"] == kernel.CRASH).sum(axis=1)
         order = np.argsort(c, kind="stable")
         picks = {"least_crashes": int(order[0]), "median": int(order[len(order) // 2]),
@@ -407,8 +407,8 @@ def _draw(out: Path, fig: Figure) -> list[tuple[list[Path], str]]:
         return [(p, f"Crash rate per {scale.window} epochs, mean over {key} champions, in "
                     "each adaptation scenario (paper Fig. 5).")]
     if kind == "trajectories":  # Fig. 6
-        t = runs.load_npz(out / "trajectories" / f"{key}.npz", ("traces_initial_dark",),
-                          "trajectories")
+        t = files.load_npz(out / "trajectories" / f"{key}.npz", ("traces_initial_dark",),
+                           "trajectories")
         p = plots.plot_trajectories(trajectory_panels(t, str(t["adapt"]), the_task.sees_object),
                                     folder / f"trajectories_{key}",
                                     title=f"{key}: best champion, same start points",
@@ -441,9 +441,9 @@ def draw_figures(out: str | Path, workers: int = 1) -> list[tuple[list[Path], st
         with ProcessPoolExecutor(max_workers=min(workers, len(figs)), mp_context=ctx) as pool:
             return [d for got in pool.map(_draw_at, [(str(out), f) for f in figs]) for d in got]
     except BrokenProcessPool:
-        raise runs.RunError(f"a process drawing the figures of {out} died (out of memory, or "
-                            f"killed); the tables are kept: `anticipate plot {out}` draws "
-                            "them again") from None
+        raise files.RunError(f"a process drawing the figures of {out} died (out of memory, or "
+                             f"killed); the tables are kept: `anticipate plot {out}` draws "
+                             "them again") from None
 
 
 def plot_study(out: str | Path, workers: int = 1) -> list[Path]:
@@ -520,13 +520,13 @@ def write_summary(out: str | Path, drawn: list[tuple[list[Path], str]]) -> list[
     md = stats.summary_markdown(rows, p_value, cfg_note, captions, u_statistic=u,
                                 n_epochs=scale.long_epochs, online_plateau=plateau or None,
                                 extra_rows=extra)
-    runs.atomic_write_text(out / "summary.md", md)
+    files.atomic_write_text(out / "summary.md", md)
     header = ["architecture", "n_runs", "mean", "median", "min", "max", "crash_free_runs"]
-    runs.write_csv(out / "summary.csv", header, [[r[h] for h in header] for r in rows])
+    files.write_csv(out / "summary.csv", header, [[r[h] for h in header] for r in rows])
     for a, t in long.items():
         per = life_summary(t)
         if per:
             keys = [k for k in per[0] if k != "run"]
-            runs.write_csv(out / "longlife" / f"{a}.csv", ["run", *keys],
-                           [[i + 1, *[r[k] for k in keys]] for i, r in enumerate(per)])
+            files.write_csv(out / "longlife" / f"{a}.csv", ["run", *keys],
+                            [[i + 1, *[r[k] for k in keys]] for i, r in enumerate(per)])
     return written + [out / "summary.md", out / "summary.csv"]

@@ -26,23 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import config as config_mod
-from anticipate.files import (
-    RunError,
-    append_csv_row,
-    append_text,
-    atomic_write_bytes,
-    atomic_write_text,
-    deferred_signals,
-    hold_lock,
-    is_lock_file,
-    is_temp_file,
-    load_npz,
-    read_csv,
-    read_input,
-    remove_temp_files,
-    save_npz,
-    write_csv,
-)
+from anticipate import files
 
 #: seconds between two checkpoints of an evolution (``--checkpoint-seconds``): a SIGKILL or a
 #: lost machine costs at most this much work a run; Ctrl-C, SIGTERM and errors save first and
@@ -53,12 +37,9 @@ CHECKPOINT_SECONDS = 10.0
 
 
 __all__ = [
-    "CHAMPION_KEYS", "CHECKPOINT_SECONDS", "Champion", "RunError", "append_csv_row", "append_text",
-    "atomic_write_bytes", "atomic_write_text",
-    "config_differences", "deferred_signals", "hold_lock", "is_lock_file", "is_temp_file",
-    "load_champion", "load_npz", "make_out", "make_run_dir", "prepare_out", "prepare_run_dir",
-    "read_csv", "remove_temp_files", "same_settings", "save_champion", "save_npz",
-    "stored_config", "write_csv",
+    "CHAMPION_KEYS", "CHECKPOINT_SECONDS", "Champion", "config_differences", "load_champion",
+    "make_out", "make_run_dir", "prepare_out", "prepare_run_dir", "same_settings",
+    "save_champion", "stored_config",
 ]
 
 
@@ -79,14 +60,15 @@ def make_run_dir(out: str | Path) -> Path:
     first step of :func:`prepare_run_dir`, before :func:`~anticipate.files.hold_lock`."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise RunError(f"output {out} exists and is not a directory; choose a directory for --out")
+        raise files.RunError(f"output {out} exists and is not a directory; choose a directory "
+                             "for --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise RunError(f"cannot create output directory {out} ({e.strerror}); "
-                       "choose a writable --out") from None
+        raise files.RunError(f"cannot create output directory {out} ({e.strerror}); "
+                             "choose a writable --out") from None
     if not os.access(out, os.W_OK):
-        raise RunError(f"output directory {out} is not writable; choose a writable --out")
+        raise files.RunError(f"output directory {out} is not writable; choose a writable --out")
     return out
 
 
@@ -108,7 +90,7 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
     out = make_run_dir(out)
     cfg_path = out / "config.toml"
     if cfg_path.exists():
-        stored = read_input(cfg_path, "config file").decode("utf-8", "replace")
+        stored = files.read_input(cfg_path, "config file").decode("utf-8", "replace")
         same = same_settings(stored, config_toml)
         if force:
             for name in ("checkpoint.npz", "champion.npz", "generations.csv", "timing.csv",
@@ -117,18 +99,19 @@ def prepare_run_dir(out: str | Path, config_toml: str, resume: bool, force: bool
         elif not same:
             fix = ("choose another --out, or pass --force to overwrite it" if options else
                    "delete that directory and rerun the command to run this job again")
-            raise RunError(f"{out} holds a different run (its config.toml differs"
-                           f"{_differing(stored, config_toml)}); {fix}")
+            raise files.RunError(f"{out} holds a different run (its config.toml differs"
+                                 f"{_differing(stored, config_toml)}); {fix}")
         elif not resume:
-            raise RunError(f"{out} already holds this run; pass --resume to continue it "
-                           "(or --force to start it over)" if options else
-                           f"{out} already holds this run")
-    elif any(not (is_temp_file(p) or is_lock_file(p)) for p in out.iterdir()) and not force:
+            raise files.RunError(f"{out} already holds this run; pass --resume to continue it "
+                                 "(or --force to start it over)" if options else
+                                 f"{out} already holds this run")
+    elif not force and any(not (files.is_temp_file(p) or files.is_lock_file(p))
+                           for p in out.iterdir()):
         fix = ("choose another --out, or pass --force" if options else
                "delete that directory and rerun the command to run this job again")
-        raise RunError(f"{out} is not empty and holds no anticipate run; {fix}")
-    remove_temp_files(out)
-    atomic_write_text(cfg_path, config_toml)
+        raise files.RunError(f"{out} is not empty and holds no anticipate run; {fix}")
+    files.remove_temp_files(out)
+    files.atomic_write_text(cfg_path, config_toml)
     return out
 
 
@@ -154,8 +137,8 @@ def stored_config(run_dir: str | Path) -> config_mod.Config:
     """The config stored in a run directory (for ``--resume DIR``)."""
     path = Path(run_dir) / "config.toml"
     if not path.is_file():
-        raise RunError(f"{run_dir} holds no run to resume (no config.toml)")
-    return config_mod.from_toml(read_input(path, "config file").decode("utf-8", "replace"),
+        raise files.RunError(f"{run_dir} holds no run to resume (no config.toml)")
+    return config_mod.from_toml(files.read_input(path, "config file").decode("utf-8", "replace"),
                                 source=str(path))
 
 
@@ -177,7 +160,7 @@ CHAMPION_KEYS = ("genome", "arch", "config", "config_hash", "scores", "score", "
 
 
 def save_champion(path: str | Path, champ: Champion) -> None:
-    save_npz(path, {
+    files.save_npz(path, {
         "genome": champ.genome, "arch": np.array(champ.arch),
         "config": np.array(config_mod.to_toml(champ.config)),
         "config_hash": np.array(champ.config_hash), "scores": champ.scores,
@@ -195,29 +178,30 @@ def load_champion(path: str | Path, arch: str | None = None,
     path = Path(path)
     if path.is_dir():
         path = path / "champion.npz"
-    d = load_npz(path, CHAMPION_KEYS, "champion")
+    d = files.load_npz(path, CHAMPION_KEYS, "champion")
     a = str(d["arch"])
     try:
         ctrl = controllers.get(a)
     except ValueError as e:
-        raise RunError(f"champion {path}: {e}") from None
+        raise files.RunError(f"champion {path}: {e}") from None
     if arch is not None and a != arch:
-        raise RunError(f"champion {path} is an {a!r} controller, not {arch!r}; "
-                       f"pass a champion of architecture {arch!r}")
+        raise files.RunError(f"champion {path} is an {a!r} controller, not {arch!r}; "
+                             f"pass a champion of architecture {arch!r}")
     genome = np.asarray(d["genome"], dtype=np.float64)
     if genome.shape != (ctrl.n_genes,):
-        raise RunError(f"champion {path}: genome has shape {genome.shape}, an {a} genome has "
-                       f"{ctrl.n_genes} genes")
+        raise files.RunError(f"champion {path}: genome has shape {genome.shape}, an {a} genome has "
+                             f"{ctrl.n_genes} genes")
     cfg = config_mod.from_toml(str(d["config"]), source=f"{path} (config)")
     h = str(d["config_hash"])
     if config_mod.config_hash(cfg) != h:
-        raise RunError(f"champion {path}: its config does not match its config hash {h} "
-                       "(the file was altered)")
+        raise files.RunError(f"champion {path}: its config does not match its config hash {h} "
+                             "(the file was altered)")
     if config is not None and h != config_mod.config_hash(config):
         keys = config_differences(cfg, config)
-        raise RunError(f"champion {path} was evolved with another config (hash {h}, this command "
-                       f"needs {config_mod.config_hash(config)}; they differ in "
-                       f"{', '.join(keys[:4]) or 'comments only'}); pass a champion of this config")
+        raise files.RunError(f"champion {path} was evolved with another config (hash {h}, this "
+                             f"command needs {config_mod.config_hash(config)}; they differ in "
+                             f"{', '.join(keys[:4]) or 'comments only'}); pass a champion of "
+                             "this config")
     return Champion(genome, a, cfg, h, np.asarray(d["scores"]), float(d["score"]),
                     int(d["seed"]), str(path))
 
@@ -227,12 +211,12 @@ def make_out(out: str | Path) -> Path:
     :func:`prepare_out`, before :func:`~anticipate.files.hold_lock`."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise RunError(f"--out {out} exists and is not a directory; choose a directory")
+        raise files.RunError(f"--out {out} exists and is not a directory; choose a directory")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
+        raise files.RunError(f"cannot create --out {out} ({e.strerror}); choose a writable "
+                             "directory") from None
     return out
 
 
@@ -248,14 +232,14 @@ def prepare_out(out: str | Path, own: tuple[str, ...], force: bool, what: str,
     try:
         fd, probe = tempfile.mkstemp(prefix=".write-test.", suffix=".tmp", dir=out)
     except OSError as e:
-        raise RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
-                       "directory") from None
+        raise files.RunError(f"cannot write in --out {out} ({e.strerror}); choose a writable "
+                             "directory") from None
     os.close(fd)
     os.unlink(probe)
-    names = {p.name for p in out.iterdir() if not (is_temp_file(p) or is_lock_file(p))}
+    names = {p.name for p in out.iterdir() if not (files.is_temp_file(p) or files.is_lock_file(p))}
     if names and not names & set(own) and not force:
         fix = ("choose another --out, or pass --force to write there anyway" if can_force
                else "choose another --out")
-        raise RunError(f"--out {out} is not empty and holds no {what}; {fix}")
-    remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
+        raise files.RunError(f"--out {out} is not empty and holds no {what}; {fix}")
+    files.remove_temp_files(out, recursive=recursive)  # left by a command killed while writing
     return out

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from anticipate import faults
+from anticipate import faults, files
 from anticipate.protocol.runs import CHECKPOINT_SECONDS
 
 __all__ = ["PHASES", "RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once",
@@ -222,11 +222,11 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
         job = jobs[i]
         cfg = cfgs[i] = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
         if config_mod.config_hash(cfg) != job.config_hash:
-            raise runs.RunError(f"job {job.label}: its config does not match its hash")
+            raise files.RunError(f"job {job.label}: its config does not match its hash")
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
         # what a killed attempt at this job left mid-write (a long life's table, not only
         # the evolution's files, which Evolution clears when it resumes): the job is ours now
-        runs.remove_temp_files(job.run_dir)
+        files.remove_temp_files(job.run_dir)
 
     keys = {i: experiments.batch_key(cfgs[i]) for i in todo}  # which jobs share kernel calls
 
@@ -266,7 +266,7 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
             rows[i]["extended_epochs"] = int(t["outcome"].shape[1])
             rows[i]["extended_crashes"] = int(stats.crash_summary(t["outcome"])["crashes"][0])
     for i in todo:
-        runs.atomic_write_text(Path(jobs[i].run_dir) / "result.json", result_text(rows[i]))
+        files.atomic_write_text(Path(jobs[i].run_dir) / "result.json", result_text(rows[i]))
         results[i] = rows[i]
         faults.at("job", jobs[i].label)  # a test's kill between one job and the next
     return results  # type: ignore[return-value]
@@ -294,9 +294,9 @@ def _job_lives(job: Job, champ: Any) -> list:
 def _job_result(job: Job, cfg: Any, champ: Any, tables: list[dict]) -> dict[str, Any]:
     """A job's result from its champion and :func:`_job_lives`' tables (the extended life's
     keys filled in after it)."""
-    from anticipate.protocol import runs, stats
+    from anticipate.protocol import stats
 
-    gens = runs.read_csv(Path(job.run_dir) / "generations.csv")
+    gens = files.read_csv(Path(job.run_dir) / "generations.csv")
     online_best = float(gens["best"][-1]) if len(gens.get("best", ())) else None
     long = tables[0]
     s = stats.crash_summary(long["outcome"], long["colour"], cfg.world.start_crash_steps,
@@ -322,7 +322,7 @@ def _job_result(job: Job, cfg: Any, champ: Any, tables: list[dict]) -> dict[str,
 
 
 def _error(job: Job, e: BaseException) -> dict[str, Any]:
-    from anticipate.protocol.runs import RunError
+    from anticipate.files import RunError
 
     # a RunError is already the user's line; anything else says what it is
     last = (str(e) if isinstance(e, RunError)

@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import data, faults
+from anticipate import data, faults, files
 from anticipate.protocol import runs
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import (
@@ -145,12 +145,12 @@ def _prepare_out(study: Study, out: Path) -> Path:
             stored = {}
         differ = [k for k in ident if k not in MAY_CHANGE and stored.get(k) != ident[k]]
         if differ:
-            raise runs.RunError(f"--out {out} holds another study ({stored_path} differs in "
-                                f"{', '.join(differ)}); choose another --out")
+            raise files.RunError(f"--out {out} holds another study ({stored_path} differs in "
+                                 f"{', '.join(differ)}); choose another --out")
     elif (out / "jobs").exists():
-        raise runs.RunError(f"--out {out} holds jobs but no cells.json; choose another --out")
-    runs.atomic_write_text(out / "study.toml", study.text)
-    runs.atomic_write_text(stored_path, json.dumps(ident, indent=1) + "\n")
+        raise files.RunError(f"--out {out} holds jobs but no cells.json; choose another --out")
+    files.atomic_write_text(out / "study.toml", study.text)
+    files.atomic_write_text(stored_path, json.dumps(ident, indent=1) + "\n")
     return out
 
 
@@ -185,7 +185,7 @@ def _check_cells(study: Study) -> None:
     for (key, value), ids in needs.items():
         who = f"cell {ids[0]} needs" if len(ids) == 1 else f"cells {', '.join(ids)} need"
         parts.append(f"{who} {key} = {value}: {data.missing_message(value)}")
-    raise runs.RunError(f"no cell of study {study.name} can run: " + "; ".join(parts))
+    raise files.RunError(f"no cell of study {study.name} can run: " + "; ".join(parts))
 
 
 def _write_skipped(study: Study, out: Path) -> None:
@@ -200,7 +200,7 @@ def _write_skipped(study: Study, out: Path) -> None:
                       "missing": [{"key": k, "value": v, "comes_from": data.origin(v)}
                                   for k, v in c.missing]} for c in study.skipped],
            "searched": [str(d) for d in data.search_dirs()]}
-    runs.atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
+    files.atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
 
 
 def _variants(jobs: Iterable[Job]) -> list:
@@ -255,7 +255,7 @@ class StudyRun:
         _check_cells(study)
         self._lock = contextlib.ExitStack()
         try:
-            self._lock.enter_context(runs.hold_lock(runs.make_out(out), "study"))
+            self._lock.enter_context(files.hold_lock(runs.make_out(out), "study"))
             self.out = _prepare_out(study, Path(out))
             _write_skipped(study, self.out)
         except BaseException:
@@ -381,7 +381,7 @@ class StudyTiming:
                           "robot_steps_per_s": round(steps / wall, 1) if wall > 0 else 0.0}}
 
     def write(self, path: Path) -> None:
-        runs.atomic_write_text(path, json.dumps(self.as_dict(), indent=1) + "\n")
+        files.atomic_write_text(path, json.dumps(self.as_dict(), indent=1) + "\n")
 
 
 def batches(todo: list[Job], workers: int, most: int = MAX_BATCH) -> list[tuple[Job, ...]]:
@@ -444,7 +444,7 @@ def _run_batches(executor: Executor, jobs: dict[tuple[str, int], Job],
                 if job is not None and read_result(job.run_dir) != r:  # a worker elsewhere
                     p = Path(job.run_dir) / "result.json"
                     p.parent.mkdir(parents=True, exist_ok=True)
-                    runs.atomic_write_text(p, result_text(r))
+                    files.atomic_write_text(p, result_text(r))
                 yield r
                 if job is not None:  # the caller has taken it in: a test's stop of the driver
                     faults.at("result", job.label)
@@ -461,12 +461,12 @@ def add_timing(into: dict, timing: dict) -> None:
             acc[1] += steps
 
 
-def jobs_failed(errors: list[dict[str, Any]], total: int, jobs_dir: Path) -> runs.RunError:
+def jobs_failed(errors: list[dict[str, Any]], total: int, jobs_dir: Path) -> files.RunError:
     """The one-line error of a run in which ``errors`` of ``total`` jobs failed."""
     e = errors[0]
-    return runs.RunError(f"{len(errors)} of {total} jobs failed (first: {e['job']}: "
-                         f"{e['error']}); the others are kept in {jobs_dir}; fix it and rerun "
-                         "the command")
+    return files.RunError(f"{len(errors)} of {total} jobs failed (first: {e['job']}: "
+                          f"{e['error']}); the others are kept in {jobs_dir}; fix it and rerun "
+                          "the command")
 
 
 def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], dict],
@@ -481,7 +481,7 @@ def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], 
                                    for k in study.grid_keys),
                     row.arch, row.seed,
                     *(format_value(r[k]) for k in RESULT_KEYS[2:])])
-    runs.atomic_write_text(path, buf.getvalue())
+    files.atomic_write_text(path, buf.getvalue())
 
 
 def write_scenarios(rows: list[Row], results: dict[tuple[str, int], dict], path: Path) -> None:
@@ -500,7 +500,7 @@ def write_scenarios(rows: list[Row], results: dict[tuple[str, int], dict], path:
                 start = i * s["window"]
                 w.writerow([row.cell.id, row.arch, row.seed, name, start,
                             min(s["window"], s["epochs"] - start), c])
-    runs.atomic_write_text(path, buf.getvalue())
+    files.atomic_write_text(path, buf.getvalue())
 
 
 def _import_summary_meanwhile() -> None:

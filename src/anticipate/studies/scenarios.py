@@ -8,7 +8,7 @@ paper's figure): 100 epochs of one wall colour, then the switch (:mod:`anticipat
 alone (no champion, no kernel):
 
 - :func:`read_scenarios`: the table, checked row by row; a malformed one is a one-line
-  :class:`~anticipate.protocol.runs.RunError` naming the file and line.
+  :class:`~anticipate.files.RunError` naming the file and line.
 - :func:`scenario_rows`: per (cell, arch, scenario), the crash rate per window (crashes per
   epoch), mean over runs with a percentile bootstrap band over runs, and the paired test
   the paper's reading asks for ("the number of crashes gradually decreases"): per run, the
@@ -33,8 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from anticipate.files import RunError
 from anticipate.protocol import stats
-from anticipate.protocol.runs import RunError
 from anticipate.studies.jobs import SCENARIO_COLUMNS, SCENARIO_SWITCH
 from anticipate.studies.tables import LEVEL, N_RESAMPLES, Study, _grid_values, _seed
 from anticipate.studies.tables import overrides_in_words as _words

@@ -70,7 +70,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import data
+from anticipate import data, files
 from anticipate.config import Config, ConfigError
 
 __all__ = ["MAX_CELLS", "MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "data_files", "describe",
@@ -487,11 +487,11 @@ def data_files(cfg: Config) -> list[tuple[str, str]]:
 def _check_readable(cfg: Config, cid: str, where: str) -> None:
     """A cell's sensor table, when it is there, must be a readable table before any work
     starts."""
-    from anticipate.protocol import experiments, runs
+    from anticipate.protocol import experiments
 
     try:
         experiments.kernel_params(cfg)
-    except runs.RunError as e:
+    except files.RunError as e:
         raise ConfigError(f"cell {cid}: {e}", source=where) from None
 
 

@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import data
-from anticipate.protocol import runs, stats
+from anticipate import data, files
+from anticipate.protocol import stats
 from anticipate.studies import scenarios
 from anticipate.studies.tables import (
     CELLS,
@@ -400,7 +400,7 @@ def summarize(out_dir: str | Path) -> list[Path]:
     its ``results.csv`` (and ``cells.json``) alone; return the paths written.
 
     A missing or malformed results.csv (no file, a missing column, a non-numeric count) is a
-    one-line :class:`~anticipate.protocol.runs.RunError` naming the file and what is wrong; nothing
+    one-line :class:`~anticipate.files.RunError` naming the file and what is wrong; nothing
     is
     written then. Rerunning on the same results.csv writes byte-identical files.
     """
@@ -420,12 +420,12 @@ def summarize(out_dir: str | Path) -> list[Path]:
                                                 out / "summary.md")
     scen_csv = out / scenarios.SCENARIO_SUMMARY
     if srows:
-        runs.atomic_write_text(scen_csv, _csv_text(scenarios.summary_header(study.grid_keys),
+        files.atomic_write_text(scen_csv, _csv_text(scenarios.summary_header(study.grid_keys),
                                                    srows))
     else:
         scen_csv.unlink(missing_ok=True)
-    runs.atomic_write_text(summary_csv, _csv_text(summary_columns(study.grid_keys), rows))
+    files.atomic_write_text(summary_csv, _csv_text(summary_columns(study.grid_keys), rows))
     comp_header = ["cell", *study.grid_keys, "overrides", *COMPARISON_COLUMNS]
-    runs.atomic_write_text(comparisons_csv, _csv_text(comp_header, comp))
-    runs.atomic_write_text(summary_md, _markdown(study, rows, comp, captions, srows))
+    files.atomic_write_text(comparisons_csv, _csv_text(comp_header, comp))
+    files.atomic_write_text(summary_md, _markdown(study, rows, comp, captions, srows))
     return [summary_csv, comparisons_csv, summary_md, *([scen_csv] if srows else []), *figures]

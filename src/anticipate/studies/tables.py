@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
+from anticipate.files import RunError
 from anticipate.protocol import stats
-from anticipate.protocol.runs import RunError
 
 __all__ = [
     "COMPARISON_COLUMNS",
@@ -297,7 +297,7 @@ def _read_skipped(path: Path, jobs: Sequence[Job]) -> tuple:
 def read_study(out_dir: str | Path) -> Study:
     """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json and
     skipped.json when they are there (the cells skipped are not among :attr:`Study.cells`).
-    A missing or malformed file is a one-line :class:`~anticipate.protocol.runs.RunError`
+    A missing or malformed file is a one-line :class:`~anticipate.files.RunError`
     naming the file (and line) and what is wrong."""
     out = Path(out_dir)
     results = out / RESULTS
