@@ -31,8 +31,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
-from anticipate.sim._jit import helper  # the one source of compile flags
-from anticipate.sim._math import like  # a constant in the buffer's float type
+from anticipate.sim.jit import helper  # the package's compile flags
+from anticipate.sim.math import like  # a constant in the buffer's float type
 
 # the genome: one 2 x 5 matrix, motors (rows) x [s0..s3, bias] (columns)
 BLOCKS = layout(Block("W", 2, 5, "motors (left, right)", "[s0..s3, bias]"))

@@ -20,9 +20,9 @@ import numpy as np
 
 import anticipate
 from anticipate import tasks
-from anticipate.sim._jit import helper
-from anticipate.sim._math import like
+from anticipate.sim.jit import helper
 from anticipate.sim.lanes import R_SCORE, R_TH, R_TX, R_TY, R_X, R_Y, row
+from anticipate.sim.math import like
 from anticipate.sim.rng import counter, uniform
 from anticipate.sim.world import start_pose
 from anticipate.tasks.base import Task, TaskData, counted_fitness, dummy_path, dummy_table

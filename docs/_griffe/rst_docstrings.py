@@ -6,7 +6,10 @@ It rewrites each docstring before mkdocstrings renders it:
 - ``:role:`~pkg.mod.Name``` -> ``Name`` as code (``pkg.mod.Name`` without the ``~``);
 - a paragraph ending in ``::`` ends in ``:`` (its indented block stays a code block);
 - a simple table (``====  ====`` borders) becomes a Markdown table;
-- doctests and literal blocks become fenced code blocks, definition lists Markdown ones;
+- doctests and literal blocks become fenced code blocks, definition lists Markdown ones; in a
+  literal block of prose (a layer table, a synopsis) the ``code`` marks are dropped, as they
+  would show as two backticks; an indented block after a paragraph (reST's block quote, a table
+  of names) becomes such a block too;
 - "(issue 12)" and the like are dropped: the site's readers have no issue tracker.
 
 It only changes what the site shows; the docstrings in ``src/`` stay as they are.
@@ -126,7 +129,11 @@ def _fence(block: list[str], indent: int) -> list[str]:
     while block and not block[0].strip():
         block.pop(0)
     pad = " " * indent
-    return [pad + "```" + _language(block), *(pad + b if b else b for b in block), pad + "```"]
+    language = _language(block)
+    if language == "text":  # a table or synopsis in prose: its ``code`` marks are not code
+        plain = re.sub(r"``([^`]+)``", r"\1", "\n".join(block))  # a span may cross lines
+        block = _ROLE.sub(lambda m: _role(m).strip("`"), plain).split("\n")
+    return [pad + "```" + language, *(pad + b if b else b for b in block), pad + "```"]
 
 
 def _literal_block(lines: list[str], i: int, base: int) -> tuple[list[str], int]:
@@ -153,6 +160,18 @@ def _is_term(lines: list[str], i: int, after_item: bool) -> bool:
             and not _BORDER.match(line))
 
 
+def _is_quoted_block(lines: list[str], i: int, out: list[str]) -> bool:
+    """Whether ``lines[i]`` starts a block indented 4 or more past the paragraph before it,
+    after a blank line: reST's block quote, which this package writes for tables of names
+    (Markdown would show it as code with its reST marks)."""
+    before = [o for o in out if o.strip()]
+    if not lines[i].strip() or i == 0 or lines[i - 1].strip() or not before:
+        return False
+    prev = before[-1]
+    return (_indent(lines[i]) >= _indent(prev) + 4 and not prev.lstrip().startswith("```")
+            and not _LIST_ITEM.match(prev))
+
+
 def to_markdown(text: str) -> str:
     """The docstring ``text`` (reST as this package writes it) as Markdown."""
     # after the tables: a role or a dropped issue number changes a line's width
@@ -168,6 +187,12 @@ def _convert(lines: list[str]) -> list[str]:
         line = lines[i]
         if line.strip() and not _is_term(lines, i, after_item):
             after_item = False
+        if _is_quoted_block(lines, i, out):  # an indented block with no "::": a layer table
+            base = _indent(next(o for o in reversed(out) if o.strip()))
+            block, i = _literal_block(lines, i, base)
+            out.extend(_fence(block, base))
+            out.append("")
+            continue
         if line.lstrip().startswith(">>>") and (i == 0 or not lines[i - 1].strip()):
             block = []  # a doctest: up to the next blank line
             while i < len(lines) and lines[i].strip():

@@ -10,7 +10,10 @@
 ``codes``       colour and outcome codes
 ``lanes``       the kernel's lane buffer: its rows and how to address them
 ``traces``      the kernel's trace rows
-``_math``       exp and sigmoid the SIMD loops can vectorise
+``math``        ``like`` (a constant in the buffer's float type), exp and sigmoid the SIMD
+                loops can vectorise: the public names of ``_math``, for extensions
+``jit``         the compile decorators (``helper``): the public names of ``_jit``
+``_math``       their definitions, and their accuracy
 ``_jit``        the compile flags, one source
 ==============  ================================================================================
 
