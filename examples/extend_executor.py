@@ -1,14 +1,16 @@
 """A new executor for studies: where a study's jobs run.
 
-The executor here, ``inline``, runs the jobs in this very process, one after another, in the
-order given: no worker processes, so a debugger's breakpoint inside a job is reached, and a
-traceback points into the job itself.  An executor is a class with ``name``, ``prepare``,
-``map`` and ``running``; one line, ``EXECUTORS["inline"] = InlineExecutor``, makes
-``run_study(..., executor="inline")`` (and ``anticipate study --executor inline`` in a
-process that ran that line) use it.  Results do not depend on the executor: a job is a pure
-function of its config and seed.
+The executor here, ``serial``, runs the jobs in this very process, one after another, in the
+order given, each compiling what it needs: no worker processes, so a debugger's breakpoint
+inside a job is reached, and a traceback points into the job itself.  An executor is a class
+with ``name``, ``prepare``, ``map`` and ``running``; one line,
+``EXECUTORS["serial"] = SerialExecutor``, makes ``run_study(..., executor="serial")`` (and
+``anticipate study --executor serial`` in a process that ran that line) use it.  A name is
+bound once: the package's own ``local``, ``inline`` and ``ray`` are refused
+(``register_executor(name, cls, replace=True)`` replaces one on purpose).  Results do not
+depend on the executor: a job is a pure function of its config and seed.
 
-    python examples/extend_executor.py --runs 2 --out /tmp/inline-study
+    python examples/extend_executor.py --runs 2 --out /tmp/serial-study
 
 It writes a tiny study file (the ``quick`` preset, 2 generations, a 20-epoch long life), runs
 it with the new executor and prints its results.csv.
@@ -26,7 +28,7 @@ from typing import Any
 from anticipate.studies import executors, runner
 
 STUDY = """\
-name = "inline-demo"
+name = "serial-demo"
 base = "quick"
 archs = ["reactive", "autoteaching"]
 runs = {runs}
@@ -40,15 +42,15 @@ extended_epochs = 0
 """
 
 
-class InlineExecutor(executors.Executor):
+class SerialExecutor(executors.Executor):
     """Every job in this process, in order (see the module docstring)."""
 
-    name = "inline"
+    name = "serial"
     compiles_up_front = False  # each job compiles what it needs (cached after the first time)
 
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         if address:
-            raise executors.ExecutorError("the inline executor runs in this process: no --address")
+            raise executors.ExecutorError("the serial executor runs in this process: no --address")
         super().__init__(1)
         self._running = 0
 
@@ -65,7 +67,7 @@ class InlineExecutor(executors.Executor):
         return self._running
 
 
-executors.EXECUTORS["inline"] = InlineExecutor
+executors.EXECUTORS["serial"] = SerialExecutor
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,15 +78,15 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="extend-executor-"))
     out.mkdir(parents=True, exist_ok=True)
 
-    study = out / "inline-demo.toml"
+    study = out / "serial-demo.toml"
     study.write_text(STUDY.format(runs=args.runs))
-    results = runner.run_study(study, out / "study", executor="inline", progress=False)
+    results = runner.run_study(study, out / "study", executor="serial", progress=False)
     with open(results, newline="") as f:
         rows = list(csv.DictReader(f))
     for r in rows:
         print(f"{r['cell']} {r['arch']:12s} seed {r['seed']}: {r['crashes']} crashes in "
               f"20 epochs (frozen: {r['frozen_crashes']})")
-    print(f"{len(rows)} jobs by the {InlineExecutor.name} executor -> {results}")
+    print(f"{len(rows)} jobs by the {SerialExecutor.name} executor -> {results}")
     return 0
 
 

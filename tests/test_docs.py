@@ -90,7 +90,7 @@ def test_extend_executor_runs_a_study(tmp_path):
     rows = re.findall(r"^c00 (?:reactive|autoteaching) +seed [12]: \d+ crashes in 20 epochs "
                       r"\(frozen: \d+\)$", out, re.M)
     assert len(rows) == 4, out
-    assert "4 jobs by the inline executor" in out
+    assert "4 jobs by the serial executor" in out
     lines = (tmp_path / "study" / "results.csv").read_text().splitlines()
     assert len(lines) == 1 + 4
 

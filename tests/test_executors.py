@@ -120,8 +120,10 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
     nodes run a job of the study (two jobs have a checkpoint and no result: one job a CPU),
     one node is removed.  Ray retries the lost task on the other node, where the job resumes
     from its checkpoint: the study finishes with the local executor's results.csv, Ray's
-    report of the retry is in DIR/ray.log, and the driver's stdout and stderr hold its own
-    lines only (progress, the line naming ray.log, the files written)."""
+    report of the retry is in DIR/ray.log, and under --quiet the driver prints no line the
+    study did not write: nothing on stderr (not the line naming ray.log, not the lost node's
+    report), on stdout the files written (tests/test_ray_lines.py: the same without
+    --quiet, and what Ray prints while it shuts down)."""
     from ray.cluster_utils import Cluster
 
     argv = [SMOKE, "--runs", "1", *GENS]  # 4 jobs of 40 generations
@@ -139,7 +141,8 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
             [sys.executable, "-m", "anticipate.cli", "study", *argv, "--out", str(out),
              "--executor", "ray", "--address", cluster.address, "--workers", "2",
              "--batch", "1",  # one job a task: two jobs under way are on two nodes
-             "--checkpoint-seconds", "0"],  # a checkpoint a generation: jobs seen under way
+             "--checkpoint-seconds", "0",  # a checkpoint a generation: jobs seen under way
+             "--quiet"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 300
         while len(_running_jobs(out)) < 2:
@@ -155,9 +158,7 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
     assert byte_tree(out / "jobs", LEAVE_OUT) == byte_tree(ref / "jobs", LEAVE_OUT)
     log = (out / executors.RAY_LOG).read_text()
     assert "retried" in log, log  # the lost task, retried
-    ours = ("study ", "study: ", f"ray: Ray's own log lines -> {out / executors.RAY_LOG}")
-    assert all(line.startswith(ours) for line in stderr.splitlines()), stderr
-    assert stderr.count("ray: ") == 1, stderr
+    assert stderr == "", stderr
     assert all(line.startswith(("results -> ", str(out))) for line in stdout.splitlines()), \
         stdout
 

@@ -399,3 +399,227 @@ def test_the_shipped_study_files_validate(name):
         for k in range(10):
             (d / "s.toml").write_bytes(text[: len(text) * k // 10] if k else text)
             check_command(d, ["study", "s.toml", "--out", f"out{k}", "--quiet"], d / f"out{k}")
+
+
+# --------------------------------------------------------------------------- calibration files
+
+def _space_entry() -> st.SearchStrategy:
+    """One [space] entry: {low, high[, log][, int]} or {choices}, near what is allowed or not."""
+    bound = st.one_of(st.sampled_from([0, 1, 0.5, -1, 1e-300, 2**63 - 1]), st.floats(),
+                      TEXT, ANY)
+    ranged = st.fixed_dictionaries({"low": bound, "high": bound}, optional={
+        "log": mostly(st.booleans()), "int": mostly(st.booleans()), "step": ANY})
+    choices = st.fixed_dictionaries({"choices": mostly(
+        st.lists(st.one_of(st.sampled_from(["mean", "max"]), st.integers(0, 3), TEXT),
+                 max_size=3), [], "mean")})
+    return st.one_of(ranged, ranged, choices, ANY)
+
+
+#: a statistic a target names: ARCH.STAT, real or not
+TARGET_NAME = st.one_of(
+    st.tuples(st.sampled_from(["aaa", "autoteaching", "reactive", "Aaa", ""]),
+              st.sampled_from(["crash_free_fraction", "crashes_mean", "online_best_mean",
+                               "frozen_crashes_mean", "extended_crash_free_fraction",
+                               "crashes", ""])).map(".".join),
+    TEXT)
+TARGET_VALUE = st.one_of(
+    st.floats(), st.integers(-3, 500),
+    st.fixed_dictionaries({"value": mostly(st.floats(-1, 1000))}, optional={
+        "weight": mostly(st.floats(0, 2), 0, -1, math.inf), "scale": mostly(st.floats(0, 2), 0),
+        "extra": ANY}),
+    ANY)
+
+CALIBRATION_VALUES: dict[str, st.SearchStrategy] = {
+    "trials": mostly(st.integers(1, 5), 0, 100_001, 2**63 - 1),
+    "seed": mostly(st.integers(0, 5), -1, 2**63 - 1),
+    "startup_trials": mostly(st.integers(0, 5), -1),
+    "confirm_runs": mostly(st.integers(0, 3), -1, spec.MAX_RUNS + 1),
+    "confirm_frozen_control": mostly(st.booleans()),
+    "confirm_extended_epochs": mostly(st.integers(0, 5), -1, spec.MAX_EPOCHS + 1),
+    "confirm_scenarios": mostly(st.booleans()),
+}
+
+
+#: a calibration that validates, to start the fuzzing from
+GOOD_CALIBRATION = {
+    "archs": ["aaa"], "runs": 1, "long_epochs": 2, "switch": 1, "frozen_control": False,
+    "extended_epochs": 0, "trials": 2, "seed": 1,
+    "set": {"evolution.generations": 1, "world.epoch_steps": 10},
+    "space": {"world.max_speed": {"low": 0.06, "high": 0.16}},
+    "target": {"aaa.crash_free_fraction": 0.7}}
+
+
+SPACE_KEY = st.one_of(st.sampled_from(["controller.aaa_learning_rate", "world.max_speed",
+                                       "sensors.noise_sigma", "evolution.champion_by",
+                                       "evolution.generations", "run.seed"]),
+                      st.sampled_from(KEYS), TEXT)
+SPACE = st.one_of(st.dictionaries(SPACE_KEY, _space_entry(), min_size=1, max_size=3),
+                  st.just({}), ANY)
+TARGET = st.one_of(st.dictionaries(TARGET_NAME, TARGET_VALUE, min_size=1, max_size=3),
+                   st.just({}), ANY)
+
+
+@st.composite
+def calibration_dicts(draw) -> dict[str, Any]:
+    """A calibration file's table: half the time one that validates with one of its keys
+    drawn anew; else a study's (no grid), the calibration's keys (some left out, some
+    wrong), a [space] and a [target] (maybe empty, maybe not tables), maybe a [grid] or
+    scenarios, which a calibration has not."""
+    if draw(st.booleans()):
+        d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in GOOD_CALIBRATION.items()}
+        key = draw(st.sampled_from([*CALIBRATION_VALUES, "space", "target", "set"]))
+        d[key] = draw({**CALIBRATION_VALUES, "space": SPACE, "target": TARGET,
+                       "set": st.lists(SETTING, max_size=2).map(_dotted)}[key])
+        return d
+    d = draw(study_dicts())
+    d.pop("grid", None)
+    d.pop("variant", None)
+    for key, values in CALIBRATION_VALUES.items():
+        if draw(one_in(3)):
+            d[key] = draw(values)
+    d["space"], d["target"] = draw(SPACE), draw(TARGET)
+    if draw(one_in(8)):
+        d[draw(st.sampled_from(["grid", "variant", "scenarios"]))] = draw(ANY)
+    return d
+
+
+@FUZZ
+@given(raw=calibration_dicts().flatmap(lambda d: mangled(dumps(d))), overrides=OVERRIDES,
+       trials=st.one_of(st.none(), st.none(), st.sampled_from(["1", "0", "100001", "x", "-1"])))
+@example(raw=dumps(GOOD_CALIBRATION).encode(), overrides=[], trials=None).via(
+    "a calibration that validates")
+@example(raw=dumps({**GOOD_CALIBRATION, "space": {"world.max_speed": {
+    "low": 0.2, "high": 0.1}}}).encode(), overrides=[], trials=None).via("low above high")
+@example(raw=dumps({**GOOD_CALIBRATION, "target": {"aaa.crash_free_fraction": {
+    "value": 0.7, "weight": -1.0}}}).encode(), overrides=[], trials=None).via(
+    "a negative weight")
+def test_calibration_files(raw, overrides, trials):
+    """``calibrate FILE --out DIR --set ... --trials N``, FILE a fuzzed calibration file:
+    the same property (the search stopped where its first trial would start)."""
+    from anticipate.calibration import search
+
+    with workdir() as d, mock.patch.object(search.CalibrationRun, "__init__", _stop):
+        (d / "c.toml").write_bytes(raw)
+        (d / "base.toml").write_text(BASE, encoding="utf-8")
+        argv = ["calibrate", "c.toml", "--out", "out", "--quiet", "--workers", "1"]
+        argv += [a for o in overrides for a in ("--set", o)]
+        argv += ["--trials", trials] if trials is not None else []
+        check_command(d, argv)
+
+
+# --------------------------------------------------------------- reproduce, longrun, monitor
+
+def arg(valid: st.SearchStrategy[str], *invalid: str) -> st.SearchStrategy[str]:
+    """A command-line argument: ``valid`` four times in six, else one of ``invalid`` or any
+    text (a command takes several: most examples get one wrong, some none)."""
+    pick = {"valid": valid, "invalid": st.sampled_from(invalid), "text": TEXT}
+    return st.sampled_from(["valid"] * 4 + ["invalid", "text"]).flatmap(pick.__getitem__)
+
+
+#: an integer argument: mostly in range, else at an edge, beyond 64 bits, or not an integer
+INT_ARG = arg(st.integers(1, 30).map(str), "0", "-1", str(2**63), "1e3", "x", "", "10000001",
+              "٣")
+#: a schedule argument
+SCHEDULE = arg(st.sampled_from(["white:10", "dark:5", "alternate:10",
+                                "white:100,alternate:10", "white:3,dark:3"]),
+               "alternate:0", "white:-1", "white", "dark:x", ":10", "white:10,", "white:1e3",
+               "white:99999999999999999999", "alternate:10,white:5", "\u2028")
+
+
+@FUZZ
+@given(scale=arg(st.just("quick"), "paper", "smoke", "Quick", ""),
+       runs=st.one_of(st.none(), INT_ARG),
+       archs=st.one_of(st.none(), arg(st.sampled_from(["aaa", "aaa,reactive"]), ",", "",
+                                      "lstm", "aaa,aaa", " aaa , reactive ")),
+       seconds=st.one_of(st.none(), st.sampled_from(["0", "10", "-1", "nan", "inf", "x"])),
+       overrides=OVERRIDES, force=st.booleans())
+def test_reproduce_arguments(scale, runs, archs, seconds, overrides, force):
+    """``reproduce --scale S --runs N --archs A --set ... --checkpoint-seconds S --out DIR``:
+    the same property (stopped where the protocol would start)."""
+    from anticipate.protocol import reproduce
+
+    argv = ["reproduce", "--scale", scale, "--out", "out", "--quiet"]
+    argv += ["--runs", runs] if runs is not None else []
+    argv += ["--archs", archs] if archs is not None else []
+    argv += ["--checkpoint-seconds", seconds] if seconds is not None else []
+    argv += [a for o in overrides for a in ("--set", o)] + (["--force"] if force else [])
+    with workdir() as d, mock.patch.object(reproduce, "reproduce", _stop):
+        check_command(d, argv)
+
+
+@pytest.fixture(scope="module")
+def champions(tmp_path_factory) -> Path:
+    """A folder of champion files, good and bad: ``aaa.npz`` (an AAA champion, its genome
+    drawn, never evolved), ``reactive.npz``, ``cut.npz`` (the AAA one cut short), ``run/``
+    (a run directory holding the AAA one), ``empty/``, ``fifo`` and ``text.npz``."""
+    import numpy as np
+
+    from anticipate import config, controllers
+    from anticipate.protocol import runs
+
+    d = tmp_path_factory.mktemp("champions")
+    for arch in ("aaa", "reactive"):
+        cfg = config.load_config("quick", overrides=[f"controller.arch={arch}"])
+        genome = np.random.default_rng(1).uniform(-1, 1, controllers.get(arch).n_genes)
+        runs.save_champion(d / f"{arch}.npz", runs.Champion(
+            genome, arch, cfg, config.config_hash(cfg), np.zeros(3), 0.0, 1))
+    data = (d / "aaa.npz").read_bytes()
+    (d / "cut.npz").write_bytes(data[: len(data) // 2])
+    (d / "run").mkdir()
+    (d / "run" / "champion.npz").write_bytes(data)
+    (d / "empty").mkdir()
+    os.mkfifo(d / "fifo")
+    (d / "text.npz").write_text("not an archive\n")
+    return d
+
+
+CHAMPION = st.sampled_from(["aaa.npz", "aaa.npz", "aaa.npz", "reactive.npz", "run", "cut.npz",
+                            "empty", "fifo", "text.npz", "missing.npz", "/dev/zero"])
+
+
+@FUZZ
+@given(champion=CHAMPION, epochs=st.one_of(st.none(), INT_ARG), schedule=SCHEDULE,
+       seed=st.one_of(st.none(), INT_ARG), frozen=st.booleans(),
+       arch=st.one_of(st.none(), st.sampled_from(["aaa", "reactive", "lstm", ""])),
+       force=st.booleans())
+def test_longrun_arguments(champions, champion, epochs, schedule, seed, frozen, arch, force):
+    """``longrun CHAMPION --epochs N --schedule S --seed K [--frozen] [--arch A] --out DIR``,
+    CHAMPION good or bad (another architecture, cut short, a FIFO, a device, a directory):
+    the same property (stopped where the long life would start)."""
+    from anticipate.protocol import longlife
+
+    path = champion if champion.startswith("/") else str(champions / champion)
+    argv = ["longrun", path, "--schedule", schedule, "--out", "out", "--quiet"]
+    argv += ["--epochs", epochs] if epochs is not None else []
+    argv += ["--seed", seed] if seed is not None else []
+    argv += ["--arch", arch] if arch is not None else []
+    argv += ["--frozen"] if frozen else []
+    argv += ["--force"] if force else []
+    with workdir() as d, mock.patch.object(longlife, "longrun", _stop):
+        check_command(d, argv)
+
+
+@FUZZ
+@given(champion=CHAMPION, epochs=st.one_of(st.none(), INT_ARG), schedule=SCHEDULE,
+       every=st.one_of(st.none(), INT_ARG), seed=st.one_of(st.none(), INT_ARG),
+       trace=st.one_of(st.none(), st.sampled_from(
+           ["0", "0,5,10", "10,0", "5,5", "-1", "x", "", ",", "0,1e3", "999999999"]),
+           st.lists(st.integers(0, 40), max_size=25).map(lambda e: ",".join(map(str, e)))),
+       frozen=st.booleans(), arch=st.one_of(st.none(), st.sampled_from(["aaa", "lstm"])))
+@example(champion="aaa.npz", epochs="10", schedule="white:10", every="3", seed="0",
+         trace="0,5", frozen=False, arch=None).via("options that validate")
+def test_monitor_options(champions, champion, epochs, schedule, every, seed, trace, frozen,
+                         arch):
+    """``monitor CHAMPION --epochs N --schedule S --every K --trace-epochs E,... --seed K
+    [--frozen] [--arch A] --out DIR``: the same property (stopped where the monitored life
+    would start)."""
+    from anticipate.protocol import monitor
+
+    path = champion if champion.startswith("/") else str(champions / champion)
+    argv = ["monitor", path, "--schedule", schedule, "--out", "out", "--quiet"]
+    for flag, value in (("--epochs", epochs), ("--every", every), ("--seed", seed),
+                        ("--trace-epochs", trace), ("--arch", arch)):
+        argv += [flag, value] if value is not None else []
+    argv += ["--frozen"] if frozen else []
+    with workdir() as d, mock.patch.object(monitor, "monitor", _stop):
+        check_command(d, argv)

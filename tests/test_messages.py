@@ -185,7 +185,8 @@ def test_the_check_can_fail():
     assert _wrong(cli, [(1, "cmd_study", "pass --resume to continue it")])
     assert not _wrong(cli, [(1, "cmd_study", "pass --runs 3")])
     assert _wrong(PKG / "protocol" / "runs.py", [(1, "f", "pass --frobnicate")])
-    assert not _wrong(PKG / "studies" / "executors.py", [(1, "f", "`ray start --head` first")])
+    assert not _wrong(PKG / "studies" / "executors" / "ray.py",
+                      [(1, "f", "`ray start --head` first")])
     assert _reached(PKG / "cli" / "run.py")["_evolve"] == {"evolve"}
 
 

@@ -220,3 +220,65 @@ def test_a_config_loads_without_numba():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
+
+
+# --- a built-in is never replaced without a word ---------------------------------------------
+
+
+def test_no_registry_replaces_a_builtin_silently(registries):
+    """Every registry a user extends (architectures, tasks, presets, executors) refuses to
+    bind a built-in's name to something else, with an error naming it; registering the same
+    object again is fine, and the built-in is still there afterwards."""
+    from anticipate import tasks
+    from anticipate.studies import executors
+
+    with pytest.raises(ValueError, match="architecture 'reactive' is already registered"):
+        controllers.register(dataclasses.replace(toy_controller.CONTROLLER, name="reactive"))
+    target = tasks.get("target")
+    with pytest.raises(ValueError, match="task 'target' is already registered"):
+        tasks.register(dataclasses.replace(target, doc=target.doc + " (another)"))
+    assert tasks.register(target) is target and tasks.get("target") is target
+    with pytest.raises(ValueError, match="preset 'paper' is already registered"):
+        register_preset("paper", preset("quick"), "not the paper's")
+
+    builtin = executors.EXECUTORS["inline"]
+
+    class Mine(executors.Executor):
+        name = "inline"
+
+    for bind in (lambda: executors.EXECUTORS.__setitem__("inline", Mine),
+                 lambda: executors.EXECUTORS.update(inline=Mine),
+                 lambda: executors.register_executor("inline", Mine)):
+        with pytest.raises(ValueError, match=r"executor 'inline' is already registered "
+                           r"\(anticipate\.studies\.executors\.inline\.InlineExecutor\); "
+                           r"register Mine under another name, or pass replace=True"):
+            bind()
+        assert executors.EXECUTORS["inline"] is builtin
+    executors.EXECUTORS["inline"] = builtin  # the same class again: nothing happens
+    assert list(executors.EXECUTORS) == ["local", "inline", "ray"]
+
+
+def test_an_executor_registry_takes_new_names_and_replaces_only_on_purpose():
+    """A new name is one line (``EXECUTORS["mine"] = Mine``) and get_executor finds it;
+    ``register_executor(name, cls, replace=True)`` replaces a built-in; a name that is not an
+    identifier, or a class that is not an Executor, is refused."""
+    from anticipate.studies import executors
+
+    saved = dict(executors.EXECUTORS)
+
+    class Mine(executors.Executor):
+        name = "mine"
+
+    try:
+        executors.EXECUTORS["mine"] = Mine
+        assert isinstance(executors.get_executor("mine"), Mine)
+        assert executors.register_executor("inline", Mine, replace=True) is Mine
+        assert isinstance(executors.get_executor("inline"), Mine)
+        with pytest.raises(ValueError, match="allowed: a Python identifier"):
+            executors.EXECUTORS["my executor"] = Mine
+        with pytest.raises(TypeError, match="a subclass of Executor"):
+            executors.EXECUTORS["other"] = dict  # type: ignore[assignment]
+    finally:
+        dict.clear(executors.EXECUTORS)
+        dict.update(executors.EXECUTORS, saved)
+    assert list(executors.EXECUTORS) == ["local", "inline", "ray"]

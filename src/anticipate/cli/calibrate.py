@@ -57,6 +57,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
         ex.log_dir = Path(args.out)  # Ray's own lines: DIR/ray.log, not the terminal
+        ex.quiet = args.quiet  # --quiet: not even the line that names it
         with CalibrationRun(cal, args.out, ex, progress=not args.quiet,
                             batch=args.batch) as run:
             try:

@@ -48,6 +48,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         ex = executors.get_executor(args.executor, args.workers, args.address)
         ex.log_dir = Path(args.out)  # Ray's own lines: DIR/ray.log, not the terminal
+        ex.quiet = args.quiet  # --quiet: not even the line that names it
         with runner.StudyRun(study, args.out, ex, progress=not args.quiet,
                              batch=args.batch, checkpoint_s=args.checkpoint_seconds) as run:
             try:
