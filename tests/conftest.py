@@ -38,21 +38,37 @@ CHAMPION_OVERRIDES = ("run.seed=4", "world.epoch_steps=200")
 #: or commands in subprocesses, most with faults injected
 SLOW_MODULES = frozenset({
     "test_animate", "test_batch", "test_calibrate", "test_evolve", "test_executors",
-    "test_faults", "test_full_disk", "test_fuzz", "test_inline_executor", "test_interrupts",
-    "test_lock", "test_monitor", "test_optimizers", "test_ray_lines", "test_run_identity",
-    "test_study", "test_study_files", "test_study_scenarios",
+    "test_faults", "test_full_disk", "test_fuzz", "test_inline_executor", "test_input_files",
+    "test_interrupts", "test_lock", "test_monitor", "test_optimizers", "test_ray_lines",
+    "test_report", "test_run_identity", "test_study", "test_study_files",
+    "test_study_scenarios",
 })
 #: test modules whose every test compiles kernel variants of their own (float64, the sampled
 #: table, other tasks and controllers, the Gymnasium envs' variants)
-COMPILING_MODULES = frozenset({"test_variants", "test_vector_env"})
+COMPILING_MODULES = frozenset({"test_simd", "test_variants", "test_vector_env"})
+#: single tests (``module::test``, every parameter) of other modules, by marker: each took
+#: 10 s or more of the fast lane (--durations)
+MARKED_TESTS = {
+    "slow": frozenset({
+        "test_docs::test_extend_task_scores_epochs_by_the_new_task",
+        "test_docs::test_extend_controller_evolves_a_registered_architecture",
+        "test_docs::test_extend_executor_runs_a_study",
+        "test_errors::test_subprocess_errors_have_no_traceback_unless_debug",
+        "test_registries::test_a_fourth_architecture_evolves_from_the_command_line",
+    }),
+    "compiles": frozenset({
+        "test_env::test_table_sensor_model_retraces_the_kernel",
+    }),
+}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         module = item.path.stem
-        if module in SLOW_MODULES:
+        test = f"{module}::{item.originalname}"
+        if module in SLOW_MODULES or test in MARKED_TESTS["slow"]:
             item.add_marker(pytest.mark.slow)
-        if module in COMPILING_MODULES:
+        if module in COMPILING_MODULES or test in MARKED_TESTS["compiles"]:
             item.add_marker(pytest.mark.compiles)
 
 
