@@ -111,3 +111,52 @@ def test_a_binary_file_as_a_sensor_table_is_one_line(tmp_path):
     p.write_bytes(b"8 180 20 5 5\n\xff\xfe\n")
     with pytest.raises(sensors.SampleFileError, match=r"line 2: byte ff is not text"):
         sensors.load_sample(p)
+
+
+#: the record a command keeps in its --out, read when it is run again there
+RECORDS = {
+    "monitor": (["monitor", "CHAMP", "--epochs", "10", "--schedule", "white:10", "--out", "OUT"],
+                "monitor.json", "monitored life's record"),
+    "longrun": (["longrun", "CHAMP", "--epochs", "10", "--schedule", "white:10", "--out", "OUT",
+                 "--quiet"], "longrun.json", "long life's record"),
+    "trajectories": (["trajectories", "CHAMP", "--starts", "2", "--adapt", "white:10", "--out",
+                      "OUT"], "trajectories.json", "trajectories' record"),
+    "reproduce": (["reproduce", "--scale", "quick", "--runs", "1", "--archs", "aaa", "--out",
+                   "OUT", "--quiet"], "reproduce.json", "reproduction plan"),
+    "plot": (["plot", "OUT"], "reproduce.json", "reproduction plan"),
+}
+
+
+@pytest.fixture(scope="module")
+def champion_file(tmp_path_factory) -> Path:
+    """An AAA champion.npz (its genome drawn, never evolved): enough for a command to get as
+    far as its --out."""
+    import numpy as np
+
+    from anticipate import config, controllers
+    from anticipate.protocol import runs
+
+    cfg = config.load_config("quick", overrides=["controller.arch=aaa"])
+    path = tmp_path_factory.mktemp("champion") / "champion.npz"
+    genome = np.random.default_rng(1).uniform(-1, 1, controllers.get("aaa").n_genes)
+    runs.save_champion(path, runs.Champion(genome, "aaa", cfg, config.config_hash(cfg),
+                                           np.zeros(3), 0.0, 1))
+    return path
+
+
+@pytest.mark.parametrize("command", list(RECORDS))
+def test_a_fifo_where_a_command_keeps_its_record_is_refused(champion_file, tmp_path, command):
+    """A FIFO in --out where the command keeps the record it compares a rerun with
+    (monitor.json, longrun.json, trajectories.json, reproduce.json, which plot reads too):
+    one error line naming it, exit 2, instead of a read that waits for a writer for ever."""
+    argv, name, what = RECORDS[command]
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / name)
+    if command == "trajectories":  # the record is read when there are trajectories to check
+        (out / "trajectories.npz").write_bytes(b"")
+    argv = [a.replace("CHAMP", str(champion_file)).replace("OUT", str(out)) for a in argv]
+    p = subprocess.run([sys.executable, "-m", "anticipate.cli", *argv], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 2, p.stderr[-3000:]
+    assert p.stderr.splitlines() == [f"error: {what} {out / name} is a FIFO, not a regular file"]

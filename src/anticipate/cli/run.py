@@ -210,7 +210,8 @@ def cmd_trajectories(args: argparse.Namespace) -> int:
     npz, marker = out / "trajectories.npz", out / "trajectories.json"
     ident = json.dumps({"champion": champ.config_hash, "genome": champ.genome.tolist(),
                         "starts": args.starts, "adapt": args.adapt, "seed": args.seed})
-    if npz.exists() and (not marker.exists() or marker.read_text() != ident):
+    if npz.exists() and (not marker.exists() or files.read_input(
+            marker, "trajectories' record").decode("utf-8", "replace") != ident):
         if not args.force:
             raise files.RunError(f"--out {out} holds trajectories of another champion or other "
                                  "settings; choose another --out, or pass --force to replace them")

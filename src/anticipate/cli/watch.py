@@ -60,7 +60,9 @@ def cmd_monitor(args: argparse.Namespace) -> int:
                         "epochs": args.epochs, "schedule": args.schedule, "seed": args.seed,
                         "learning": not args.frozen, "every": args.every, "trace": trace})
     marker = out / "monitor.json"
-    if marker.exists() and marker.read_text() != ident and not args.force:
+    if (marker.exists() and not args.force
+            and files.read_input(marker, "monitored life's record").decode("utf-8", "replace")
+            != ident):
         raise files.RunError(f"--out {out} holds another monitored life; choose another --out, "
                              "or pass --force to replace it")
     files.atomic_write_text(marker, ident)

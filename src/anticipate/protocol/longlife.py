@@ -289,7 +289,8 @@ def longrun(champion_path: str | Path, epochs: int, schedule: str, out: str | Pa
                         "epochs": epochs, "schedule": schedule, "seed": seed, "learning": learning})
     marker = out / "longrun.json"
     out.mkdir(parents=True, exist_ok=True)
-    if marker.exists() and marker.read_text() != ident:
+    if marker.exists() and files.read_input(marker, "long life's record").decode(
+            "utf-8", "replace") != ident:
         if not force:
             raise files.RunError(f"{out} holds another long life; choose another --out or --force")
         for f in ("life.npz", "life.npz.partial.npz", "life.csv", "summary.json"):

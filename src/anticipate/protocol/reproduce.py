@@ -99,7 +99,7 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
     plan = {"scale": scale.__dict__, "archs": archs, "runs": n_runs, "overrides": list(overrides),
             "config_hash": config_mod.config_hash(base)}
     plan_path = out / "reproduce.json"
-    if plan_path.exists() and json.loads(plan_path.read_text()) != plan:
+    if plan_path.exists() and _read_plan(plan_path) != plan:
         raise files.RunError(f"{out} holds a reproduction with other settings "
                              f"({plan_path}); choose another --out")
     files.atomic_write_text(plan_path, json.dumps(plan, indent=1) + "\n")
@@ -322,10 +322,23 @@ def _load_dir(d: Path, pattern: str) -> dict[str, dict[str, np.ndarray]]:
 Figure = tuple[str, str]
 
 
+def _read_plan(path: Path) -> dict:
+    """A reproduction's reproduce.json (a regular file: :func:`anticipate.files.read_input`);
+    one that does not parse is a one-line RunError."""
+    try:
+        plan = json.loads(files.read_input(path, "reproduction plan").decode("utf-8"))
+    except ValueError:  # not UTF-8, not JSON
+        plan = None
+    if not isinstance(plan, dict):
+        raise files.RunError(f"{path} is not a reproduction plan anticipate wrote; rerun the "
+                             "reproduction with --force, or choose another --out")
+    return plan
+
+
 def _plan(out: Path) -> tuple[dict, Scale, config_mod.Config]:
     if not (out / "reproduce.json").exists():
         raise files.RunError(f"{out} holds no reproduction (no reproduce.json)")
-    plan = json.loads((out / "reproduce.json").read_text())
+    plan = _read_plan(out / "reproduce.json")
     scale = Scale(**plan["scale"])
     return plan, scale, config_mod.load_config(scale.preset, overrides=plan["overrides"])
 
