@@ -62,7 +62,6 @@ from anticipate.sim.lanes import (
 )
 from anticipate.sim.rng import NORMAL_TABLES, pcg_double, pcg_key, pcg_normal
 from anticipate.sim.sensing import MODEL_CURVE, table_sensor
-from anticipate.sim.world import MAX_START_ATTEMPTS, in_target, start_pose, target_position
 
 #: The action rule of both envs, stated once: an action is clipped to [-1, 1] (infinities
 #: included: +inf is full speed forward, -inf full speed back), and an action that holds a
@@ -119,6 +118,14 @@ def _normals_from(z, epoch, step, table):
 
 
 @helper
+def _drawn_uniform(key, ctr):
+    """In place of ``rng.uniform`` in the task's start: the robot's next
+    ``np_random.random()`` (``key`` is (the generators, the robot's row)), in the order the
+    task draws them (the target task: robot x, y, heading, target x, y, an attempt)."""
+    return pcg_double(key[0], key[1])
+
+
+@helper
 def _given_speeds(v_left, v_right, max_speed):
     """In place of ``world.wheel_speeds``: the motor rows already hold the wheel speeds."""
     return v_left, v_right
@@ -133,10 +140,11 @@ SENSE_DRAWN: Any = None    # loop._sense, noise from the drawn normals
 ACT_STEP: Any = None       # loop._act as it is (after a controller's step)
 ACT_GIVEN: Any = None      # loop._act, wheel speeds given
 TASK_START: Any = None
+TASK_START_DRAWN: Any = None  # the task's start, its uniforms drawn from the generator
 TASK_UPDATE: Any = None
 TASK_TABLE_SENSE: Any = None
 SEES_OBJECT: bool = False
-IS_TARGET: bool = True     # the target task: its start draw is the single env's own
+IS_TARGET: bool = True     # the target task: its start drawn from the robot's generator
 MODEL: int = MODEL_CURVE
 REAL: Any = np.float32
 HAS_STEP: bool = False
@@ -230,24 +238,17 @@ def new_out(n: int, n_obs: int) -> Out:
 
 
 def _begin(S, TS, k, i, r, sc, tp, path):
-    """Start robot i's episode in lane k: the pose and the task's state (the kernel's
-    ``_start_epoch``; or the single env's start draw from the robot's generator)."""
+    """Start robot i's episode in lane k: the pose and the task's state, by the task's own
+    start (the kernel's ``_start_epoch``): keyed as the kernel's, or drawn from the robot's
+    generator (the target task: its uniforms; the others: their start key)."""
     S[at(R_SCORE, k)] = 0.0
     if r.given[i]:
         S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)] = r.start[i, 0], r.start[i, 1], r.start[i, 2]
         S[at(R_TX, k)], S[at(R_TY, k)] = r.start[i, 3], r.start[i, 4]
     elif r.ks[i] == START_KEYED:
         TASK_START(S, TS, k, r.sk[i], r.epoch[i], sc, tp, path)
-    elif IS_TARGET:  # KheperaArenaEnv._draw_start: 5 uniforms an attempt
-        for _ in range(MAX_START_ATTEMPTS):
-            u0, u1, u2 = pcg_double(r.P, i), pcg_double(r.P, i), pcg_double(r.P, i)
-            u3, u4 = pcg_double(r.P, i), pcg_double(r.P, i)
-            x, y, th = start_pose(u0, u1, u2, sc.width, sc.height, sc.radius, sc.start_margin)
-            tx, ty = target_position(u3, u4, sc.width, sc.height, sc.target_radius)
-            if not in_target(x, y, tx, ty, sc.target_radius):
-                break
-        S[at(R_X, k)], S[at(R_Y, k)], S[at(R_TH, k)] = x, y, th
-        S[at(R_TX, k)], S[at(R_TY, k)] = tx, ty
+    elif IS_TARGET:  # the task's own start, its uniforms the robot's np_random.random()
+        TASK_START_DRAWN(S, TS, k, (r.P, i), np.int64(0), sc, tp, path)
     else:  # KheperaArenaEnv._task_start: a start key from integers(0, 2**63), epoch 0
         key = pcg_key(r.P, i)
         TASK_START(S, TS, k, key, np.int64(0), sc, tp, path)
@@ -436,7 +437,10 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
               "TASK_UPDATE": the_task.update, "TASK_SENSE": the_task.sense,
               "TASK_TABLE_SENSE": the_task.table_sense, "SEES_OBJECT": the_task.sees_object,
               "IS_TARGET": task == "target", "HAS_STEP": ctrl is not None,
-              "STEP": ctrl.step if ctrl else None}
+              "STEP": ctrl.step if ctrl else None,
+              "TASK_START_DRAWN": _jit.helper(bind(the_task.start.py_func,
+                                                   f"_vstart_drawn_{tag}",
+                                                   {"uniform": _drawn_uniform}))}
     sense_keyed = jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts))
     sense_drawn = jit(bind(loop._sense, f"_vsense_drawn_{tag}",
                            {**consts, "noise_normals": _normals_from}))
