@@ -14,7 +14,7 @@ from anticipate import data
 from anticipate.cli import main
 from anticipate.config import load_config
 from anticipate.files import RunError
-from anticipate.protocol import experiments
+from anticipate.kernel import KernelParams
 
 WALL = "khepera-wall.sample"
 
@@ -122,7 +122,7 @@ def test_a_table_setting_may_name_the_file_alone(made_up_data):
     cfg = load_config("quick", overrides=["sensors.model=table", f"sensors.table_file={WALL}",
                                           "task.kind=tracking",
                                           "task.object_table_file=khepera-scylinder.sample"])
-    p = experiments.kernel_params(cfg)
+    p = KernelParams.from_config(cfg)
     assert p.table.path == str(wall) and p.object_table.path == str(cyl)
 
 

@@ -11,7 +11,8 @@ from anticipate import config as config_mod
 from anticipate import controllers, files, kernel
 from anticipate.cli import main
 from anticipate.controllers import aaa
-from anticipate.protocol import experiments, longlife, monitor, runs
+from anticipate.kernel import KernelParams
+from anticipate.protocol import longlife, monitor, runs
 from anticipate.sim._math import sigmoid_reference
 from anticipate.viz import monitor_figures
 
@@ -208,7 +209,7 @@ def test_replay_refuses_a_trace_it_does_not_reproduce(champion):
     tr[3, kernel.TRACE_FIELDS.index("in1")] += 0.25  # not what the kernel sensed
     with pytest.raises(RuntimeError, match="differs from the kernel at step"):
         monitor.replay_epoch(controllers.get(c.arch), life.genome, tr,
-                             monitor.rate_rows(experiments.kernel_params(c.config), True))
+                             monitor.rate_rows(KernelParams.from_config(c.config), True))
 
 
 @pytest.mark.parametrize("extra, needle", [

@@ -10,7 +10,6 @@ import pytest
 
 from anticipate import config, controllers, kernel, tasks
 from anticipate.kernel import KernelParams, run_lives
-from anticipate.protocol import experiments
 from anticipate.sim import lanes, sensing, sensors, traces
 from anticipate.sim.codes import CRASH, DARK, EV_CRASH, TIMEOUT
 from anticipate.sim.rng import life_keys
@@ -59,7 +58,7 @@ def test_default_task_stays_out_of_the_config_hash():
 def test_kernel_params_carry_the_task():
     cfg = config.load_config("quick", overrides=["task.kind=area",
                                                  "task.crash_scores_zero=false"])
-    p = experiments.kernel_params(cfg)
+    p = KernelParams.from_config(cfg)
     assert (p.task, p.crash_scores_zero, p.cell_size) == ("area", False, 0.02)
 
 

@@ -310,8 +310,11 @@ def test_a_bad_second_rate_is_refused_with_its_key():
 
 
 def test_kernel_params_carry_the_model_rate():
-    """kernel_params: (agent, model) rates from the config; learning off freezes both."""
-    from anticipate.protocol.experiments import kernel_params
+    """KernelParams.from_config: (agent, model) rates from the config; learning off freezes
+    both."""
+    from anticipate.kernel import KernelParams
+
+    kernel_params = KernelParams.from_config
 
     cfg = config_mod.load_config("quick", overrides=["controller.aaa_model_learning_rate=0.4"])
     assert kernel_params(cfg).rates == (0.1, 0.4)

@@ -60,20 +60,24 @@ def cmd_evolve(args: argparse.Namespace) -> int:
 
 def _evolve(args: argparse.Namespace, flag: str) -> int:
     from anticipate import config as config_mod
+    from anticipate import kernel
     from anticipate.protocol import experiments, runs
 
     check_seconds("--checkpoint-seconds", args.checkpoint_seconds)
     if args.resume:
         given = [f for f, v in (("--arch", args.arch), ("--seed", args.seed), ("--out", args.out),
                                 ("--preset", args.preset), ("--config", args.config),
-                                ("--threads", args.threads), ("--force", args.force or None))
+                                ("--force", args.force or None))
                  if v is not None] + (["--set"] if args.overrides else [])
         if given:
             raise UserError(f"--resume DIR continues the run stored in DIR; {', '.join(given)} "
-                            "cannot change it (allowed with --resume: --quiet, "
+                            "cannot change it (allowed with --resume: --quiet, --threads, "
                             "--checkpoint-seconds)")
         out = Path(args.resume)
         cfg = runs.stored_config(out)
+        if args.threads is not None:  # changes no result: not part of the run's identity
+            cfg = config_mod.with_overrides(cfg, {"run.threads": args.threads},
+                                            source=f"--threads {args.threads}")
         resume = True
     else:
         if not args.out:
@@ -93,7 +97,7 @@ def _evolve(args: argparse.Namespace, flag: str) -> int:
                 raise e.located(f"{flag} {value}") from None
         out = Path(args.out)
         resume = False
-    experiments.kernel_params(cfg)  # a bad sensors.table_file fails before the directory is made
+    kernel.check_data_files(cfg)  # a bad sensors.table_file fails before the directory is made
     with files.hold_lock(runs.make_run_dir(out), "evolve", flag=flag):
         try:
             res = experiments.evolve(cfg, out, resume=resume, force=args.force,
@@ -245,8 +249,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _reproduce(args: argparse.Namespace) -> int:
     from anticipate import config as config_mod
-    from anticipate import controllers
-    from anticipate.protocol import experiments, reproduce, runs
+    from anticipate import controllers, kernel
+    from anticipate.protocol import reproduce, runs
 
     archs = [a.strip() for a in args.archs.split(",") if a.strip()]
     if not archs:
@@ -267,7 +271,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     for a in archs:
         for seed in range(1, n_runs + 1):
             configs[a, seed] = reproduce.run_config(scale, args.overrides, a, seed)
-    experiments.kernel_params(next(iter(configs.values())))
+    kernel.check_data_files(next(iter(configs.values())))
     out = Path(args.out or f"runs/{args.scale}")
     with files.hold_lock(runs.make_out(out), "reproduce"):  # before --force deletes anything
         if args.force:

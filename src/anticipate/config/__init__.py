@@ -89,9 +89,17 @@ __all__ = [
     "replace",
     "with_overrides",
     "config_hash",
+    "hashes",
+    "identity",
+    "RESOURCE_KEYS",
     "as_dict",
     "from_dict",
     "field_docs",
+    "parse_override",
+    "parse_toml",
+    "read_toml_text",
+    "toml_value",
+    "unknown_key",
 ]
 
 
@@ -293,6 +301,71 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
     return "\n".join(lines)
 
 
-def config_hash(cfg: Config) -> str:
-    """First 12 hex digits of the sha256 of the canonical TOML (no comments)."""
+#: The settings that change no result (the kernel's threads): outside a run's identity.  A
+#: run's hash, its run directory's config.toml and its champion hold them at their defaults
+#: (:func:`identity`), so a run resumed, or run again, with other values is the same run.
+RESOURCE_KEYS = ("run.threads",)
+
+
+def identity(cfg: Config) -> Config:
+    """``cfg`` with the settings of :data:`RESOURCE_KEYS` at their defaults: what a run
+    directory stores and :func:`config_hash` hashes."""
+    changes: dict[str, dict[str, Any]] = {}
+    for key in RESOURCE_KEYS:
+        section, _, name = key.partition(".")
+        default = getattr(SECTIONS[section](), name)
+        if getattr(getattr(cfg, section), name) != default:
+            changes.setdefault(section, {})[name] = default
+    if not changes:
+        return cfg
+    return dataclasses.replace(cfg, **{
+        section: dataclasses.replace(getattr(cfg, section), **values)
+        for section, values in changes.items()})
+
+
+def _text_hash(cfg: Config) -> str:
     return hashlib.sha256(to_toml(cfg, comments=False).encode("utf-8")).hexdigest()[:12]
+
+
+def config_hash(cfg: Config) -> str:
+    """First 12 hex digits of the sha256 of the canonical TOML (no comments) of the config's
+    :func:`identity`: equal for configs that differ only in settings that change no result."""
+    return _text_hash(identity(cfg))
+
+
+def hashes(cfg: Config) -> tuple[str, ...]:
+    """The hashes a file written for ``cfg`` may hold: :func:`config_hash`, and the hash of
+    the whole config with its :data:`RESOURCE_KEYS` as they are, which a run directory or
+    champion written before these settings left the identity holds (it still resumes and
+    loads)."""
+    return tuple(dict.fromkeys((config_hash(cfg), _text_hash(cfg))))
+
+
+# ---------------------------------------------------------------------------------------------
+# TOML reading and writing for files built on the config's format (study, calibration files)
+
+def read_toml_text(path: str | Path, what: str = "config file",
+                   allowed: str = "the path of a readable TOML file") -> str:
+    """The text of the TOML file ``path`` (a ``what``), or a one-line ConfigError naming it
+    and what is wrong (``allowed``: what the argument may be)."""
+    return _toml.read_text(Path(path), what, allowed)
+
+
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """TOML ``text`` as a dict; a syntax error is a ConfigError naming ``source`` and the line."""
+    return _toml.parse(text, source)
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """A ``section.key=value`` item (``--set``) as (dotted key, value)."""
+    return _toml.parse_override(item, SECTIONS)
+
+
+def toml_value(v: Any) -> str:
+    """A setting's value as TOML writes it (``true``, ``0.1``, ``"text"``, ``[1.0, 2.0]``)."""
+    return _toml._toml_value(v)
+
+
+def unknown_key(key: str, source: str | None = None) -> ConfigError:
+    """The ConfigError of a dotted key that is no setting, with the closest one."""
+    return _unknown_key(key, source, SECTIONS)

@@ -8,7 +8,6 @@ Nothing here knows which sections exist; :mod:`anticipate.config` declares them 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
 import math
 import numbers
@@ -16,6 +15,8 @@ import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import field
 from typing import Any, ClassVar
+
+from anticipate.console import did_you_mean
 
 # TOML integers are 64-bit signed; keep every int inside that range so a config always
 # round-trips through any TOML reader.
@@ -226,9 +227,9 @@ def _check_range(key: str, tp: Any, meta: Mapping[str, Any], value: Any) -> None
         hint = f"allowed: {_allowed(tp, meta)}"
         # a registry can list many names: point at the one that was probably meant
         if callable(meta.get("choices")) and isinstance(value, str):
-            close = difflib.get_close_matches(value, list(choices or ()), n=1)
+            close = did_you_mean(value, choices or ())
             if close:
-                hint += f"; did you mean {close[0]!r}?"
+                hint += f"; {close}"
         raise ConfigError(f"invalid value for '{key}': {value!r}", hint, key=key)
 
 
@@ -270,10 +271,7 @@ class _Section:
 
 
 def _suggest(word: str, candidates: Sequence[str]) -> str:
-    close = difflib.get_close_matches(word, list(candidates), n=1)
-    if close:
-        return f"did you mean {close[0]!r}?"
-    return "allowed: " + ", ".join(map(repr, candidates))
+    return did_you_mean(word, candidates) or "allowed: " + ", ".join(map(repr, candidates))
 
 
 def _field_names(cls: type) -> set[str]:
@@ -291,10 +289,8 @@ def _unknown_key(key: str, source: str | None, sections: Mapping[str, type]) -> 
     if same_name:
         hint = f"did you mean {same_name[0]!r}?"
     else:
-        close = difflib.get_close_matches(key, keys, n=1)
-        if not close:  # a misspelt key in the right section
-            section = key.split(".", 1)[0]
-            names = [k for k in keys if k.startswith(section + ".")]
-            close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
-        hint = f"did you mean {close[0]!r}?" if close else "see to_toml(Config()) for all keys"
+        section = key.split(".", 1)[0]  # else a misspelt key in the right section
+        names = [k for k in keys if k.startswith(section + ".")]
+        hint = (did_you_mean(key, keys) or did_you_mean(key, names, cutoff=0.5)
+                or "see to_toml(Config()) for all keys")
     return ConfigError(f"unknown key {key!r}", hint, key=key, source=source)

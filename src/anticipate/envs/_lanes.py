@@ -32,7 +32,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from anticipate import controllers, tasks
-from anticipate.kernel import loop
+from anticipate.kernel import act_template, sense_template
 from anticipate.kernel.build import bind, source_tag
 from anticipate.sim import _jit
 from anticipate.sim._jit import helper
@@ -441,11 +441,11 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
               "TASK_START_DRAWN": _jit.helper(bind(the_task.start.py_func,
                                                    f"_vstart_drawn_{tag}",
                                                    {"uniform": _drawn_uniform}))}
-    sense_keyed = jit(bind(loop._sense, f"_vsense_keyed_{tag}", consts))
-    sense_drawn = jit(bind(loop._sense, f"_vsense_drawn_{tag}",
+    sense_keyed = jit(bind(sense_template, f"_vsense_keyed_{tag}", consts))
+    sense_drawn = jit(bind(sense_template, f"_vsense_drawn_{tag}",
                            {**consts, "noise_normals": _normals_from}))
-    act_step = jit(bind(loop._act, f"_vact_step_{tag}", consts))
-    act_given = jit(bind(loop._act, f"_vact_given_{tag}",
+    act_step = jit(bind(act_template, f"_vact_step_{tag}", consts))
+    act_given = jit(bind(act_template, f"_vact_given_{tag}",
                          {**consts, "wheel_speeds": _given_speeds}))
     parts = {**consts, "SENSE_KEYED": sense_keyed, "SENSE_DRAWN": sense_drawn,
              "ACT_STEP": act_step, "ACT_GIVEN": act_given}

@@ -153,11 +153,6 @@ def _wait_any(running: dict[subprocess.Popen, tuple[Variant, float]]) -> subproc
         time.sleep(0.05)
 
 
-if __name__ == "__main__":  # pragma: no cover - `python -m anticipate.kernel ARCH...`
-    for c in compile_variants(variants(sys.argv[1:] or ["aaa"])):
-        print(c.as_dict())
-
-
 class Kernel(NamedTuple):
     """The compiled parts of one kernel variant."""
 
@@ -296,8 +291,6 @@ def warm_command(variant: Variant) -> list[str]:
     return [sys.executable, "-c", code]
 
 
-
-
 def _is_cached(kernel: Kernel) -> bool:
     try:
         return os.path.exists(kernel.run_unit._cache._cache_file._index_path)
@@ -315,3 +308,6 @@ def is_compiled(variant: Variant) -> bool:
     return bool(kernel.run_unit.signatures) or _is_cached(kernel)
 
 
+if __name__ == "__main__":  # pragma: no cover - `python -m anticipate.kernel.build ARCH...`
+    for c in compile_variants(variants(sys.argv[1:] or ["aaa"])):
+        print(c.as_dict())

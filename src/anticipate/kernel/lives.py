@@ -27,7 +27,7 @@ import numpy as np
 
 from anticipate import tasks
 from anticipate.controllers import Controller
-from anticipate.kernel import build
+from anticipate.kernel import build, datafiles
 from anticipate.kernel.build import (
     Kernel,
     _compile_in_child,
@@ -92,6 +92,28 @@ class KernelParams:
     near: float = 0.05             # m, tracking: a step scores when the bodies are this close
     object_curve: tuple[float, ...] = ()  # tracking: empty = sensors.CYLINDER_PARAMS
     object_table: sensors.SampleTable | None = field(default=None, compare=False)
+
+    @classmethod
+    def from_config(cls, cfg: Any, learning: bool | None = None) -> KernelParams:
+        """The kernel's view of a config, its data files read once per process
+        (:mod:`anticipate.kernel.datafiles`); ``learning`` overrides ``controller.learning``.
+        Computed once per run and passed on."""
+        w, s, c, t = cfg.world, cfg.sensors, cfg.controller, cfg.task
+        learn = c.learning if learning is None else learning
+        tables = datafiles.load_tables(cfg)
+        agent, model = c.learning_rates if learn else (0.0, 0.0)
+        return cls(
+            arena_width=w.arena_width, arena_height=w.arena_height, robot_radius=w.robot_radius,
+            wheel_base=w.wheel_base, time_step=w.time_step, max_speed=w.max_speed,
+            target_radius=w.target_radius, start_margin=w.start_margin,
+            epoch_steps=w.epoch_steps, noise_sigma=s.noise_sigma, dark_factor=s.dark_factor,
+            learning_rate=agent, model_learning_rate=None if model == agent else model,
+            sensor_model=s.model, curve_params=tuple(s.curve_params),
+            table=tables.get("sensors.table_file"), precision=cfg.run.precision,
+            task=t.kind, crash_scores_zero=t.crash_scores_zero, cell_size=t.cell_size,
+            object_radius=t.object_radius, object_speed=t.object_speed, path=t.path,
+            near=t.near, object_table=tables.get("task.object_table_file"),
+        )
 
     def task_data(self) -> tasks.TaskData:
         """The task's data for the kernel (:meth:`anticipate.tasks.Task.prepare`)."""

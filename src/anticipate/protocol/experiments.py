@@ -25,23 +25,22 @@ so a run, interrupted and resumed or not, on any number of threads, gives the sa
 from __future__ import annotations
 
 import contextlib
-import sys
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from anticipate import config as config_mod
 from anticipate import controllers, faults, files, kernel
+from anticipate.console import Meter, StatusLine
 from anticipate.evolution import Optimizer, make_optimizer, optimizer_from_arrays
 from anticipate.kernel import KernelParams, Lives
 from anticipate.protocol import runs
 from anticipate.protocol.lockstep import run_generations
 from anticipate.protocol.runs import CHECKPOINT_SECONDS
-from anticipate.sim import sensors
 from anticipate.sim.codes import COLOURS, DARK, WHITE
 from anticipate.sim.rng import life_keys
 from anticipate.sim.streams import (
@@ -52,70 +51,6 @@ from anticipate.sim.streams import (
 )
 
 GENERATION_COLUMNS = ["generation", "colour", "best", "mean", "median", "std", "evaluations"]
-
-
-_TABLES: dict[tuple, sensors.SampleTable] = {}
-
-
-def _load_table(path: str) -> sensors.SampleTable:
-    """A sample table, read once per process (keyed by path, size and modification time).
-    ``path`` is a setting's: the file as given, else looked up by :mod:`anticipate.data`
-    (``ANTICIPATE_DATA``); nowhere is a one-line RunError saying where it comes from."""
-    import os
-
-    from anticipate import data
-
-    given = Path(path).expanduser()
-    # a path that names its file exactly (absolute) is read as given: the loader says what is
-    # wrong with it; a bare name or relative path is looked up (ANTICIPATE_DATA, ...)
-    path = str(given if given.is_absolute() else data.resolve(path))
-    try:
-        st = os.stat(path)
-        key = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
-    except OSError:
-        return sensors.load_sample(path)  # let the loader say what is wrong
-    if key not in _TABLES:
-        _TABLES[key] = sensors.load_sample(path)
-    return _TABLES[key]
-
-
-def kernel_params(cfg: config_mod.Config, learning: bool | None = None) -> KernelParams:
-    """The kernel's view of a config; ``learning`` overrides ``controller.learning``."""
-    w, s, c, t = cfg.world, cfg.sensors, cfg.controller, cfg.task
-    learn = c.learning if learning is None else learning
-    table = object_table = None
-    if s.model == "table":
-        table = _table_setting("sensors.table_file", s.table_file)
-        if t.kind == "tracking" and t.object_table_file:
-            object_table = _table_setting("task.object_table_file", t.object_table_file)
-    agent, model = c.learning_rates if learn else (0.0, 0.0)
-    return KernelParams(
-        arena_width=w.arena_width, arena_height=w.arena_height, robot_radius=w.robot_radius,
-        wheel_base=w.wheel_base, time_step=w.time_step, max_speed=w.max_speed,
-        target_radius=w.target_radius, start_margin=w.start_margin, epoch_steps=w.epoch_steps,
-        noise_sigma=s.noise_sigma, dark_factor=s.dark_factor,
-        learning_rate=agent, model_learning_rate=None if model == agent else model,
-        sensor_model=s.model, curve_params=tuple(s.curve_params), table=table,
-        precision=cfg.run.precision,
-        task=t.kind, crash_scores_zero=t.crash_scores_zero, cell_size=t.cell_size,
-        object_radius=t.object_radius, object_speed=t.object_speed, path=t.path, near=t.near,
-        object_table=object_table,
-    )
-
-
-def _table_setting(key: str, path: str) -> sensors.SampleTable:
-    """The sample table a setting names, or a RunError naming the setting and the file."""
-    try:
-        return _load_table(path)
-    except files.RunError as e:  # not found in any data folder
-        raise files.RunError(f"{e} (the file of {key}; allowed: the path of a readable "
-                             "EvoRobot .sample file, or its name in a data folder)") from None
-    except sensors.SampleFileError as e:
-        if e.line == 0:  # not readable at all
-            why = str(e).split(": line 0: ", 1)[-1]
-            raise files.RunError(f"{key} {e.path}: {why}; allowed: the path of "
-                                 "a readable EvoRobot .sample file") from None
-        raise files.RunError(f"malformed {key} {e}") from None
 
 
 def colour_of(name: str) -> int:
@@ -159,17 +94,21 @@ def _reevaluation_lives(cfg: config_mod.Config, population: np.ndarray) -> tuple
 
 
 def run_batch(cfgs: list[config_mod.Config], batches: list[tuple],
-              threads: int | None = None) -> list[Lives]:
+              threads: int | None = None,
+              params: list[KernelParams] | None = None) -> list[Lives]:
     """The lives of several runs in one kernel call: ``batches[j]`` = (genomes, colours,
     start keys, noise keys) of run ``cfgs[j]``, whose learning rate its lives get.  Returns
     each run's :class:`Lives`, equal to what a call of its own would give (a life's result
-    depends on its genome and keys only).  The configs must share :func:`batch_key`."""
+    depends on its genome and keys only).  The configs must share
+    :func:`anticipate.kernel.batch_key`.  ``params``: each run's
+    :meth:`KernelParams.from_config <anticipate.kernel.KernelParams.from_config>`, when the
+    caller holds them already (an :class:`Evolution` computes its own once)."""
+    params = params or [KernelParams.from_config(c) for c in cfgs]
     ctrl = controllers.get(cfgs[0].controller.arch)
     sizes = [len(b[0]) for b in batches]
-    rates = np.concatenate([np.tile(kernel_params(c).rates, (k, 1))
-                            for c, k in zip(cfgs, sizes, strict=True)])
+    rates = np.concatenate([np.tile(p.rates, (k, 1)) for p, k in zip(params, sizes, strict=True)])
     genomes, colours, starts, noise = (np.concatenate([b[i] for b in batches]) for i in range(4))
-    res = kernel.run_lives(ctrl, genomes, colours, starts, noise, kernel_params(cfgs[0]),
+    res = kernel.run_lives(ctrl, genomes, colours, starts, noise, params[0],
                              threads=cfgs[0].run.threads if threads is None else threads,
                              learning_rates=rates)
     out, lo = [], 0
@@ -190,12 +129,14 @@ def evaluate(cfg: config_mod.Config, genomes: np.ndarray, generation: int,
 
 
 def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
-                   generations: list[int], threads: int | None = None) -> list[Lives]:
+                   generations: list[int], threads: int | None = None,
+                   params: list[KernelParams] | None = None) -> list[Lives]:
     """:func:`evaluate` of several runs (one generation each) in one kernel call
-    (``threads``: its kernel threads; None: the first config's ``run.threads``)."""
+    (``threads``: its kernel threads; None: the first config's ``run.threads``; ``params``:
+    as :func:`run_batch`'s)."""
     return run_batch(cfgs, [_evaluation_lives(c, g, gen)
                             for c, g, gen in zip(cfgs, genomes, generations, strict=True)],
-                     threads)
+                     threads, params)
 
 
 def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
@@ -205,40 +146,36 @@ def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
     return reevaluate_batch([cfg], [population])[0]
 
 
-def reevaluate_batch(cfgs: list[config_mod.Config],
-                     populations: list[np.ndarray]) -> list[np.ndarray]:
-    """:func:`reevaluate` of several runs in one kernel call."""
+def reevaluate_batch(cfgs: list[config_mod.Config], populations: list[np.ndarray],
+                     params: list[KernelParams] | None = None) -> list[np.ndarray]:
+    """:func:`reevaluate` of several runs in one kernel call (``params``: as
+    :func:`run_batch`'s)."""
     lives = run_batch(cfgs, [_reevaluation_lives(c, p)
-                             for c, p in zip(cfgs, populations, strict=True)])
+                             for c, p in zip(cfgs, populations, strict=True)], params=params)
     return [lv.life_fitness.reshape(len(p), c.evolution.final_lives)
             for c, p, lv in zip(cfgs, populations, lives, strict=True)]
 
 
 class Progress:
-    """One status line on stderr: generation, fitness, wall colour, ETA."""
+    """One status line on stderr: generation, fitness, wall colour, ETA (a line at every tenth
+    of the total when stderr is no terminal)."""
 
     def __init__(self, total: int, label: str, enabled: bool = True) -> None:
         self.total, self.label, self.enabled = total, label, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.done0: int | None = None
+        self.line = StatusLine(enabled, width=100)
+        self.meter: Meter | None = None  # started at the first update: resumed work not timed
 
     def update(self, done: int, text: str) -> None:
         if not self.enabled:
             return
-        if self.done0 is None:
-            self.done0, self.t0 = done - 1, time.perf_counter()
-        rate = (time.perf_counter() - self.t0) / max(done - self.done0, 1)
-        eta = rate * (self.total - done)
-        line = f"{self.label} {done}/{self.total} | {text} | ETA {eta:5.1f} s"
-        if self.tty:
-            print("\r" + line.ljust(100), end="", file=sys.stderr, flush=True)
-        elif done == self.total or done % max(1, self.total // 10) == 0:
-            print(line, file=sys.stderr, flush=True)
+        if self.meter is None:
+            self.meter = Meter(self.total, done - 1)
+        eta = self.meter.left(done) or 0.0
+        self.line.show(f"{self.label} {done}/{self.total} | {text} | ETA {eta:5.1f} s",
+                       due=done == self.total or done % max(1, self.total // 10) == 0)
 
     def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr, flush=True)
+        self.line.close()
 
 
 @dataclass
@@ -306,10 +243,14 @@ class Evolution:
         if not checkpoint_s >= 0:
             raise ValueError(f"checkpoint_s {checkpoint_s} must be >= 0 (seconds)")
         ctrl = controllers.get(cfg.controller.arch)
-        kernel_params(cfg)  # a bad sensors.table_file fails here, before the run directory is made
+        # once a run; a bad sensors.table_file fails here, before the run directory is made
+        self.params = KernelParams.from_config(cfg)
         self.cfg = cfg
-        cfg_toml = config_mod.to_toml(cfg)
+        # the run's identity: the config without the settings that change no result
+        # (run.threads); a run directory that stored them (an older one) resumes too
+        cfg_toml = config_mod.to_toml(config_mod.identity(cfg))
         self.cfg_hash = config_mod.config_hash(cfg)
+        accepted = {self.cfg_hash, *_stored_hashes(Path(out))}
         self.out = out = runs.prepare_run_dir(out, cfg_toml, resume=resume, force=force,
                                               options=options)
         self.ckpt = ckpt = out / "checkpoint.npz"
@@ -321,7 +262,7 @@ class Evolution:
             except files.RunError as e:
                 why = str(e).split("; rerun or resume")[0]
                 raise files.RunError(f"{why}; {start_over}") from None
-            if str(d["config_hash"]) != self.cfg_hash:
+            if str(d["config_hash"]) not in accepted:
                 raise files.RunError(f"checkpoint {ckpt} belongs to another config "
                                      f"(hash {d['config_hash']}, this run {self.cfg_hash}); "
                                      f"{start_over}")
@@ -403,6 +344,16 @@ class Evolution:
         return EvolveResult(champ, np.array(self.rows), self.out)
 
 
+def _stored_hashes(out: Path) -> tuple[str, ...]:
+    """The hashes a checkpoint of the run stored in ``out`` may hold
+    (:func:`anticipate.config.hashes` of its config.toml); none when there is none, or it
+    does not parse (then :func:`~anticipate.protocol.runs.prepare_run_dir` says why)."""
+    try:
+        return config_mod.hashes(config_mod.from_toml((out / "config.toml").read_text()))
+    except (OSError, ValueError, config_mod.ConfigError):
+        return ()
+
+
 @contextlib.contextmanager
 def _saved_on_exit(batch: list[Evolution]) -> Iterator[None]:
     """On any exception (Ctrl-C, SIGTERM, a full disk, a bug), each run's finished generations
@@ -445,26 +396,19 @@ def evolve(cfg: config_mod.Config, out: str | Path, *, resume: bool = False,
             g = run.generation
             t0 = time.perf_counter()
             X = run.ask()
-            m = run.tell(X, evaluate(cfg, X, g), time.perf_counter() - t0)
+            m = run.tell(X, evaluate_batch([cfg], [X], [g], params=[run.params])[0],
+                         time.perf_counter() - t0)
             done_now += 1
             bar.update(g + 1, f"{COLOURS[int(m['colour'])]:5s} best {m['best']:6.0f} "
                               f"mean {m['mean']:7.1f}")
     bar.close()
-    return run.finish(reevaluate(cfg, run.population()))
+    return run.finish(reevaluate_batch([cfg], [run.population()], [run.params])[0])
 
 
 def kernel_threads(cfg: config_mod.Config) -> int:
     """The kernel threads a run may use: ``run.threads``, 0 meaning every core numba has."""
     cores = kernel.default_threads()
     return min(cfg.run.threads or cores, cores)
-
-
-def batch_key(cfg: config_mod.Config) -> tuple:
-    """Runs whose configs have equal keys can share kernel calls (:func:`evolve_batch`): the
-    same architecture and kernel parameters but for the learning rate (per life)."""
-    return (cfg.controller.arch,
-            replace(kernel_params(cfg), learning_rate=0.0, model_learning_rate=None),
-            cfg.run.threads)
 
 
 def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
@@ -478,11 +422,11 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
     Each run's files are byte-identical to the same run evolved alone by :func:`evolve`
     (every life's result is a function of its own genome and keys only; ``timing.csv`` aside,
     which holds each run's share of the wall time by robot-steps).  The configs must share
-    :func:`batch_key` (seeds and learning rates may differ); runs may be at different
-    generations (resumed).  ``options``, ``checkpoint_s``: as :func:`evolve`'s."""
+    :func:`anticipate.kernel.batch_key` (seeds and learning rates may differ); runs may be
+    at different generations (resumed).  ``options``, ``checkpoint_s``: as :func:`evolve`'s."""
     if not cfgs:
         return []
-    if len({batch_key(c) for c in cfgs}) != 1:
+    if len({kernel.batch_key(c) for c in cfgs}) != 1:
         raise ValueError("evolve_batch: the configs differ in more than seed and learning rate")
     resumes = resume if isinstance(resume, list) else [resume] * len(cfgs)
     batch = [Evolution(c, o, resume=r, options=options, checkpoint_s=checkpoint_s)
@@ -497,7 +441,7 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
         t0 = time.perf_counter()
         asks = [r.ask() for r in live]
         lives = evaluate_batch([r.cfg for r in live], asks, [r.generation for r in live],
-                               threads or None)
+                               threads or None, [r.params for r in live])
         seconds = time.perf_counter() - t0
         steps = sum(lv.robot_steps for lv in lives) or 1
         for r, X, lv in zip(live, asks, lives, strict=True):
@@ -512,7 +456,8 @@ def evolve_batch(cfgs: list[config_mod.Config], outs: list[str | Path], *,
         # (lockstep.run_generations): the ES of one overlaps the kernels of the others
         run_generations(batch, generation, kernel_threads(cfgs[0]))
     bar.close()
-    scores = reevaluate_batch([r.cfg for r in batch], [r.population() for r in batch])
+    scores = reevaluate_batch([r.cfg for r in batch], [r.population() for r in batch],
+                              [r.params for r in batch])
     return [r.finish(sc) for r, sc in zip(batch, scores, strict=True)]
 
 
@@ -527,7 +472,8 @@ def write_champion(cfg: config_mod.Config, population: np.ndarray, scores: np.nd
              *[int(v) for v in scores[i]]] for i in range(scores.shape[0])]
     files.write_csv(out / "reevaluation.csv", header, rows)
     champ = runs.Champion(
-        genome=population[best].copy(), arch=cfg.controller.arch, config=cfg,
+        genome=population[best].copy(), arch=cfg.controller.arch,
+        config=config_mod.identity(cfg),
         config_hash=config_mod.config_hash(cfg), scores=scores[best].astype(np.float64),
         score=float(by[best]), seed=cfg.run.seed, path=str(out / "champion.npz"))
     runs.save_champion(out / "champion.npz", champ)

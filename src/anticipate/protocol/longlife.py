@@ -21,12 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import controllers, faults, files, kernel
+from anticipate.kernel import KernelParams
 from anticipate.protocol import runs, stats
-from anticipate.protocol.experiments import (
-    Progress,
-    batch_key,
-    kernel_params,
-)
+from anticipate.protocol.experiments import Progress
 from anticipate.sim import traces
 from anticipate.sim.rng import life_keys
 from anticipate.sim.schedule import COLOURS, DARK, WHITE, parse_schedule
@@ -127,7 +124,7 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000, progress: boo
         if st.table is None and st.done >= st.job.epochs:
             st.finish()
     open_ = [st for st in state if st.table is None]
-    keys = {batch_key(st.cfg) for st in open_}
+    keys = {kernel.batch_key(st.cfg) for st in open_}
     if len(keys) > 1:
         raise files.RunError("a batch of long lives must share the architecture and the world "
                              f"and sensor settings; got {len(keys)} kinds")
@@ -139,9 +136,9 @@ def long_lives_batch(jobs: list[LongLife], *, segment: int = 1000, progress: boo
         span = min(stop) - done  # equal spans: one colours array of one width
         cfg = group[0].cfg
         ctrl = controllers.get(group[0].job.champions[0].arch)
-        params = kernel_params(cfg)
+        params = group[0].params
         # (agent, model) rates of each table's own config; a frozen control freezes both
-        rates = np.concatenate([np.tile(kernel_params(st.cfg).rates if st.job.learning
+        rates = np.concatenate([np.tile(st.params.rates if st.job.learning
                                         else (0.0, 0.0), (st.n, 1)) for st in group])
         res = kernel.run_lives(
             ctrl, np.concatenate([st.weights for st in group]),
@@ -192,7 +189,7 @@ class _LongLifeState:
             if c.arch != arch:
                 raise files.RunError(f"long lives of mixed architectures ({c.arch} and {arch})")
         self.colours = parse_schedule(job.schedule).colours(job.epochs)
-        kernel_params(self.cfg, learning=job.learning)  # a bad table file fails here
+        self.params = KernelParams.from_config(self.cfg)  # a bad table file fails here
         self.n = n = len(champions)
         lived = job.lived
         if lived is None:
@@ -330,7 +327,7 @@ def trajectories(champion: runs.Champion, starts: int, adapt: str, out_npz: str 
     n_adapt = sched.covered_epochs
     if n_adapt is None:
         raise files.RunError(f"--adapt {adapt!r} must be a fixed number of epochs, e.g. white:100")
-    params = kernel_params(cfg)
+    params = KernelParams.from_config(cfg)
     adapt_life = kernel.run_lives(ctrl, champion.genome[None], sched.colours(n_adapt),
                                     life_keys((seed, LONG_STARTS, 1), 1),
                                     life_keys((seed, LONG_NOISE, 1), 1), params,

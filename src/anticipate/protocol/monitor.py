@@ -37,7 +37,7 @@ import numpy as np
 from anticipate import controllers, files, kernel
 from anticipate.controllers import Controller
 from anticipate.protocol import runs
-from anticipate.protocol.experiments import Progress, kernel_params
+from anticipate.protocol.experiments import Progress
 from anticipate.protocol.longlife import long_life_keys
 from anticipate.sim.codes import COLOURS, OUTCOMES
 from anticipate.sim.schedule import parse_schedule
@@ -160,7 +160,7 @@ def monitored_life(champion: runs.Champion, epochs: int, schedule: str, *, seed:
     cfg = champion.config
     ctrl = controllers.get(champion.arch)
     colours = parse_schedule(schedule).colours(epochs)
-    params = kernel_params(cfg)
+    params = kernel.KernelParams.from_config(cfg)
     # the rates longrun's lives learn at: the config's (None), or every rate 0 when frozen
     rates = None if learning else np.zeros(1)
     sk, nk = long_life_keys(seed, 1)  # longrun's keys: the monitored life is longrun's

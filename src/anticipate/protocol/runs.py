@@ -44,13 +44,14 @@ __all__ = [
 
 
 def same_settings(a: str, b: str) -> bool:
-    """Whether two config.toml texts hold the same settings: equal texts, or equal canonical
-    (comment-free) TOML, the text :func:`anticipate.config.config_hash` hashes."""
+    """Whether two config.toml texts hold the same settings: equal texts, or equal hashes
+    (:func:`anticipate.config.config_hash`: the canonical TOML of the settings that change
+    results, so an older config.toml that holds ``run.threads`` is the same run)."""
     if a == b:
         return True
     try:
-        return (config_mod.to_toml(config_mod.from_toml(a), comments=False)
-                == config_mod.to_toml(config_mod.from_toml(b), comments=False))
+        return (config_mod.config_hash(config_mod.from_toml(a))
+                == config_mod.config_hash(config_mod.from_toml(b)))
     except config_mod.ConfigError:  # a damaged or foreign file is another run
         return False
 
@@ -193,10 +194,10 @@ def load_champion(path: str | Path, arch: str | None = None,
                              f"{ctrl.n_genes} genes")
     cfg = config_mod.from_toml(str(d["config"]), source=f"{path} (config)")
     h = str(d["config_hash"])
-    if config_mod.config_hash(cfg) != h:
+    if h not in config_mod.hashes(cfg):
         raise files.RunError(f"champion {path}: its config does not match its config hash {h} "
                              "(the file was altered)")
-    if config is not None and h != config_mod.config_hash(config):
+    if config is not None and config_mod.config_hash(cfg) != config_mod.config_hash(config):
         keys = config_differences(cfg, config)
         raise files.RunError(f"champion {path} was evolved with another config (hash {h}, this "
                              f"command needs {config_mod.config_hash(config)}; they differ in "
