@@ -88,7 +88,8 @@ def regenerate(root: str | Path = ".", claims_file: str | Path | None = None
         new = REGION.sub(fill, text)
         if new != text or REGION.search(text):
             out[page] = new
-    stale = [line for t in ctx.studies().values() for line in stale_tables(t)]
+    stale = [line for t in ctx.studies().values() for line in stale_tables(t)] + ctx.stale
+    stale = list(dict.fromkeys(stale))
     return out, stale
 
 

@@ -13,6 +13,7 @@ report:NAME -->``:
 ``STUDY/scenarios``       its adaptation scenarios, counted both ways
 ``STUDY/cells``           a study of several cells: one row a cell
 ``STUDY/effects``         a factorial's effects (its ``effects.csv``)
+``RUN/reproduce``         a reproduction's summary (``summary.csv``, ``longlife/ARCH.csv``)
 ``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
 ========================  ====================================================================
 """
@@ -49,6 +50,8 @@ class Context:
         self.readings = list(readings)
         self.claims = list(claims)
         self._studies: dict[str, StoredStudy] = {}
+        #: committed summaries found to differ from their per-run tables while rendering
+        self.stale: list[str] = []
 
     def study(self, name: str) -> StoredStudy:
         if name not in self._studies:
@@ -220,6 +223,46 @@ def _effects(t: StoredStudy) -> str:
     return _table(["arch", "effect", "quantity", "estimate [95 % CI]", ""], "lllrl", out)
 
 
+def _reproduce(ctx: Context, name: str) -> str:
+    """A reproduction's ``summary.csv`` (crashes per champion in its long life, learning on
+    and frozen), each learning-on row with its share of crashes on dark walls from the
+    per-run ``longlife/ARCH.csv``; the rows are checked against those per-run tables."""
+    path = ctx.results / name / "summary.csv"
+    if not path.is_file():
+        raise ReportError(f"{path}: no such table")
+    with path.open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for r in rows:
+        arch = r["architecture"]
+        per = ctx.results / name / "longlife" / f"{arch}.csv"
+        dark = MISSING
+        if per.is_file():
+            with per.open(newline="", encoding="utf-8") as f:
+                runs = list(csv.DictReader(f))
+            crashes = np.array([float(x["crashes"]) for x in runs])
+            again = stats_row(crashes)
+            for key, value in again.items():
+                if float(r[key]) != value:
+                    ctx.stale.append(f"{path}: {arch} {key} is {r[key]}, its per-run table "
+                                     f"{per} gives {value!r}")
+            total = crashes.sum()
+            if total:
+                dark = f"{sum(float(x['crashes_dark']) for x in runs) / total:.0%}"
+        out.append([arch, r["n_runs"], num(float(r["mean"])), num(float(r["median"])),
+                    num(float(r["min"])), num(float(r["max"])),
+                    f"{r['crash_free_runs']} of {r['n_runs']}", dark])
+    return _table(["architecture", "runs", "mean", "median", "min", "max", "no crash",
+                   "crashes on dark walls"], "lrrrrrrr", out)
+
+
+def stats_row(crashes: np.ndarray) -> dict[str, float]:
+    """The columns of a reproduction's summary row, from its crashes per run."""
+    return {"n_runs": float(crashes.size), "mean": float(crashes.mean()),
+            "median": float(np.median(crashes)), "min": float(crashes.min()),
+            "max": float(crashes.max()), "crash_free_runs": float((crashes == 0).sum())}
+
+
 def _numeric(text: object) -> bool:
     try:
         float(str(text))
@@ -281,6 +324,8 @@ def render(ctx: Context, name: str, where: str) -> str:
     if name == "calibration/best":
         return _calibration_best(ctx)
     study, _, table = name.rpartition("/")
+    if table == "reproduce" and (ctx.results / study).is_dir():
+        return _reproduce(ctx, study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
               "cells": _cells, "effects": _effects}
     if study and table in tables and (ctx.results / study).is_dir():
