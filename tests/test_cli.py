@@ -37,10 +37,10 @@ COMMANDS = _commands(build_parser())
 
 
 def test_the_parser_defines_the_documented_commands():
-    """The command groups together define all twelve commands."""
+    """The command groups together define all thirteen commands."""
     top = {c[0] for c in COMMANDS}
     assert top == {"config", "evolve", "compile", "bench", "longrun", "trajectories", "reproduce",
-                   "plot", "study", "calibrate", "monitor", "animate"}
+                   "plot", "study", "calibrate", "report", "monitor", "animate"}
     assert ("config", "show") in COMMANDS
 
 
