@@ -108,6 +108,25 @@ def test_trial_seeds_differ_and_depend_on_the_file_seed():
     assert trial_seed(1, 0) != trial_seed(2, 0) and trial_seed(1, 5) == trial_seed(1, 5)
 
 
+def test_packaged_calibrations_are_found_by_name_and_listed(capsys):
+    """``calibrate paper`` is the packaged file, ``calibrate --list`` names it with its first
+    comment line; a path works as before, and an unknown name gets the closest one."""
+    shipped = spec.packaged_calibrations()
+    assert "paper" in shipped and shipped["paper"].is_file()
+    assert spec.calibration_path("paper") == shipped["paper"]
+    assert spec.load_calibration("paper").name == "calibrate-paper"
+    old = Path(__file__).resolve().parents[1] / "calibrations" / "paper.toml"
+    assert spec.load_calibration(str(old)).text == shipped["paper"].read_text()
+    assert main(["calibrate", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("paper  Under which reading") and out.count("\n") == len(shipped)
+    with pytest.raises(ConfigError, match="did you mean 'paper'"):
+        spec.calibration_path("papr")
+    assert main(["calibrate", "--list", "--out", "x"]) == 2
+    assert main(["calibrate", "paper"]) == 2  # no --out
+    assert capsys.readouterr().err.count("\n") == 2
+
+
 BAD = [
     ({"extra_target": '"aaa.crash_rate" = 1\n'}, "unknown statistic 'aaa.crash_rate'"),
     ({"extra_target": '"reactive.crashes_mean" = 1\n'},

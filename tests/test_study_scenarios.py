@@ -24,6 +24,7 @@ from anticipate.config import ConfigError
 from anticipate.files import RunError
 from anticipate.protocol import longlife, reproduce, runs, stats
 from anticipate.studies import jobs, scenarios, spec, tables
+from anticipate.studies import results as results_csv
 from anticipate.studies.summary import summarize
 from anticipate.studies.tables import RESULT_COLUMNS
 from anticipate.viz import plots
@@ -136,7 +137,7 @@ def write_hand_study(d: Path, order=None) -> Path:
         rows = [rows[i] for i in order(len(rows))]
     with open(d / "scenarios.csv", "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(jobs.SCENARIO_COLUMNS)
+        w.writerow(results_csv.SCENARIO_COLUMNS)
         w.writerows(rows)
     return d
 
@@ -162,7 +163,7 @@ def test_paired_tests_match_scipy_and_the_known_counts(hand):
         assert num(r["last_mean"]) == pytest.approx(last.mean())
         diff = stats.paired_median_difference(
             after, last, tables.LEVEL, tables.N_RESAMPLES,
-            tables._seed(CELL, r["arch"], r["scenario"], "after-last"))
+            tables.bootstrap_seed(CELL, r["arch"], r["scenario"], "after-last"))
         got = (num(r["difference_median"]), num(r["difference_lo"]), num(r["difference_hi"]))
         assert got == diff and got[0] == np.median(after - last)
         if (after == last).all():
@@ -190,7 +191,7 @@ def test_the_curve_is_the_mean_crash_rate_per_window_with_a_band(tmp_path):
         assert np.all(c["lo"] <= c["mean"] + 1e-15) and np.all(c["mean"] <= c["hi"] + 1e-15)
         assert (c["lo"][0], c["mean"][0], c["hi"][0]) == (0.02, 0.02, 0.02)
         lo, hi = stats.bootstrap_mean_ci(counts[:, 2] / 50, tables.LEVEL, tables.N_RESAMPLES,
-                                         tables._seed(cell, arch, name, "rate100"))[1:]
+                                         tables.bootstrap_seed(cell, arch, name, "rate100"))[1:]
         assert (c["lo"][2], c["hi"][2]) == (lo, hi)
 
 
@@ -248,7 +249,7 @@ def _drop_line(d: Path, n: int) -> None:
 
 @pytest.mark.parametrize("damage,message", [
     (lambda d: (d / "scenarios.csv").write_text(""), "scenarios.csv is empty"),
-    (lambda d: (d / "scenarios.csv").write_text(",".join(jobs.SCENARIO_COLUMNS) + "\n"),
+    (lambda d: (d / "scenarios.csv").write_text(",".join(results_csv.SCENARIO_COLUMNS) + "\n"),
      "holds no scenario life"),
     (lambda d: _edit(d, ",crashes\n", ",crash\n"), "lacks the column crashes"),
     (lambda d: _edit(d, "\nc00,aaa,1,white_then_dark,0,50,1\n",
@@ -340,7 +341,7 @@ def test_a_study_without_scenarios_writes_none(tiny):
     header = (d / "results.csv").read_text().splitlines()[0].split(",")
     assert header == list(RESULT_COLUMNS)
     res = json.loads((d / "jobs" / "c00" / "aaa" / "seed01" / "result.json").read_text())
-    assert list(res) == list(jobs.RESULT_KEYS)
+    assert list(res) == list(results_csv.RESULT_KEYS)
 
 
 def test_scenarios_turned_on_are_added_to_the_jobs_done(tiny):
@@ -356,7 +357,7 @@ def test_scenarios_turned_on_are_added_to_the_jobs_done(tiny):
         assert sorted(p.name for p in job.glob("scenario_*.npz")) == sorted(
             f"scenario_{n}.npz" for n in NAMES)
         res = json.loads((job / "result.json").read_text())
-        assert list(res) == [*jobs.RESULT_KEYS, "scenarios"] and list(res["scenarios"]) == [
+        assert list(res) == [*results_csv.RESULT_KEYS, "scenarios"] and list(res["scenarios"]) == [
             n for n, _ in jobs.scenario_schedules()]
     assert json.loads((grown / "cells.json").read_text())["scenarios"] is True
     assert (grown / "scenario_summary.csv").exists()
@@ -373,7 +374,7 @@ def test_scenarios_csv_rows_and_the_lives_behind_them(tiny, tmp_path):
         assert (d / name).read_bytes() == (tiny["grown"] / name).read_bytes(), name
     assert (d / "results.csv").read_bytes() == (tiny["plain"] / "results.csv").read_bytes()
     rows = read_rows(d / "scenarios.csv")
-    assert list(rows[0]) == list(jobs.SCENARIO_COLUMNS)
+    assert list(rows[0]) == list(results_csv.SCENARIO_COLUMNS)
     assert [(r["cell"], r["arch"], r["seed"], r["scenario"], r["window_start"],
              r["window_epochs"]) for r in rows] == [
         ("c00", "aaa", str(s), n, str(k), "50") for s in (1, 2) for n in NAMES

@@ -109,11 +109,13 @@ def test_summary_rows_match_stats_computed_directly(study):
         assert r[KEY] == str(dict(CELLS)[cell][KEY])
         assert r["overrides"] == f"{KEY} = {dict(CELLS)[cell][KEY]}"
         assert int(r["n"]) == N
-        med = stats.bootstrap_median_ci(c, 0.95, 10_000, tables._seed(cell, arch, "crashes"))
+        med = stats.bootstrap_median_ci(c, 0.95, 10_000,
+                                        tables.bootstrap_seed(cell, arch, "crashes"))
         got = (num(r["crashes_median"]), num(r["crashes_median_lo"]), num(r["crashes_median_hi"]))
         assert got == med and got[0] == np.median(c)
         assert got[1] <= got[0] <= got[2]
-        mean = stats.bootstrap_mean_ci(c, 0.95, 10_000, tables._seed(cell, arch, "crashes-mean"))
+        mean = stats.bootstrap_mean_ci(c, 0.95, 10_000,
+                                       tables.bootstrap_seed(cell, arch, "crashes-mean"))
         got = (num(r["crashes_mean"]), num(r["crashes_mean_lo"]), num(r["crashes_mean_hi"]))
         assert got == mean and got[0] == pytest.approx(c.mean())
         best = 2400.5 + np.arange(1, N + 1)  # the on-line best of the last generation
@@ -131,7 +133,7 @@ def test_summary_rows_match_stats_computed_directly(study):
         assert int(r["frozen_n"]) == N
         assert num(r["frozen_crashes_median"]) == np.median(f)
         diff = stats.paired_median_difference(c, f, 0.95, 10_000,
-                                              tables._seed(cell, arch, "learning-frozen"))
+                                              tables.bootstrap_seed(cell, arch, "learning-frozen"))
         assert (num(r["learning_minus_frozen_median"]), num(r["learning_minus_frozen_lo"]),
                 num(r["learning_minus_frozen_hi"])) == diff
         assert (num(r["wilcoxon_statistic"]), num(r["wilcoxon_p"])) == \
@@ -185,7 +187,7 @@ def test_comparisons_match_mann_whitney_and_double_loop(study):
             stats.mann_whitney(a, b)
         assert float(r["cliffs_delta"]) == pytest.approx(double_loop_delta(a, b), abs=1e-15)
         ci = stats.cliffs_delta_ci(a, b, 0.95, 10_000,
-                                   tables._seed(cell, "autoteaching", "aaa", "cliff"))
+                                   tables.bootstrap_seed(cell, "autoteaching", "aaa", "cliff"))
         assert (float(r["cliffs_delta"]), float(r["cliffs_delta_lo"]),
                 float(r["cliffs_delta_hi"])) == ci
         assert float(r["cliffs_delta_lo"]) > 0 and r["fewer_crashes"] == "aaa"
@@ -200,7 +202,7 @@ def test_markdown_tables_reading_and_figures(study):
     assert f"| c00 | {KEY} = 0.03 |" in md
     assert "| c00 | aaa | 20 | 0 [0, " in md
     assert "12/20 = 0.60 [" in md
-    assert "| c01 | aaa | 20 | 0 [0, 0] | 20/20 = 1.00 [0.84, 1.00] |" in md
+    assert "| c01 | aaa | 20 | 0 [0, 0] | 20 of 20 = 1.00 [0.84, 1.00] |" in md
     assert "aaa crashes less than autoteaching (Cliff's δ CI above 0) in both cells;" in md
     assert "The paper's AAA** (8 of 11 = 0.73 crash-free, §4.2)" in md
     assert "![" in md and "](figures/forest.png)" in md and "](figures/crashes.png)" in md

@@ -1,9 +1,10 @@
 """Calibration: under which reading of the paper do its numbers come out?
 
-``anticipate calibrate FILE --out DIR`` searches the settings named in the file's ``[space]``
-for those under which the protocol's statistics come closest to the ``[target]`` values (the
-paper's numbers), each trial a small study (:mod:`anticipate.studies`) on the same executors,
-then confirms the best at fresh seeds.
+``anticipate calibrate FILE --out DIR`` (FILE a path, or the name of a packaged calibration:
+``anticipate calibrate --list``, ``files/*.toml`` beside this module) searches the settings
+named in the file's ``[space]`` for those under which the protocol's statistics come closest
+to the ``[target]`` values (the paper's numbers), each trial a small study
+(:mod:`anticipate.studies`) on the same executors, then confirms the best at fresh seeds.
 
     spec        the calibration file: a study file plus ``trials``, ``seed``, ``[space]``,
                 ``[target]`` (:func:`load_calibration`)
@@ -14,7 +15,7 @@ then confirms the best at fresh seeds.
 From Python::
 
     from anticipate.calibration import run_calibration
-    run_calibration("calibrations/paper.toml", "runs/calibrate-paper", workers=2)
+    run_calibration("paper", "runs/calibrate-paper", workers=2)
 
 The names are imported on first use (Optuna only when a search runs).
 """

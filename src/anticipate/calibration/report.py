@@ -20,30 +20,41 @@ import io
 import math
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from anticipate import files
-from anticipate.config import SECTIONS
-from anticipate.config._toml import _toml_value
+from anticipate.calibration.spec import Calibration
+from anticipate.config import SECTIONS, toml_value
+from anticipate.fmt import sig
 from anticipate.studies.spec import format_value
 from anticipate.viz.style import save_png
 
-if TYPE_CHECKING:
-    from anticipate.calibration.search import CalibrationRun
+__all__ = ["Trials", "best_toml", "trials_rows", "write"]
 
-__all__ = ["best_toml", "trials_rows", "write"]
+
+class Trials(Protocol):
+    """What the report reads of a calibration (:class:`~anticipate.calibration.search.
+    CalibrationRun` is one): its file, directory, Optuna study and finished trials."""
+
+    cal: Calibration
+    out: Path
+    study: Any  # Optuna's study
+
+    def finished(self) -> dict[int, Any]: ...
+
+    def best(self) -> tuple[int, Any] | None: ...
 
 TOP = 10  # trials listed in summary.md
 
 
-def _stat_names(run: CalibrationRun, finished: dict) -> list[str]:
+def _stat_names(run: Trials, finished: dict) -> list[str]:
     targets = [t.name for t in run.cal.targets]
     others = sorted({s for t in finished.values() for s in t.user_attrs["statistics"]}
                     - set(targets))
     return targets + others
 
 
-def trials_rows(run: CalibrationRun) -> tuple[list[str], list[list[str]]]:
+def trials_rows(run: Trials) -> tuple[list[str], list[list[str]]]:
     """trials.csv's header and rows (text), in trial order."""
     finished = run.finished()
     keys = [p.key for p in run.cal.space]
@@ -57,7 +68,7 @@ def trials_rows(run: CalibrationRun) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def best_toml(run: CalibrationRun, k: int, trial: Any) -> str:
+def best_toml(run: Trials, k: int, trial: Any) -> str:
     """The best settings, with the file's fixed ones, as a config TOML layer."""
     cal = run.cal
     settings = {**cal.study.settings, **{p.key: trial.params[p.key] for p in cal.space}}
@@ -66,7 +77,7 @@ def best_toml(run: CalibrationRun, k: int, trial: Any) -> str:
     by_section: dict[str, list[str]] = {}
     for key, v in settings.items():
         section, _, name = key.partition(".")
-        by_section.setdefault(section, []).append(f"{name} = {_toml_value(_plain(v))}")
+        by_section.setdefault(section, []).append(f"{name} = {toml_value(_plain(v))}")
     for section in SECTIONS:
         if section in by_section:
             lines += ["", f"[{section}]", *by_section[section]]
@@ -77,15 +88,7 @@ def _plain(v: Any) -> Any:
     return tuple(v) if isinstance(v, list) else v
 
 
-def _num(x: Any, digits: int = 3) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "–"
-    if abs(x) >= 10 ** digits:  # 2420, not 2.42e+03
-        return f"{x:.0f}"
-    return f"{x:.{digits}g}"
-
-
-def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
+def _markdown(run: Trials, header: list[str], rows: list[list[str]],
               confirmed: list[dict] | None, figures: list[Path]) -> str:
     cal = run.cal
     finished = run.finished()
@@ -100,7 +103,7 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
            "## Space", "", "| setting | values |", "|---|---|"]
     out += [f"| `{p.key}` | {p.describe()} |" for p in cal.space]
     out += ["", "## Targets", "", "| statistic | target | weight | scale |", "|---|---:|---:|---:|"]
-    out += [f"| `{t.name}` | {_num(t.value, 4)} | {_num(t.weight)} | {_num(t.scale)} |"
+    out += [f"| `{t.name}` | {sig(t.value, 4)} | {sig(t.weight)} | {sig(t.scale)} |"
             for t in cal.targets]
     if best is not None:
         k, t = best
@@ -110,7 +113,7 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
         ranked = sorted(rows, key=lambda r: (float(r[-1]), int(r[0])))[:TOP]
         out += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(_short(c) for c in r) + " |" for r in ranked]
-        out += ["", f"Best: trial {k}, distance {_num(t.value, 4)}; its settings are in "
+        out += ["", f"Best: trial {k}, distance {sig(t.value, 4)}; its settings are in "
                     "`best.toml`."]
     if confirmed:
         out += ["", "## Confirmation", "",
@@ -124,11 +127,11 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
         for tg in cal.targets:
             r = by_arch[tg.arch]
             lo, hi = _ci_columns(tg.stat)
-            ci = f" [{_num(r.get(lo))}, {_num(r.get(hi))}]" if lo else ""
-            out.append(f"| `{tg.name}` | {_num(tg.value, 4)} | {_num(st.get(tg.name))} | "
-                       f"{_num(r[tg.stat])}{ci} |")
+            ci = f" [{sig(r.get(lo))}, {sig(r.get(hi))}]" if lo else ""
+            out.append(f"| `{tg.name}` | {sig(tg.value, 4)} | {sig(st.get(tg.name))} | "
+                       f"{sig(r[tg.stat])}{ci} |")
         stats = {tg.name: by_arch[tg.arch][tg.stat] for tg in cal.targets}
-        out += ["", f"Distance at confirmation: {_num(cal.distance(_floats(stats)), 4)}."]
+        out += ["", f"Distance at confirmation: {sig(cal.distance(_floats(stats)), 4)}."]
     if figures:
         out += ["", "## Figures", ""]
         out += [f"![{p.stem}](figures/{p.name})" for p in figures]
@@ -138,7 +141,7 @@ def _markdown(run: CalibrationRun, header: list[str], rows: list[list[str]],
 def _short(text: str) -> str:
     """A CSV cell for a table: a number to 4 significant digits, anything else as it is."""
     try:
-        return _num(float(text), 4) if "." in text or "e" in text else text
+        return sig(float(text), 4) if "." in text or "e" in text else text
     except ValueError:
         return text
 
@@ -158,7 +161,7 @@ def _ci_columns(stat: str) -> tuple[str | None, str | None]:
     return None, None
 
 
-def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
+def _figures(run: Trials, fig_dir: Path) -> list[Path]:
     """Optuna's optimisation history and (two or more settings, three or more trials)
     parameter importances, with its matplotlib backend."""
     import matplotlib
@@ -194,7 +197,7 @@ def _figures(run: CalibrationRun, fig_dir: Path) -> list[Path]:
     return written
 
 
-def write(run: CalibrationRun) -> list[Path]:
+def write(run: Trials) -> list[Path]:
     """trials.csv, best.toml, figures and summary.md in the calibration's directory."""
     out = run.out
     header, rows = trials_rows(run)

@@ -28,25 +28,25 @@ marked failed (TPE ignores failed trials) and proposed anew.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
 import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from anticipate import files
+from anticipate.calibration import report
 from anticipate.calibration.spec import Calibration, identity_text
+from anticipate.console import Meter, StatusLine
 from anticipate.files import RunError
-from anticipate.protocol import runs
-from anticipate.studies import runner, tables
+from anticipate.studies import tables
 from anticipate.studies.executors import Executor
-from anticipate.studies.jobs import Job, finished, read_result
+from anticipate.studies.jobs import Job
+from anticipate.studies.runner import MAX_BATCH, Row, StudyEngine, summarize
+from anticipate.studies.spec import Study
 
 __all__ = ["OWN_FILES", "CalibrationRun", "run_calibration", "storage_url", "trial_seed"]
 
@@ -61,7 +61,7 @@ def _optuna():
         import optuna
     except ImportError:
         raise RunError("anticipate calibrate needs Optuna; install it with "
-                       "pip install 'anticipate[calibrate]'") from None
+                       "pip install 'anticipate-khepera[calibrate]'") from None
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     return optuna
@@ -77,72 +77,43 @@ def trial_seed(seed: int, k: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(k,)).generate_state(1)[0])
 
 
-def _prepare_out(cal: Calibration, out: Path) -> Path:
-    """Check ``out`` (new, or this calibration's), then write calibration.toml and .json.
-    (Under the directory's lock, :func:`~anticipate.files.hold_lock`.)"""
-    out = runs.prepare_out(out, OWN_FILES, False, "calibration", recursive=True,
-                           can_force=False).resolve()
-    ident = cal.identity()
-    stored = out / "calibration.json"
-    if stored.exists():
-        try:
-            old = json.loads(stored.read_text())
-        except ValueError:
-            old = {}
-        differ = sorted(k for k in ident if old.get(k) != json.loads(json.dumps(ident[k])))
-        if differ:
-            raise RunError(f"--out {out} holds another calibration ({stored} differs in "
-                           f"{', '.join(differ)}); choose another --out")
-    elif (out / "optuna.db").exists() or (out / "jobs").exists():
-        raise RunError(f"--out {out} holds trials but no calibration.json; choose another --out")
-    files.atomic_write_text(out / "calibration.toml", cal.text)
-    files.atomic_write_text(stored, identity_text(cal))
-    return out
-
-
-class _Progress:
-    """One line on stderr: trial k of N, the jobs of this trial, the best distance so far and
-    the ETA (redrawn on a terminal; else a line per trial)."""
+class _TrialLine:
+    """The status line of the trials: trial k of N, the jobs of this trial, the best distance
+    so far and the time left (redrawn on a terminal; else a line per trial)."""
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.total, self.enabled = total, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
-        self.ran = 0
+        self.total = total
+        self.line = StatusLine(enabled, every=math.inf)
+        self.meter = Meter(total)
+        self.ran = 0  # trials run by this invocation (the rate counts these only)
 
-    def line(self, k: int, jobs: str, best: float | None, best_k: int | None,
+    def show(self, k: int, jobs: str, best: float | None, best_k: int | None,
              final: bool = False) -> None:
-        if not self.enabled:
-            return
-        left = self.total - k - (1 if final else 0)
-        per = (time.perf_counter() - self.t0) / self.ran if self.ran else None
-        eta = "?" if per is None else f"{per * left:.0f} s"
+        per = self.meter.per_unit(self.ran)
+        eta = "?" if per is None else f"{per * (self.total - k - (1 if final else 0)):.0f} s"
         best_s = "-" if best is None else f"{best:.4g} (trial {best_k})"
-        text = (f"calibrate: trial {k + 1}/{self.total} | jobs {jobs} | best distance "
-                f"{best_s} | ETA {eta}")
-        if self.tty:
-            print("\r" + text.ljust(78), end="\n" if final else "", file=sys.stderr, flush=True)
-        elif final:
-            print(text, file=sys.stderr, flush=True)
+        self.line.show(f"calibrate: trial {k + 1}/{self.total} | jobs {jobs} | best distance "
+                       f"{best_s} | ETA {eta}", final=final)
 
 
-class CalibrationRun:
+class CalibrationRun(StudyEngine):
     """One invocation of a calibration: ``run()`` does the trials not done yet, then the
     confirmation study; ``done`` says how many trials are finished (for an interrupt).
 
-    It holds the lock of ``out`` (:func:`~anticipate.files.hold_lock`) from the moment the
-    directory exists until :meth:`close` (or the end of a ``with`` block), so a second
-    driver on the same ``out`` refuses at once, before it writes anything there."""
+    Each trial is a study of the study engine (:class:`~anticipate.studies.runner.
+    StudyEngine`), whose jobs live in ``DIR/jobs/<hash>/<arch>/seedNN`` so that equal jobs of
+    two trials run once; its tables go to ``DIR/trials/kNNNN`` and are read back for the
+    trial's statistics.  The engine holds the lock of ``out`` until :meth:`close`."""
 
     def __init__(self, cal: Calibration, out: str | Path, executor: Executor,
-                 progress: bool = True, batch: int = runner.MAX_BATCH) -> None:
-        self.cal, self.executor, self.progress = cal, executor, progress
-        self.batch = batch  # the most jobs a worker runs together (runner.batches)
+                 progress: bool = True, batch: int = MAX_BATCH) -> None:
+        self.cal = cal
         self.optuna = _optuna()
-        self._lock = contextlib.ExitStack()
+        super().__init__(out, executor, "calibrate", what="calibration", progress=progress,
+                         batch=batch)
+        self.claim(OWN_FILES, "calibration.json", cal.identity(), identity_text(cal),
+                   "calibration.toml", cal.text, holds=("optuna.db", "jobs"), held="trials")
         try:
-            self._lock.enter_context(files.hold_lock(runs.make_out(out), "calibrate"))
-            self.out = _prepare_out(cal, Path(out))
             self.storage = self.optuna.storages.RDBStorage(storage_url(self.out))
             self.study = self.optuna.create_study(study_name=cal.name, storage=self.storage,
                                                   direction="minimize", load_if_exists=True)
@@ -150,19 +121,6 @@ class CalibrationRun:
             self._lock.close()
             raise
         self.distributions = {p.key: p.distribution() for p in cal.space}
-
-    def close(self) -> None:
-        """Let the executor's workers go and release the lock of ``out``."""
-        try:
-            self.executor.close()
-        finally:
-            self._lock.close()
-
-    def __enter__(self) -> CalibrationRun:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     # ------------------------------------------------------------------------ the trials
 
@@ -194,52 +152,27 @@ class CalibrationRun:
         trial.set_user_attr("k", k)
         return trial, dict(trial.params)
 
-    def _jobs(self, study) -> tuple[list, dict[tuple[str, int], Job]]:
+    def _jobs(self, study: Study) -> tuple[list[Row], dict[tuple[str, int], Job]]:
         """The rows and distinct jobs of a trial's (or the confirmation's) study, each job in
         ``DIR/jobs/<hash>/<arch>/seedNN`` so that equal jobs of two trials are one."""
-        rows, jobs = runner.plan(study, self.out)
-        moved = {}
-        for key, job in jobs.items():
-            label = f"{key[0][:16]}/{job.arch}/seed{job.seed:02d}"
-            moved[key] = dataclasses.replace(job, run_dir=str(self.out / "jobs" / label),
-                                             label=label)
-        return rows, moved
+        return self.plan(study, by_hash=True)
 
     def _run_jobs(self, jobs: dict[tuple[str, int], Job], say) -> dict[tuple[str, int], dict]:
-        results = {}
-        for key, job in jobs.items():
-            r = read_result(job.run_dir)
-            if finished(job, r):
-                results[key] = r
-        todo = [j for k, j in jobs.items() if k not in results]
+        """The results of ``jobs``: those done already, and the others run by the engine
+        (``say("done/total")`` as they end)."""
+        results = self.finished_results(jobs)
         say(f"{len(results)}/{len(jobs)}")
-        if not todo:
-            return results
-        self.executor.prepare(runner._variants(todo))
-        errors = []
-        it = runner.run_jobs(self.executor, jobs, todo, batch=self.batch)
-        try:
-            for r in it:
-                if "error" in r:
-                    errors.append(r)
-                    continue
-                results[(r["config_hash"], r["seed"])] = r
-                say(f"{len(results)}/{len(jobs)}")
-        finally:
-            it.close()
-        if errors:
-            raise runner.jobs_failed(errors, len(jobs), self.out / "jobs")
-        return results
+        return self.run_jobs(jobs, results, lambda done, running, failed:
+                             say(f"{done}/{len(jobs)}"))
 
-    def _write_study(self, study, rows, results, d: Path) -> list[dict]:
+    def _write_study(self, study: Study, rows: list[Row], results: dict,
+                     d: Path) -> list[dict]:
         """A study directory ``d`` (results.csv, cells.json) and its rows of statistics."""
+        from anticipate.files import atomic_write_text
+
         d.mkdir(parents=True, exist_ok=True)
-        files.atomic_write_text(d / "cells.json", json.dumps(study.identity(), indent=1) + "\n")
-        runner.write_results(study, rows, results, d / "results.csv")
-        if study.scenarios:
-            runner.write_scenarios(rows, results, d / runner.SCENARIOS)
-        else:
-            (d / runner.SCENARIOS).unlink(missing_ok=True)
+        atomic_write_text(d / "cells.json", json.dumps(study.identity(), indent=1) + "\n")
+        self.write_tables(study, rows, results, d)
         return tables.cell_rows(tables.read_study(d))
 
     def statistics(self, cell_rows: list[dict]) -> dict[str, float]:
@@ -254,11 +187,11 @@ class CalibrationRun:
                     out[f"{arch}.{stat}"] = math.nan if v is None else float(v)
         return dict(sorted(out.items()))
 
-    def run_trial(self, k: int, bar: _Progress, best) -> float:
+    def run_trial(self, k: int, bar: _TrialLine, best) -> float:
         trial, params = self._ask(k)
         study = self.cal.trial_study(params)
         rows, jobs = self._jobs(study)
-        results = self._run_jobs(jobs, lambda j: bar.line(k, j, *best))
+        results = self._run_jobs(jobs, lambda j: bar.show(k, j, *best))
         stats = self.statistics(self._write_study(study, rows, results,
                                                   self.out / "trials" / f"k{k:04d}"))
         dist = self.cal.distance(stats)
@@ -275,7 +208,7 @@ class CalibrationRun:
             file=sys.stderr, flush=True)
         say(f"calibrate: watch it live with optuna-dashboard {storage_url(self.out)}",
             file=sys.stderr, flush=True)
-        bar = _Progress(cal.trials, self.progress)
+        bar = _TrialLine(cal.trials, self.progress)
         best = min(((t.value, k) for k, t in finished.items()), default=(None, None))
         for k in range(cal.trials):
             if k in finished:
@@ -284,7 +217,7 @@ class CalibrationRun:
             bar.ran += 1
             if best[0] is None or dist < best[0]:
                 best = (dist, k)
-            bar.line(k, "done", *best, final=True)
+            bar.show(k, "done", *best, final=True)
 
     # ------------------------------------------------------------------ the confirmation
 
@@ -313,25 +246,19 @@ class CalibrationRun:
         if self.progress:
             print(f"calibrate: confirming trial {k} at {cal.confirm_runs} fresh seeds "
                   f"({cal.study.runs + 1}..{n}), {len(jobs)} jobs", file=sys.stderr, flush=True)
-        bar = _Progress(1, self.progress)
-
-        def say(j: str) -> None:
-            if bar.enabled and bar.tty:
-                print(f"\rcalibrate: confirmation jobs {j}".ljust(78), end="", file=sys.stderr,
-                      flush=True)
-
-        results = self._run_jobs(jobs, say)
-        if bar.enabled and bar.tty:
-            print(file=sys.stderr)
+        line = StatusLine(self.progress, every=math.inf)  # on a terminal only
+        try:
+            results = self._run_jobs(jobs, lambda j: line.show(f"calibrate: confirmation "
+                                                               f"jobs {j}"))
+        finally:
+            line.close()
         d = self.out / "confirm"
         cell_rows = self._write_study(study, rows, results, d)
-        runner.summarize(d)
+        summarize(d)
         return cell_rows
 
     def run(self) -> Path:
         """The trials, the report, then the confirmation and the report again; trials.csv."""
-        from anticipate.calibration import report
-
         self.run_trials()
         report.write(self)
         if self.confirm() is not None:

@@ -33,7 +33,6 @@ Every key is checked as a study file's are; each mistake is one
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
 from collections.abc import Mapping
@@ -43,12 +42,13 @@ from typing import Any
 
 from anticipate import config as config_mod
 from anticipate.config import Config, ConfigError
+from anticipate.console import closest
 from anticipate.studies import spec as study_spec
 from anticipate.studies.spec import Cell, Study
 from anticipate.studies.tables import summary_columns
 
 __all__ = ["CALIBRATION_KEYS", "STATISTICS", "Calibration", "Param", "Target",
-           "load_calibration"]
+           "calibration_path", "load_calibration", "packaged_calibrations"]
 
 #: the keys a calibration file holds besides a study file's, and what each holds
 CALIBRATION_KEYS: dict[str, str] = {
@@ -141,8 +141,8 @@ class Calibration:
         """The study of one trial: one cell, ``c00``, of the file's settings and ``params``
         (canonical values), ``runs`` seeds (default: the file's ``runs``)."""
         where = f"{self.path} [space]"
-        cfg = study_spec._apply(self.study.config, params, where)
-        canon = {k: study_spec._canonical(cfg, k) for k in params}
+        cfg = study_spec.apply_settings(self.study.config, params, where)
+        canon = {k: study_spec.canonical_value(cfg, k) for k in params}
         return dataclasses.replace(self.study, cells=(Cell("c00", canon, cfg),),
                                    grid_keys=tuple(params),
                                    runs=self.study.runs if runs is None else runs)
@@ -201,7 +201,7 @@ def _bool_key(d: Mapping, key: str, default: bool, src: str) -> bool:
 
 def _param(key: str, spec: Any, study: Study, src: str) -> Param:
     where = f"{src} [space]"
-    study_spec._check_key(key, where)
+    study_spec.check_key(key, where)
     if key in study.settings:
         raise ConfigError(f"{key!r} is both in [space] and in [set] (or --set)",
                           "allowed: a setting the search proposes, or one it keeps fixed, "
@@ -219,8 +219,8 @@ def _param(key: str, spec: Any, study: Study, src: str) -> Param:
         choices = spec["choices"]
         if not isinstance(choices, list) or not choices:
             raise _bad(key, choices, "a non-empty list of values", where)
-        canon = [study_spec._canonical(study_spec._apply(study.config, {key: c}, where), key)
-                 for c in choices]
+        canon = [study_spec.canonical_value(
+            study_spec.apply_settings(study.config, {key: c}, where), key) for c in choices]
         if len(set(map(repr, canon))) != len(canon):
             raise _bad(key, choices, "a list of different values", where)
         ok = all(isinstance(c, (bool, int, float, str)) for c in canon)
@@ -245,7 +245,7 @@ def _param(key: str, spec: Any, study: Study, src: str) -> Param:
     if log and low <= 0:
         raise _bad(f"{key}.low", low, "a number > 0 on a log scale", where)
     for v in (low, high):  # both ends must be valid values of the setting
-        study_spec._apply(study.config, {key: int(v) if integer else float(v)}, where)
+        study_spec.apply_settings(study.config, {key: int(v) if integer else float(v)}, where)
     return Param(key, int(low) if integer else float(low), int(high) if integer else float(high),
                  log=log, integer=integer)
 
@@ -257,8 +257,8 @@ def _target(name: str, spec: Any, study: Study, src: str) -> Target:
         raise ConfigError(f"unknown statistic {name!r}", "allowed: ARCH.STAT with ARCH one of "
                           f"the file's archs ({', '.join(study.archs)})", key=name, source=where)
     if stat not in STATISTICS:
-        close = difflib.get_close_matches(stat, STATISTICS, n=1)
-        hint = f"did you mean {arch}.{close[0]!r}? " if close else ""
+        close = closest(stat, STATISTICS)
+        hint = f"did you mean {arch}.{close!r}? " if close else ""
         raise ConfigError(f"unknown statistic {name!r}", f"{hint}allowed: {arch}.STAT with "
                           f"STAT one of {', '.join(STATISTICS)}", key=name, source=where)
     if stat.startswith(_NEEDS_FROZEN) and not study.frozen_control:
@@ -306,15 +306,28 @@ def _table(d: Mapping, key: str, src: str) -> dict[str, Any]:
     return dict(t)
 
 
+def packaged_calibrations() -> dict[str, Path]:
+    """The calibration files the package ships, by name (file name without ``.toml``),
+    sorted (``files/*.toml`` beside this module)."""
+    return study_spec.packaged_files("anticipate.calibration")
+
+
+def calibration_path(name_or_path: str | Path) -> Path:
+    """The calibration file ``name_or_path`` means: a path as given (it exists, holds a ``/``
+    or ends in ``.toml``), else the packaged calibration of that name (``paper``); an
+    unknown name is a one-line ConfigError listing the packaged ones."""
+    return study_spec.find_file(name_or_path, packaged_calibrations(), "calibration")
+
+
 def load_calibration(path: str | Path, trials: int | None = None,
                      overrides: tuple[str, ...] | list[str] = ()) -> Calibration:
-    """Read and validate the calibration file ``path``; ``trials`` replaces its ``trials``,
-    ``overrides`` (``--set`` items) add to its ``[set]``."""
-    from anticipate.config import _toml
-
+    """Read and validate the calibration file ``path`` (or the packaged calibration of that
+    name: :func:`calibration_path`); ``trials`` replaces its ``trials``, ``overrides``
+    (``--set`` items) add to its ``[set]``."""
+    path = calibration_path(path)
     src = str(path)
-    d = _toml.parse(_toml.read_text(Path(path), "calibration file",
-                                    "the path of a readable calibration TOML file"), src)
+    d = config_mod.parse_toml(config_mod.read_toml_text(
+        path, "calibration file", "the path of a readable calibration TOML file"), src)
     for key in ("grid", "variant", "scenarios"):
         if key in d:
             what = "'scenarios'" if key == "scenarios" else f"[{key}]"

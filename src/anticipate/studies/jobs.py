@@ -11,7 +11,8 @@ Its run directory ``DIR/jobs/<cell>/<arch>/seedNN/`` holds::
     extended.npz        a crash-free champion's extended life (``extended_epochs`` > 0)
     scenario_<name>.npz the champion's life in each adaptation scenario of Fig. 5, learning on
                         (``scenarios``: :func:`scenario_schedules`)
-    result.json         the job's row of results.csv (:data:`RESULT_KEYS`), and with the
+    result.json         the job's row of results.csv (:data:`~anticipate.studies.results.
+                        RESULT_KEYS`), and with the
                         scenarios their crashes per window of :data:`SCENARIO_WINDOW` epochs
                         (``scenarios``: :func:`scenario_entry`), written last
 
@@ -24,35 +25,33 @@ life); its scenario lives are lived with the same keys (``seed=S``), in the same
 as the long life and its frozen control.
 
 The first step of a job makes sure the kernels it needs are compiled on its machine, once per
-machine: :func:`ensure_compiled` holds an exclusive lock in numba's cache directory while
-compiling, so the other workers of the machine wait for that one compile.
+machine: :func:`~anticipate.kernel.compile_lock.ensure_compiled` holds an exclusive lock in
+numba's cache directory while compiling, so the other workers of the machine wait for that
+one compile.  Which variants those are, and which jobs share kernel calls, the job's config says
+(:func:`anticipate.kernel.config_variants`, :func:`anticipate.kernel.batch_key`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import json
 import os
-import tempfile
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from anticipate import config as config_mod
 from anticipate import faults, files
 from anticipate.protocol.runs import CHECKPOINT_SECONDS
+from anticipate.studies.results import RESULT_KEYS
 
-__all__ = ["PHASES", "RESULT_KEYS", "SCENARIO_COLUMNS", "Job", "compile_once",
-           "ensure_compiled", "finished", "lock_path", "new_timing", "run_batch",
-           "run_batch_safely", "run_job", "run_job_safely", "read_result", "scenario_schedules"]
+__all__ = ["PHASES", "Job", "finished",
+           "new_timing", "run_batch", "run_batch_safely", "run_job", "run_job_safely",
+           "read_result", "scenario_schedules"]
 
-#: a job's result (``result.json``), in the order of its columns in results.csv
-RESULT_KEYS = ("arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
-               "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
-               "extended_epochs", "extended_crashes")
 #: the keys of a result that results.csv leaves out (in result.json when the job has them)
 OPTIONAL_KEYS = ("scenarios",)
 
@@ -61,34 +60,39 @@ OPTIONAL_KEYS = ("scenarios",)
 #: crashes counted per window of 50 epochs.  Whatever a study's ``long_epochs``: the paper's
 #: figure is of 1000-epoch lives.
 SCENARIO_EPOCHS, SCENARIO_SWITCH, SCENARIO_WINDOW = 1000, 100, 50
-#: the columns of ``DIR/scenarios.csv``: one row per (cell, arch, seed, scenario, window)
-SCENARIO_COLUMNS = ("cell", "arch", "seed", "scenario", "window_start", "window_epochs",
-                    "crashes")
 
 
 @dataclass(frozen=True)
 class Job:
-    """What a worker needs to run one job: plain data (it is pickled to the worker)."""
+    """What a worker needs to run one job: its config and the study's protocol, plain data
+    (it is pickled to the worker).  Everything the config decides (the architecture, the
+    seed, the kernel variants, which jobs share kernel calls) is read from the config."""
 
-    config_toml: str        # the resolved config, no comments (arch and seed included)
-    config_hash: str
-    arch: str
-    seed: int
+    config: config_mod.Config  # the resolved config (arch and seed included): its identity
     run_dir: str            # absolute
     long_epochs: int
     schedule: str           # of the long and extended lives
     frozen_control: bool
     extended_epochs: int
-    model: str              # sensors.model: which kernel variants to compile
-    precision: str          # run.precision
     workdir: str            # where relative paths (sensors.table_file) are read from
     label: str = ""         # "c00/aaa/seed01", for messages
-    task: str = "target"    # task.kind: which kernel variants to compile
     #: the adaptation scenarios the champion lives, (name, schedule), each SCENARIO_EPOCHS long
     scenarios: tuple[tuple[str, str], ...] = ()
     #: seconds between its evolution's checkpoints (``--checkpoint-seconds``); not part of its
     #: identity: results do not depend on it
     checkpoint_s: float = CHECKPOINT_SECONDS
+
+    @cached_property
+    def config_hash(self) -> str:
+        return config_mod.config_hash(self.config)
+
+    @property
+    def arch(self) -> str:
+        return self.config.controller.arch
+
+    @property
+    def seed(self) -> int:
+        return self.config.run.seed
 
     @property
     def key(self) -> tuple[str, int]:
@@ -201,7 +205,6 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     the job run alone (a life's result depends on its genome, keys and learning rate only), and
     each resumes from its own checkpoint and partial files.  ``timing`` (:func:`new_timing`)
     collects the seconds and robot-steps of each architecture's phases (:data:`PHASES`)."""
-    from anticipate import config as config_mod
     from anticipate import kernel
     from anticipate.protocol import experiments, longlife, runs, stats
 
@@ -213,22 +216,22 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     first = jobs[todo[0]]
     if first.workdir and os.path.isdir(first.workdir) and os.getcwd() != first.workdir:
         os.chdir(first.workdir)  # a Ray worker starts elsewhere; relative paths are the driver's
-    for j in _groups([jobs[i] for i in todo], lambda j: (j.arch, j.model, j.precision, j.task)):
+    def variants(job: Job) -> tuple:
+        return tuple(kernel.config_variants([job.config]))
+
+    for group in _groups([jobs[i] for i in todo], variants):
         t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        ensure_compiled(j[0].arch, j[0].model, j[0].precision, j[0].task)
-        _meter(timing, j[0].arch, "compile", t0, n0)
-    cfgs = {}
+        ensure_compiled(kernel.config_variants(j.config for j in group))
+        _meter(timing, group[0].arch, "compile", t0, n0)
+    cfgs = {i: jobs[i].config for i in todo}
     for i in todo:
         job = jobs[i]
-        cfg = cfgs[i] = config_mod.from_toml(job.config_toml, source=f"job {job.label}")
-        if config_mod.config_hash(cfg) != job.config_hash:
-            raise files.RunError(f"job {job.label}: its config does not match its hash")
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
         # what a killed attempt at this job left mid-write (a long life's table, not only
         # the evolution's files, which Evolution clears when it resumes): the job is ours now
         files.remove_temp_files(job.run_dir)
 
-    keys = {i: experiments.batch_key(cfgs[i]) for i in todo}  # which jobs share kernel calls
+    keys = {i: kernel.batch_key(cfgs[i]) for i in todo}  # which jobs share kernel calls
 
     # 1. evolution, in lockstep by batch key (a job whose champion exists has evolved)
     evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
@@ -270,6 +273,15 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
         results[i] = rows[i]
         faults.at("job", jobs[i].label)  # a test's kill between one job and the next
     return results  # type: ignore[return-value]
+
+
+def ensure_compiled(variants: Sequence[Any]) -> bool:
+    """The kernel ``variants``, compiled once on this machine
+    (:func:`anticipate.kernel.compile_lock.ensure_compiled`, imported when a job runs: the
+    summary imports this module, and no kernel)."""
+    from anticipate.kernel import compile_lock
+
+    return compile_lock.ensure_compiled(variants)
 
 
 def _job_lives(job: Job, champ: Any) -> list:
@@ -356,56 +368,3 @@ def run_batch_safely(jobs: Sequence[Job]) -> dict[str, Any]:
             except Exception as e:  # noqa: BLE001 - reported with the job's name
                 out.append(_error(job, e))
         return {"results": out, "timing": timing}
-
-
-# ---------------------------------------------------------------------------- compile once
-
-def lock_path() -> Path:
-    """The compile lock of this machine: in numba's cache directory (``NUMBA_CACHE_DIR``, or
-    the package's ``__pycache__`` where numba caches by default), else the temp directory."""
-    cache = os.environ.get("NUMBA_CACHE_DIR")
-    if cache:
-        d = Path(cache)
-    else:
-        d = Path(__file__).resolve().parents[1] / "__pycache__"
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-        if os.access(d, os.W_OK):
-            return d / "anticipate-compile.lock"
-    except OSError:
-        pass
-    return Path(tempfile.gettempdir()) / "anticipate-compile.lock"
-
-
-@contextlib.contextmanager
-def _locked(path: Path) -> Iterator[None]:
-    with open(path, "a") as f:
-        fcntl.lockf(f, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.lockf(f, fcntl.LOCK_UN)
-
-
-def compile_once(missing: Callable[[], Sequence], compile_: Callable[[Sequence], None],
-                 lock: Path) -> bool:
-    """Compile what ``missing()`` lists, once on this machine: when something is missing, take
-    the exclusive lock ``lock``, ask again (another process may have compiled it meanwhile)
-    and compile the rest.  Returns whether this call compiled anything."""
-    if not missing():
-        return False
-    with _locked(lock):
-        todo = missing()
-        if not todo:
-            return False
-        compile_(todo)
-        return True
-
-
-def ensure_compiled(arch: str, model: str, precision: str, task: str = "target") -> bool:
-    """The kernel variants of (arch, model, precision, task), compiled once on this machine."""
-    from anticipate import kernel
-
-    variants = kernel.variants([arch], [precision], [model], [task])
-    return compile_once(lambda: [v for v in variants if not kernel.is_compiled(v)],
-                        lambda todo: kernel.compile_variants(todo), lock_path())

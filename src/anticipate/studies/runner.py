@@ -1,5 +1,10 @@
 """Running a study: its jobs planned, deduplicated, run by an executor, and collected.
 
+:class:`StudyEngine` is the one engine of studies: the lock and identity of an output
+directory, a study's plan, the job loop with its progress line, and the tables written from
+the results.  ``anticipate study`` is :class:`StudyRun`, one study in it; a calibration asks it
+for a study per trial (:mod:`anticipate.calibration.search`).
+
 ``DIR`` (``anticipate study FILE --out DIR``) holds::
 
     study.toml      the study file as given
@@ -10,10 +15,10 @@
                     there are such cells; a rerun that finds the files runs them)
     jobs/<cell>/<arch>/seedNN/
                     one job's run directory (:mod:`anticipate.studies.jobs`)
-    results.csv     one row per (cell, arch, seed), sorted so (:func:`results_header`),
-                    written when every job is done
+    results.csv     one row per (cell, arch, seed), sorted so (:mod:`anticipate.studies.
+                    results`: its schema, writer and reader), written when every job is done
     scenarios.csv   with ``scenarios = true``: one row per (cell, arch, seed, scenario, window of
-                    50 epochs) and its crashes (:data:`~anticipate.studies.jobs.SCENARIO_COLUMNS`),
+                    50 epochs) and its crashes (:mod:`anticipate.studies.results`),
                     in results.csv's row order, written with it
     summary.md, summary.csv, comparisons.csv, scenario_summary.csv, figures/
                     statistics and figures from results.csv and scenarios.csv
@@ -32,29 +37,26 @@ cell the study is refused before anything is written.
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
 import importlib
 import importlib.util
-import io
 import json
 import os
 import sys
 import threading
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from anticipate import config as config_mod
 from anticipate import data, faults, files
+from anticipate.console import Meter, StatusLine
 from anticipate.protocol import runs
+from anticipate.studies import results as results_csv
 from anticipate.studies.executors import Executor, JobFailed
 from anticipate.studies.jobs import (
     PHASES,
-    RESULT_KEYS,
-    SCENARIO_COLUMNS,
     Job,
     finished,
     read_result,
@@ -62,11 +64,11 @@ from anticipate.studies.jobs import (
     run_batch_safely,
     scenario_schedules,
 )
-from anticipate.studies.spec import Cell, Study, format_value
+from anticipate.studies.spec import Cell, Study
 
-__all__ = ["MAX_BATCH", "OWN_FILES", "Row", "StudyRun", "StudyTiming", "batches", "jobs_failed",
-           "plan", "results_header", "run_jobs",
-           "run_study", "summarize", "write_results", "write_scenarios"]
+__all__ = ["MAX_BATCH", "OWN_FILES", "Row", "StudyEngine", "StudyRun", "StudyTiming", "batches",
+           "claim_out", "jobs_failed", "plan", "results_header", "run_jobs", "run_study",
+           "summarize"]
 
 #: what a study writes in its --out (summary.py: summary.md, summary.csv, comparisons.csv,
 #: scenario_summary.csv, figures/)
@@ -100,14 +102,17 @@ class Row:
 
 def results_header(study: Study) -> list[str]:
     """The columns of results.csv: ``cell``, one per grid (or variant) key, then the job's."""
-    return ["cell", *study.grid_keys, *RESULT_KEYS]
+    return results_csv.results_header(study.grid_keys)
 
 
 def plan(study: Study, out: Path, checkpoint_s: float = runs.CHECKPOINT_SECONDS,
-         ) -> tuple[list[Row], dict[tuple[str, int], Job]]:
+         by_hash: bool = False) -> tuple[list[Row], dict[tuple[str, int], Job]]:
     """Every row of the study's runnable cells (those whose data files are here) in
-    results.csv order, sorted by (cell, arch, seed), and the distinct jobs behind them, each
-    in the run directory of its first row (``checkpoint_s``: :attr:`Job.checkpoint_s`)."""
+    results.csv order, sorted by (cell, arch, seed), and the distinct jobs behind them
+    (``checkpoint_s``: :attr:`Job.checkpoint_s`).  Each job's run directory is that of its
+    first row, ``out/jobs/<cell>/<arch>/seedNN``, or with ``by_hash``
+    ``out/jobs/<config hash>/<arch>/seedNN``, so that equal jobs of several studies in one
+    ``out`` (a calibration's trials) are one."""
     rows: list[Row] = []
     jobs: dict[tuple[str, int], Job] = {}
     workdir = os.getcwd()
@@ -115,42 +120,45 @@ def plan(study: Study, out: Path, checkpoint_s: float = runs.CHECKPOINT_SECONDS,
     for cell in study.runnable:
         for arch in sorted(study.archs):
             for seed in study.seeds:
-                cfg = study.job_config(cell, arch, seed)
-                key = (config_mod.config_hash(cfg), seed)
-                rows.append(Row(cell, arch, seed, key))
-                if key not in jobs:
-                    label = f"{cell.id}/{arch}/seed{seed:02d}"
-                    jobs[key] = Job(
-                        config_toml=config_mod.to_toml(cfg, comments=False),
-                        config_hash=key[0], arch=arch, seed=seed, run_dir=str(out / "jobs" / label),
-                        long_epochs=study.long_epochs, schedule=study.schedule,
-                        frozen_control=study.frozen_control,
-                        extended_epochs=study.extended_epochs, model=cfg.sensors.model,
-                        precision=cfg.run.precision, workdir=workdir, label=label,
-                        task=cfg.task.kind, scenarios=scenarios, checkpoint_s=checkpoint_s)
+                job = Job(config=study.job_config(cell, arch, seed), run_dir="",
+                          long_epochs=study.long_epochs, schedule=study.schedule,
+                          frozen_control=study.frozen_control,
+                          extended_epochs=study.extended_epochs, workdir=workdir,
+                          scenarios=scenarios, checkpoint_s=checkpoint_s)
+                rows.append(Row(cell, arch, seed, job.key))
+                if job.key not in jobs:
+                    where = job.config_hash[:16] if by_hash else cell.id
+                    label = f"{where}/{arch}/seed{seed:02d}"
+                    jobs[job.key] = dataclasses.replace(job, run_dir=str(out / "jobs" / label),
+                                                        label=label)
     return rows, jobs
 
 
-def _prepare_out(study: Study, out: Path) -> Path:
-    """Check ``out`` (new, or this study's), then write study.toml and cells.json.  (Under
-    the directory's lock, :func:`~anticipate.files.hold_lock`.)"""
-    out = runs.prepare_out(out, OWN_FILES, False, "study", recursive=True,
-                           can_force=False).resolve()
-    ident = study.identity()
-    stored_path = out / "cells.json"
+def claim_out(out: Path, what: str, own: tuple[str, ...], identity_file: str,
+              identity: Mapping[str, Any], identity_text: str, text_file: str, text: str,
+              may_change: tuple[str, ...] = (), holds: tuple[str, ...] = ("jobs",),
+              held: str = "jobs") -> Path:
+    """Check ``out`` (new, or holding this ``identity``: the same values in its
+    ``identity_file`` but for the keys of ``may_change``), then write the file as given
+    (``text_file``) and the identity.  An ``out`` that holds one of ``holds`` but no identity
+    file is another's.  (Under the directory's lock, :func:`~anticipate.files.hold_lock`.)"""
+    out = runs.prepare_out(out, own, False, what, recursive=True, can_force=False).resolve()
+    stored_path = out / identity_file
     if stored_path.exists():
         try:
             stored = json.loads(stored_path.read_text())
         except ValueError:
             stored = {}
-        differ = [k for k in ident if k not in MAY_CHANGE and stored.get(k) != ident[k]]
+        differ = [k for k in identity if k not in may_change
+                  and stored.get(k) != json.loads(json.dumps(identity[k]))]
         if differ:
-            raise files.RunError(f"--out {out} holds another study ({stored_path} differs in "
+            raise files.RunError(f"--out {out} holds another {what} ({stored_path} differs in "
                                  f"{', '.join(differ)}); choose another --out")
-    elif (out / "jobs").exists():
-        raise files.RunError(f"--out {out} holds jobs but no cells.json; choose another --out")
-    files.atomic_write_text(out / "study.toml", study.text)
-    files.atomic_write_text(stored_path, json.dumps(ident, indent=1) + "\n")
+    elif any((out / name).exists() for name in holds):
+        raise files.RunError(f"--out {out} holds {held} but no {identity_file}; choose another "
+                             "--out")
+    files.atomic_write_text(out / text_file, text)
+    files.atomic_write_text(stored_path, identity_text)
     return out
 
 
@@ -203,72 +211,40 @@ def _write_skipped(study: Study, out: Path) -> None:
     files.atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
 
 
-def _variants(jobs: Iterable[Job]) -> list:
-    from anticipate import kernel
-
-    combos = dict.fromkeys((j.arch, j.model, j.precision, j.task) for j in jobs)
-    return [v for a, m, p, t in combos for v in kernel.variants([a], [p], [m], [t])]
-
-
-class _Progress:
-    """One line on stderr: jobs done/total, running, ETA (redrawn on a terminal; else a line
-    at most every 10 s and at the end)."""
-
-    def __init__(self, total: int, done: int, enabled: bool) -> None:
-        self.total, self.done0, self.enabled = total, done, enabled
-        self.tty = sys.stderr.isatty()
-        self.t0 = self.last = time.perf_counter()
-
-    def update(self, done: int, running: int, failed: int) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        new = done - self.done0
-        eta = "?" if new <= 0 else f"{(now - self.t0) / new * (self.total - done):.0f} s"
-        line = (f"study: {done}/{self.total} jobs done | {running} running | "
-                f"{failed} failed | ETA {eta}" if failed else
-                f"study: {done}/{self.total} jobs done | {running} running | ETA {eta}")
-        if self.tty:
-            print("\r" + line.ljust(78), end="", file=sys.stderr, flush=True)
-        elif done == self.total or now - self.last >= 10.0:
-            print(line, file=sys.stderr, flush=True)
-            self.last = now
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            print(file=sys.stderr, flush=True)
-
-
-class StudyRun:
-    """One invocation of a study: ``run()`` does the jobs not done yet and writes
-    results.csv; ``done``/``total`` say how far it got (for an interrupt's message).
+class StudyEngine:
+    """The one engine of studies: the lock of an output directory and its identity
+    (:meth:`claim`), a study's plan (:meth:`plan`), the job loop on an executor with its
+    progress (:meth:`run_jobs`) and the tables of its results (:meth:`write_tables`).
+    ``anticipate study`` is one study in it (:class:`StudyRun`); a calibration asks it for
+    one study a trial and reads the tables back (:mod:`anticipate.calibration.search`).
 
     It holds the lock of ``out`` (:func:`~anticipate.files.hold_lock`) from the moment the
     directory exists until :meth:`close` (or the end of a ``with`` block), so a second
     driver on the same ``out`` refuses at once, before it writes anything there."""
 
-    def __init__(self, study: Study, out: str | Path, executor: Executor,
-                 progress: bool = True, batch: int = MAX_BATCH,
+    def __init__(self, out: str | Path, executor: Executor, command: str, *,
+                 what: str | None = None, progress: bool = True, batch: int = MAX_BATCH,
                  checkpoint_s: float = runs.CHECKPOINT_SECONDS) -> None:
-        self.study, self.executor, self.progress = study, executor, progress
-        self.batch = batch
-        _check_cells(study)
+        """``command``: the command that holds the lock (``study``); ``what``: what its
+        ``out`` holds, for messages (default: ``command``)."""
+        self.executor, self.what, self.progress = executor, what or command, progress
+        self.batch, self.checkpoint_s = batch, checkpoint_s
+        self.out = Path(out)
+        self.errors: list[dict[str, Any]] = []
         self._lock = contextlib.ExitStack()
+        self._lock.enter_context(files.hold_lock(runs.make_out(out), command))
+
+    def claim(self, own: tuple[str, ...], identity_file: str, identity: Mapping[str, Any],
+              identity_text: str, text_file: str, text: str, **kw: Any) -> Path:
+        """:func:`claim_out` of this engine's ``out``, which becomes its resolved path; on
+        an error the lock is let go."""
         try:
-            self._lock.enter_context(files.hold_lock(runs.make_out(out), "study"))
-            self.out = _prepare_out(study, Path(out))
-            _write_skipped(study, self.out)
+            self.out = claim_out(self.out, self.what, own, identity_file, identity,
+                                 identity_text, text_file, text, **kw)
         except BaseException:
             self._lock.close()
             raise
-        self.rows, self.jobs = plan(study, self.out, checkpoint_s)
-        self.results: dict[tuple[str, int], dict[str, Any]] = {}
-        for key, job in self.jobs.items():
-            r = read_result(job.run_dir)
-            if finished(job, r):
-                self.results[key] = r
-        self.total = len(self.jobs)
-        self.errors: list[dict[str, Any]] = []
+        return self.out
 
     def close(self) -> None:
         """Let the executor's workers go and release the lock of ``out``."""
@@ -277,11 +253,101 @@ class StudyRun:
         finally:
             self._lock.close()
 
-    def __enter__(self) -> StudyRun:
+    def __enter__(self) -> StudyEngine:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def plan(self, study: Study, by_hash: bool = False,
+             ) -> tuple[list[Row], dict[tuple[str, int], Job]]:
+        """:func:`plan` of ``study`` in this engine's ``out``."""
+        return plan(study, self.out, self.checkpoint_s, by_hash)
+
+    @staticmethod
+    def finished_results(jobs: Mapping[tuple[str, int], Job]) -> dict[tuple[str, int], dict]:
+        """The results of the jobs that are done already (their ``result.json``), by key."""
+        out = {}
+        for key, job in jobs.items():
+            r = read_result(job.run_dir)
+            if finished(job, r):
+                out[key] = r
+        return out
+
+    def run_jobs(self, jobs: Mapping[tuple[str, int], Job], results: dict[tuple[str, int], dict],
+                 update: Callable[[int, int, int], None] | None = None,
+                 prepared: Callable[[], None] | None = None,
+                 timing: dict | None = None) -> dict[tuple[str, int], dict]:
+        """Run the jobs of ``jobs`` not in ``results`` on the executor (their kernels
+        compiled first, then ``prepared()``), adding each result to ``results`` as its job
+        ends and calling ``update(done, running, failed)``; then, when a job failed, raise
+        :func:`jobs_failed`'s error (the others are kept).  ``timing``: as :func:`run_jobs`'."""
+        from anticipate import kernel
+
+        todo = [j for k, j in jobs.items() if k not in results]
+        if not todo:
+            return results
+        self.executor.prepare(kernel.config_variants(j.config for j in todo))
+        if prepared is not None:
+            prepared()
+        errors: list[dict[str, Any]] = []
+        if update is not None:
+            update(len(results), 0, 0)
+        it = run_jobs(self.executor, dict(jobs), todo, batch=self.batch, timing=timing)
+        try:
+            for r in it:
+                if "error" in r:
+                    errors.append(r)
+                else:
+                    results[(r["config_hash"], r["seed"])] = r
+                if update is not None:
+                    update(len(results), self.executor.running, len(errors))
+        finally:
+            it.close()
+        self.errors = errors
+        if errors:
+            raise jobs_failed(errors, len(jobs), self.out / "jobs")
+        return results
+
+    @staticmethod
+    def write_tables(study: Study, rows: list[Row], results: Mapping[tuple[str, int], dict],
+                     d: Path) -> Path:
+        """``d/results.csv`` and, with the study's scenarios, ``d/scenarios.csv`` (removed
+        when a study turned them off); returns the path of results.csv."""
+        path = d / "results.csv"
+        results_csv.write_results(study.grid_keys, rows, results, path)
+        scenarios = d / SCENARIOS
+        if study.scenarios:
+            results_csv.write_scenarios(rows, results,
+                                        [name for name, _ in scenario_schedules()], scenarios)
+        else:  # a study that turned them off: no table of lives it no longer asks for
+            scenarios.unlink(missing_ok=True)
+        return path
+
+
+class StudyRun(StudyEngine):
+    """One invocation of a study: ``run()`` does the jobs not done yet and writes
+    results.csv; ``done``/``total`` say how far it got (for an interrupt's message)."""
+
+    def __init__(self, study: Study, out: str | Path, executor: Executor,
+                 progress: bool = True, batch: int = MAX_BATCH,
+                 checkpoint_s: float = runs.CHECKPOINT_SECONDS) -> None:
+        _check_cells(study)
+        super().__init__(out, executor, "study", progress=progress, batch=batch,
+                         checkpoint_s=checkpoint_s)
+        self.study = study
+        ident = study.identity()
+        self.claim(OWN_FILES, "cells.json", ident, json.dumps(ident, indent=1) + "\n",
+                   "study.toml", study.text, may_change=MAY_CHANGE)
+        try:
+            _write_skipped(study, self.out)
+        except BaseException:
+            self._lock.close()
+            raise
+        self.rows, self.jobs = self.plan(study)
+        self.results = self.finished_results(self.jobs)
+        self.total = len(self.jobs)
+        self.errors: list[dict[str, Any]] = []
 
     @property
     def done(self) -> int:
@@ -306,31 +372,23 @@ class StudyRun:
             if self.executor.compiles_up_front:
                 say("study: compiling the kernels (cached after the first time)",
                     file=sys.stderr, flush=True)
-            self.executor.prepare(_variants(todo))
-            self.timing = StudyTiming(self.executor, self.batch, len(todo), t0)
-            bar = _Progress(self.total, self.done, self.progress)
-            bar.update(self.done, 0, 0)
-            results = run_jobs(self.executor, self.jobs, todo, batch=self.batch,
-                               timing=self.timing.by_arch)
+            self.timing = timing = StudyTiming(self.executor, self.batch, len(todo), t0)
+            line, meter = StatusLine(self.progress), Meter(self.total, self.done)
+
+            def prepared() -> None:
+                timing.compile_s = time.perf_counter() - t0
+                meter.start(self.done)
+
+            def update(done: int, running: int, failed: int) -> None:
+                fail = f" | {failed} failed" if failed else ""
+                line.show(f"study: {done}/{self.total} jobs done | {running} running{fail} | "
+                          f"ETA {meter.eta(done)}", final=done == self.total)
+
             try:
-                for r in results:
-                    if "error" in r:
-                        self.errors.append(r)
-                    else:
-                        self.results[(r["config_hash"], r["seed"])] = r
-                    bar.update(self.done, self.executor.running, len(self.errors))
+                self.run_jobs(self.jobs, self.results, update, prepared, timing.by_arch)
             finally:
-                results.close()
-                bar.close()
-        if self.errors:
-            raise jobs_failed(self.errors, self.total, self.out / "jobs")
-        path = self.out / "results.csv"
-        write_results(self.study, self.rows, self.results, path)
-        scenarios = self.out / SCENARIOS
-        if self.study.scenarios:
-            write_scenarios(self.rows, self.results, scenarios)
-        else:  # a study that turned them off: no table of lives it no longer asks for
-            scenarios.unlink(missing_ok=True)
+                line.close()
+        path = self.write_tables(self.study, self.rows, self.results, self.out)
         if self.timing is not None:
             self.timing.wall_s = time.perf_counter() - self.timing.t0
             self.timing.write(self.out / TIMING)
@@ -355,7 +413,7 @@ class StudyTiming:
 
     def __init__(self, executor: Executor, batch: int, jobs: int, t0: float) -> None:
         self.executor, self.batch, self.jobs, self.t0 = executor, batch, jobs, t0
-        self.compile_s = time.perf_counter() - t0
+        self.compile_s = 0.0  # set when the kernels are compiled
         self.by_arch: dict[str, dict[str, list[float]]] = {}
         self.summary_s = 0.0
         self.wall_s = 0.0  # from compiling to results.csv, set when the jobs are done
@@ -467,40 +525,6 @@ def jobs_failed(errors: list[dict[str, Any]], total: int, jobs_dir: Path) -> fil
     return files.RunError(f"{len(errors)} of {total} jobs failed (first: {e['job']}: "
                           f"{e['error']}); the others are kept in {jobs_dir}; fix it and rerun "
                           "the command")
-
-
-def write_results(study: Study, rows: list[Row], results: dict[tuple[str, int], dict],
-                  path: Path) -> None:
-    """results.csv, atomically: one row per (cell, arch, seed) in ``rows``' order."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(results_header(study))
-    for row in rows:
-        r = results[row.key]
-        w.writerow([row.cell.id, *(format_value(row.cell.overrides.get(k))
-                                   for k in study.grid_keys),
-                    row.arch, row.seed,
-                    *(format_value(r[k]) for k in RESULT_KEYS[2:])])
-    files.atomic_write_text(path, buf.getvalue())
-
-
-def write_scenarios(rows: list[Row], results: dict[tuple[str, int], dict], path: Path) -> None:
-    """scenarios.csv, atomically: for each row of results.csv (in its order), each scenario
-    (in :func:`~anticipate.studies.jobs.scenario_schedules`' order) and each window of its
-    life, the crashes in that window (:data:`~anticipate.studies.jobs.SCENARIO_COLUMNS`)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(SCENARIO_COLUMNS)
-    order = [name for name, _ in scenario_schedules()]
-    for row in rows:
-        got = results[row.key]["scenarios"]
-        for name in order:
-            s = got[name]
-            for i, c in enumerate(s["crashes"]):
-                start = i * s["window"]
-                w.writerow([row.cell.id, row.arch, row.seed, name, start,
-                            min(s["window"], s["epochs"] - start), c])
-    files.atomic_write_text(path, buf.getvalue())
 
 
 def _import_summary_meanwhile() -> None:

@@ -35,8 +35,15 @@ import numpy as np
 
 from anticipate.files import RunError
 from anticipate.protocol import stats
-from anticipate.studies.jobs import SCENARIO_COLUMNS, SCENARIO_SWITCH
-from anticipate.studies.tables import LEVEL, N_RESAMPLES, Study, _grid_values, _seed
+from anticipate.studies.jobs import SCENARIO_SWITCH
+from anticipate.studies.results import SCENARIO_COLUMNS
+from anticipate.studies.tables import (
+    LEVEL,
+    N_RESAMPLES,
+    StudyTables,
+    bootstrap_seed,
+    grid_values,
+)
 from anticipate.studies.tables import overrides_in_words as _words
 from anticipate.viz import plots
 
@@ -120,7 +127,7 @@ def _table(path: Path) -> list[list[str]]:
         raise RunError(f"{path} is not a valid CSV file ({e})") from None
 
 
-def read_scenarios(path: str | Path, study: Study | None = None) -> list[Life]:
+def read_scenarios(path: str | Path, study: StudyTables | None = None) -> list[Life]:
     """The lives of ``scenarios.csv``, one per (cell, arch, seed, scenario), sorted so.  Each
     row is checked (whole numbers, at most as many crashes as epochs in its window, no window
     twice), each life's windows must follow one another from epoch 0, and with ``study``
@@ -203,7 +210,7 @@ def _word(lo: float, hi: float) -> str:
     return "no fall"
 
 
-def scenario_rows(study: Study, lives: Sequence[Life],
+def scenario_rows(study: StudyTables, lives: Sequence[Life],
                   source: str = SCENARIOS) -> tuple[list[dict], dict[tuple[str, str, str], dict]]:
     """Per (cell, arch, scenario) of ``lives`` in the study's order: a row of
     scenario_summary.csv (:func:`summary_header`; NaN / None: no value) and the curve
@@ -221,7 +228,7 @@ def scenario_rows(study: Study, lives: Sequence[Life],
         by.setdefault((v.cell, v.arch, v.scenario), []).append(v)
     rows, curves = [], {}
     for cell, overrides in study.cells:
-        grid = dict(zip(study.grid_keys, _grid_values(study, cell, overrides), strict=True))
+        grid = dict(zip(study.grid_keys, grid_values(study, cell, overrides), strict=True))
         for arch in study.archs:
             for name in names:
                 group = by.get((cell, arch, name), [])
@@ -237,7 +244,7 @@ def scenario_rows(study: Study, lives: Sequence[Life],
                 first = group[0]
                 rate = np.array([v.crashes for v in group], dtype=float) / np.array(first.lengths)
                 band = [stats.bootstrap_mean_ci(rate[:, i], LEVEL, N_RESAMPLES,
-                                                _seed(cell, arch, name, f"rate{s}"))
+                                                bootstrap_seed(cell, arch, name, f"rate{s}"))
                         for i, s in enumerate(first.starts)]
                 curves[(cell, arch, name)] = {
                     "starts": np.array(first.starts), "lengths": np.array(first.lengths),
@@ -249,8 +256,8 @@ def scenario_rows(study: Study, lives: Sequence[Life],
                 if None in after or None in last or end - COMPARE < SCENARIO_SWITCH:
                     continue  # windows that do not cover both spans: no test
                 a, b = np.array(after, dtype=float), np.array(last, dtype=float)
-                diff = stats.paired_median_difference(a, b, LEVEL, N_RESAMPLES,
-                                                      _seed(cell, arch, name, "after-last"))
+                diff = stats.paired_median_difference(
+                    a, b, LEVEL, N_RESAMPLES, bootstrap_seed(cell, arch, name, "after-last"))
                 w = stats.paired_wilcoxon(a, b)
                 row.update({"after_switch_mean": float(a.mean()), "last_mean": float(b.mean()),
                             "difference_median": diff[0], "difference_lo": diff[1],
@@ -261,7 +268,7 @@ def scenario_rows(study: Study, lives: Sequence[Life],
 
 # ------------------------------------------------------------------------------ figures
 
-def plot_scenarios(study: Study, curves: dict[tuple[str, str, str], dict],
+def plot_scenarios(study: StudyTables, curves: dict[tuple[str, str, str], dict],
                    fig_dir: Path) -> tuple[list[Path], list[tuple[str, str]]]:
     """One figure per (cell, arch) with scenario lives: ``scenarios_<cell>_<arch>``, each
     scenario's mean crash rate per window with its bootstrap band, the switch dashed.

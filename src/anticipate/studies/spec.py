@@ -59,7 +59,6 @@ Cells are numbered in file order (``c00``, ``c01``, ...; a grid's last key varie
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import itertools
 import math
 import os
@@ -70,11 +69,13 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import data, files
+from anticipate import data
 from anticipate.config import Config, ConfigError
+from anticipate.console import did_you_mean
 
-__all__ = ["MAX_CELLS", "MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "data_files", "describe",
-           "format_value", "load_study", "packaged_studies", "study_path"]
+__all__ = ["MAX_CELLS", "MAX_RUNS", "STUDY_KEYS", "Cell", "Study", "apply_settings",
+           "canonical_value", "check_key", "describe", "format_value", "load_study",
+           "packaged_files", "packaged_studies", "study_path"]
 
 #: the most seeds of a study (a run directory is named seedNN)
 MAX_RUNS = 10_000
@@ -167,7 +168,8 @@ class Study:
         from anticipate import controllers
 
         reads = {f"controller.{k}" for k in controllers.get(arch).rate_keys}
-        unread = {k: _canonical(self.config, k) for k in _learning_rate_keys() if k not in reads}
+        unread = {k: canonical_value(self.config, k) for k in _learning_rate_keys()
+                  if k not in reads}
         return config_mod.with_overrides(cell.config, {**unread, "controller.arch": arch,
                                                        "run.seed": seed})
 
@@ -188,28 +190,41 @@ class Study:
 
 # ------------------------------------------------------------------------- packaged studies
 
-def packaged_studies() -> dict[str, Path]:
-    """The study files the package ships, by name (file name without ``.toml``), sorted."""
-    root = resources.files("anticipate.studies").joinpath("files")
+def packaged_files(package: str) -> dict[str, Path]:
+    """The TOML files a package ships in its ``files/`` folder, by name (file name without
+    ``.toml``), sorted: the packaged studies, the packaged calibrations."""
+    root = resources.files(package).joinpath("files")
     found = [Path(str(f)) for f in root.iterdir() if f.name.endswith(".toml")]
     return {p.stem: p for p in sorted(found, key=lambda p: p.stem)}
+
+
+def packaged_studies() -> dict[str, Path]:
+    """The study files the package ships, by name (file name without ``.toml``), sorted."""
+    return packaged_files("anticipate.studies")
+
+
+def find_file(name_or_path: str | Path, shipped: Mapping[str, Path], what: str) -> Path:
+    """The file ``name_or_path`` means: a path as given (it exists, holds a ``/`` or ends in
+    ``.toml``), else the packaged file of that name in ``shipped``; an unknown name is a
+    one-line :class:`~anticipate.config.ConfigError` listing the packaged ones (``what``: the
+    kind of file, ``"study"``)."""
+    text = str(name_or_path)
+    p = Path(name_or_path)
+    if p.exists() or "/" in text or os.sep in text or text.endswith(".toml"):
+        return p
+    if text in shipped:
+        return shipped[text]
+    hint = did_you_mean(text, shipped)
+    raise ConfigError(f"no {what} file or packaged {what} {text!r}", f"{hint + ' ' if hint else ''}"
+                      f"allowed: the path of a {what} TOML file, or a packaged {what} "
+                      f"({', '.join(shipped)})")
 
 
 def study_path(name_or_path: str | Path) -> Path:
     """The study file ``name_or_path`` means: a path as given (it exists, holds a ``/`` or
     ends in ``.toml``), else the packaged study of that name; an unknown name is a one-line
     :class:`~anticipate.config.ConfigError` listing the packaged ones."""
-    text = str(name_or_path)
-    p = Path(name_or_path)
-    if p.exists() or "/" in text or os.sep in text or text.endswith(".toml"):
-        return p
-    shipped = packaged_studies()
-    if text in shipped:
-        return shipped[text]
-    close = difflib.get_close_matches(text, list(shipped), n=1)
-    hint = f"did you mean {close[0]!r}? " if close else ""
-    raise ConfigError(f"no study file or packaged study {text!r}", f"{hint}allowed: the path "
-                      f"of a study TOML file, or a packaged study ({', '.join(shipped)})")
+    return find_file(name_or_path, packaged_studies(), "study")
 
 
 def describe(path: str | Path) -> str:
@@ -233,16 +248,12 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     (a calibration file's ``trials``, ``[space]``...): the caller reads and checks them."""
     path = study_path(path)
     src = str(path)
-    from anticipate.config import _toml
-
-    text = _toml.read_text(path, "study file", "the path of a readable study TOML file")
-    d = _toml.parse(text, src)
+    text = config_mod.read_toml_text(path, "study file", "the path of a readable study TOML file")
+    d = config_mod.parse_toml(text, src)
     allowed_keys = {**STUDY_KEYS, **(extra_keys or {})}
     for key in d:
         if key not in allowed_keys:
-            close = difflib.get_close_matches(key, list(allowed_keys), n=1)
-            hint = (f"did you mean {close[0]!r}?" if close
-                    else "allowed: " + ", ".join(allowed_keys))
+            hint = did_you_mean(key, allowed_keys) or "allowed: " + ", ".join(allowed_keys)
             raise ConfigError(f"unknown key {key!r}", hint, key=key, source=src)
     for key in ("archs", "runs"):
         if key not in d:
@@ -268,14 +279,14 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
     base = _base_config(base_name, src)
     # [set], then --set
     file_set = _settings_table(d.get("set", {}), "set", src)
-    cfg = _apply(base, file_set, f"{src} [set]")
+    cfg = apply_settings(base, file_set, f"{src} [set]")
     cli_set: dict[str, Any] = {}
     for item in overrides:
-        key, value = _toml.parse_override(item, config_mod.SECTIONS)
-        _check_key(key, f"--set {item}")
-        cfg = _apply(cfg, {key: value}, f"--set {item}")
+        key, value = config_mod.parse_override(item)
+        check_key(key, f"--set {item}")
+        cfg = apply_settings(cfg, {key: value}, f"--set {item}")
         cli_set[key] = value
-    settings = {k: _canonical(cfg, k) for k in {**file_set, **cli_set}}
+    settings = {k: canonical_value(cfg, k) for k in {**file_set, **cli_set}}
 
     if "grid" in d and "variant" in d:
         raise ConfigError("[grid] and [[variant]] together", "allowed: one of them (a grid's "
@@ -286,18 +297,21 @@ def load_study(path: str | Path, runs: int | None = None, overrides: Sequence[st
         grid_keys, cell_overrides, where = _variants(d["variant"], cfg, src)
     else:
         grid_keys, cell_overrides, where = (), [{}], [f"{src}"]
+    from anticipate import kernel  # the data files a cell reads
+
     width = max(2, len(str(len(cell_overrides) - 1)))
     cells, seen = [], {}
     for i, (values, at) in enumerate(zip(cell_overrides, where, strict=True)):
         cid = f"c{i:0{width}d}"
-        cell_cfg = _apply(cfg, values, at)
-        canon = {k: _canonical(cell_cfg, k) for k in values}
+        cell_cfg = apply_settings(cfg, values, at)
+        canon = {k: canonical_value(cell_cfg, k) for k in values}
         frozen_canon = repr(sorted(canon.items()))
         if frozen_canon in seen:
             raise ConfigError(f"cells {seen[frozen_canon]} and {cid} are the same", f"in {at}: "
                               "allowed: cells that differ in at least one setting", source=src)
         seen[frozen_canon] = cid
-        missing = tuple((k, v) for k, v in data_files(cell_cfg) if data.locate(v) is None)
+        missing = tuple((k, v) for k, v in kernel.data_files(cell_cfg)
+                        if data.locate(v) is None)
         if not missing:
             _check_readable(cell_cfg, cid, at)
         cells.append(Cell(cid, canon, cell_cfg, missing))
@@ -344,10 +358,10 @@ def _archs(v: Any, src: str) -> tuple[str, ...]:
         raise _bad("archs", v, f"a non-empty list of architectures: {allowed}", src)
     for a in v:
         if a not in controllers.REGISTRY:
-            close = difflib.get_close_matches(a, list(controllers.ARCHITECTURES), n=1)
-            hint = f"did you mean {close[0]!r}? " if close else ""
+            hint = did_you_mean(a, controllers.ARCHITECTURES)
             raise ConfigError(f"unknown architecture {a!r} in 'archs'",
-                              f"{hint}allowed: {allowed}", key="archs", source=src)
+                              f"{hint + ' ' if hint else ''}allowed: {allowed}", key="archs",
+                              source=src)
     if len(set(v)) != len(v):
         raise _bad("archs", v, "a list of different architectures", src)
     return tuple(v)
@@ -358,11 +372,11 @@ def _base_config(base: str, src: str) -> Config:
         return config_mod.load_config(base)
     if Path(base).is_file():
         return config_mod.load_config("paper", base)
-    close = difflib.get_close_matches(base, list(config_mod.PRESETS), n=1)
-    hint = f"did you mean {close[0]!r}? " if close else ""
+    hint = did_you_mean(base, config_mod.PRESETS)
     raise ConfigError(f"invalid value for 'base': {base!r} is neither a preset nor a file",
-                      f"{hint}allowed: a preset ({', '.join(config_mod.PRESETS)}) or the path "
-                      "of a config TOML file, relative to the directory the study runs in",
+                      f"{hint + ' ' if hint else ''}allowed: a preset "
+                      f"({', '.join(config_mod.PRESETS)}) or the path of a config TOML file, "
+                      "relative to the directory the study runs in",
                       key="base", source=src)
 
 
@@ -382,7 +396,7 @@ def _flatten(table: Any, where: str, src: str) -> dict[str, Any]:
     return out
 
 
-def _check_key(key: str, where: str) -> None:
+def check_key(key: str, where: str) -> None:
     """``key`` must be a setting, and not one the study sets per job."""
     if key in OWN_KEYS:
         raise ConfigError(f"{key!r} cannot be set in a study", f"the study's "
@@ -390,19 +404,17 @@ def _check_key(key: str, where: str) -> None:
     section, sep, name = key.partition(".")
     cls = config_mod.SECTIONS.get(section)
     if not sep or cls is None or name not in {f.name for f in dataclasses.fields(cls)}:
-        from anticipate.config._settings import _unknown_key
-
-        raise _unknown_key(key, where, config_mod.SECTIONS)
+        raise config_mod.unknown_key(key, where)
 
 
 def _settings_table(table: Any, name: str, src: str) -> dict[str, Any]:
     flat = _flatten(table, name, src)
     for key in flat:
-        _check_key(key, f"{src} [{name}]")
+        check_key(key, f"{src} [{name}]")
     return flat
 
 
-def _apply(cfg: Config, values: Mapping[str, Any], where: str) -> Config:
+def apply_settings(cfg: Config, values: Mapping[str, Any], where: str) -> Config:
     """``cfg`` with ``values``; an error names ``where``."""
     if not values:
         return cfg
@@ -412,7 +424,7 @@ def _apply(cfg: Config, values: Mapping[str, Any], where: str) -> Config:
         raise e.located(where) from None
 
 
-def _canonical(cfg: Config, key: str) -> Any:
+def canonical_value(cfg: Config, key: str) -> Any:
     """The value of the dotted ``key`` in ``cfg`` as a plain Python value (a tuple a list)."""
     section, _, name = key.partition(".")
     return config_mod.as_dict(cfg)[section][name]
@@ -439,7 +451,7 @@ def _grid(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict], lis
     lists = []
     for key, values in grid.items():
         where = f"{src} [grid] {key}"
-        canon = [_canonical(_apply(cfg, {key: v}, where), key) for v in values]
+        canon = [canonical_value(apply_settings(cfg, {key: v}, where), key) for v in values]
         for i, c in enumerate(canon):
             if c in canon[:i]:
                 raise ConfigError(f"'{key}' lists {values[i]!r} twice",
@@ -464,34 +476,22 @@ def _variants(table: Any, cfg: Config, src: str) -> tuple[list[str], list[dict],
         at = f"{src} [[variant]] {i + 1}"
         flat = _flatten(t, "variant", src)
         for key in flat:
-            _check_key(key, at)
+            check_key(key, at)
             keys[key] = None
         cells.append(flat)
         where.append(at)
     return list(keys), cells, where
 
 
-def data_files(cfg: Config) -> list[tuple[str, str]]:
-    """The data-file settings ``(key, value)`` a config reads (as
-    :func:`anticipate.protocol.experiments.kernel_params` reads them): the sensor table of
-    ``sensors.model = "table"``, and the tracking task's object table when it names one."""
-    s, t = cfg.sensors, cfg.task
-    if s.model != "table":
-        return []
-    files = [("sensors.table_file", s.table_file)]
-    if t.kind == "tracking" and t.object_table_file:
-        files.append(("task.object_table_file", t.object_table_file))
-    return files
-
-
 def _check_readable(cfg: Config, cid: str, where: str) -> None:
     """A cell's sensor table, when it is there, must be a readable table before any work
-    starts."""
-    from anticipate.protocol import experiments
+    starts (:func:`anticipate.kernel.check_data_files`)."""
+    from anticipate import kernel
+    from anticipate.files import RunError
 
     try:
-        experiments.kernel_params(cfg)
-    except files.RunError as e:
+        kernel.check_data_files(cfg)
+    except RunError as e:
         raise ConfigError(f"cell {cid}: {e}", source=where) from None
 
 

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from anticipate import data, files
+from anticipate import data, files, fmt
 from anticipate.protocol import stats
 from anticipate.studies import scenarios
 from anticipate.studies.tables import (
@@ -46,7 +46,7 @@ from anticipate.studies.tables import (
     N_RESAMPLES,
     RESULTS,
     SKIPPED,
-    Study,
+    StudyTables,
     cell_rows,
     comparison_rows,
     few_crashes_max,
@@ -85,38 +85,23 @@ def _csv_text(header: Sequence[str], rows: Sequence[Mapping]) -> str:
 
 
 def _num(x: float, digits: int = 1) -> str:
-    if x is None or math.isnan(x):
-        return "—"
-    return f"{x:.0f}" if x == int(x) else f"{x:.{digits}f}"
+    return fmt.num(x, digits)
 
 
-def _ci(v: float, lo: float, hi: float, digits: int = 1, fmt=None) -> str:
-    f = fmt or (lambda x: _num(x, digits))
-    if math.isnan(v):
-        return "—"
-    if math.isnan(lo):
-        return f(v)
-    return f"{f(v)} [{f(lo)}, {f(hi)}]"
+def _ci(v: float, lo: float, hi: float, digits: int = 1, fmt_=None) -> str:
+    return fmt.ci(v, lo, hi, fmt_ or (lambda x: fmt.num(x, digits)))
 
 
 def _frac(k: int, n: int, p: float, lo: float, hi: float) -> str:
-    if n == 0:
-        return "—"
-    return f"{k}/{n} = {p:.2f} [{lo:.2f}, {hi:.2f}]"
+    return fmt.fraction(k, n, lo, hi)
 
 
-def _p(p: float) -> str:
-    if p is None or math.isnan(p):
-        return "—"
-    return f"{p:.3g}" if p >= 1e-4 else f"{p:.1e}"
+_p = fmt.p_value
+_signed = fmt.signed
 
 
 def _two(x: float) -> str:
-    return "—" if x is None or math.isnan(x) else f"{x:.2f}"
-
-
-def _signed(x: float) -> str:
-    return f"{x:+.2f}"
+    return fmt.num(x, 2)
 
 
 def _cells(n: int) -> str:
@@ -135,7 +120,7 @@ def _some(cells: Sequence[str]) -> str:
     return f"{len(cells)} ({', '.join(cells)})" if cells else "0"
 
 
-def _reading(study: Study, rows: list[dict], comp: list[dict]) -> list[str]:
+def _reading(study: StudyTables, rows: list[dict], comp: list[dict]) -> list[str]:
     """Plain sentences from the numbers: the comparison, the crash-free fractions beside the
     paper's, what freezing learning does."""
     out = []
@@ -213,7 +198,7 @@ def _reading(study: Study, rows: list[dict], comp: list[dict]) -> list[str]:
     return out
 
 
-def _scenario_section(study: Study, srows: list[dict]) -> list[str]:
+def _scenario_section(study: StudyTables, srows: list[dict]) -> list[str]:
     """The adaptation scenarios: the table of the paired tests, and per (arch, scenario) one
     sentence: does the crash rate fall after the switch."""
     if not srows:
@@ -238,7 +223,7 @@ def _scenario_section(study: Study, srows: list[dict]) -> list[str]:
             f"| {r['cell']} | {r['arch']} | {r['scenario']} | {r['n']} | "
             f"{_two(r['after_switch_mean'])} | {_two(r['last_mean'])} | "
             f"{_ci(r['difference_median'], r['difference_lo'], r['difference_hi'])} | "
-            f"{_p(r['wilcoxon_p'])} | {r['crash_rate'] or '—'} |")
+            f"{_p(r['wilcoxon_p'])} | {r['crash_rate'] or fmt.MISSING} |")
     lines += [""]
     for arch in study.archs:
         for n in names:
@@ -264,7 +249,7 @@ def _scenario_section(study: Study, srows: list[dict]) -> list[str]:
     return lines
 
 
-def _skipped_section(study: Study) -> list[str]:
+def _skipped_section(study: StudyTables) -> list[str]:
     """The cells left out for want of a data file, and where each file comes from."""
     if not study.skipped:
         return []
@@ -280,7 +265,7 @@ def _skipped_section(study: Study) -> list[str]:
             *(f"| {c} | {overrides_in_words(o)} | {missing(m)} |" for c, o, m in study.skipped)]
 
 
-def _markdown(study: Study, rows: list[dict], comp: list[dict],
+def _markdown(study: StudyTables, rows: list[dict], comp: list[dict],
               figures: Sequence[tuple[str, str]], srows: Sequence[dict] = ()) -> str:
     few_max = few_crashes_max(study.long_epochs)
     life = (f"long lives of {study.long_epochs} epochs" if study.long_epochs
@@ -319,8 +304,8 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
     ]
     for r in rows:
         ext = (f"{r['extended_crash_free']}/{r['extended_n']} in {r['extended_epochs']}"
-               if r["extended_n"] else "—")
-        frozen = _num(r["frozen_crashes_median"]) if r["frozen_n"] else "—"
+               if r["extended_n"] else fmt.MISSING)
+        frozen = _num(r["frozen_crashes_median"]) if r["frozen_n"] else fmt.MISSING
         lines.append(
             f"| {r['cell']} | {r['arch']} | {r['n']} | "
             f"{_ci(r['crashes_median'], r['crashes_median_lo'], r['crashes_median_hi'])} | "
@@ -347,7 +332,7 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
                 f"| {r['cell']} | {r['n_a']} / {r['n_b']} | {_num(r['crashes_median_a'])} / "
                 f"{_num(r['crashes_median_b'])} | {_num(r['mann_whitney_u'])} | "
                 f"{_p(r['mann_whitney_p'])} | "
-                f"{_ci(r['cliffs_delta'], r['cliffs_delta_lo'], r['cliffs_delta_hi'], fmt=_signed)} | "  # noqa: E501
+                f"{_ci(r['cliffs_delta'], r['cliffs_delta_lo'], r['cliffs_delta_hi'], fmt_=_signed)} | "  # noqa: E501
                 f"{r['fewer_crashes']} |")
     lines += _scenario_section(study, list(srows))
     lines += ["", "## Reading", "", *_reading(study, rows, comp), ""]
@@ -358,7 +343,7 @@ def _markdown(study: Study, rows: list[dict], comp: list[dict],
     return "\n".join(lines).rstrip("\n") + "\n"
 
 
-def _figures(study: Study, rows: list[dict], fig_dir: Path) -> tuple[list[Path], list]:
+def _figures(study: StudyTables, rows: list[dict], fig_dir: Path) -> tuple[list[Path], list]:
     labels = [f"{c}: {overrides_in_words(o)}" for c, o in study.cells]
     per_arch = {}
     crashes = {}

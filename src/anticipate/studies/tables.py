@@ -23,8 +23,6 @@ cells.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import re
@@ -38,18 +36,21 @@ from scipy.stats import rankdata
 
 from anticipate.files import RunError
 from anticipate.protocol import stats
+from anticipate.studies.results import RESULT_COLUMNS, ResultRow, read_results
 
 __all__ = [
     "COMPARISON_COLUMNS",
     "LEVEL",
     "N_RESAMPLES",
     "RESULT_COLUMNS",
-    "Job",
-    "Study",
+    "ResultRow",
+    "StudyTables",
+    "bootstrap_seed",
     "cell_rows",
     "compared_pair",
     "comparison_rows",
     "few_crashes_max",
+    "grid_values",
     "overrides_in_words",
     "read_study",
     "summary_columns",
@@ -61,13 +62,6 @@ SKIPPED = "skipped.json"
 LEVEL = 0.95  # confidence level of every interval
 N_RESAMPLES = 10_000  # resamples of every bootstrap
 FEW_CRASHES_PER_1000 = 10  # "at most 10 crashes" in a 1000-epoch life, scaled to long_epochs
-
-#: the columns of results.csv besides the grid keys (what a job returns, read by the summary)
-RESULT_COLUMNS = (
-    "cell", "arch", "seed", "config_hash", "online_best", "reeval_score", "crashes",
-    "start_crashes", "targets", "crash_free", "first_crash_epoch", "frozen_crashes",
-    "extended_epochs", "extended_crashes",
-)
 
 #: the columns of comparisons.csv after ``cell``, the grid keys and ``overrides``
 COMPARISON_COLUMNS = (
@@ -99,24 +93,7 @@ def summary_columns(grid_keys: Sequence[str]) -> list[str]:
 # ------------------------------------------------------------------------------ reading
 
 @dataclass(frozen=True)
-class Job:
-    """One row of results.csv: what the summary uses of it (None: the cell was empty)."""
-
-    cell: str
-    arch: str
-    seed: int
-    crashes: int
-    crash_free: bool
-    first_crash_epoch: int | None
-    frozen_crashes: int | None
-    extended_epochs: int | None
-    extended_crashes: int | None
-    grid: tuple[str, ...]  # the grid columns' values, as written
-    online_best: float | None = None  # the on-line best fitness of the last generation
-
-
-@dataclass(frozen=True)
-class Study:
+class StudyTables:
     """A study as its stored tables describe it."""
 
     name: str
@@ -125,11 +102,11 @@ class Study:
     runs: int | None  # runs per (cell, arch) the study asked for (None: unknown)
     long_epochs: int | None  # epochs of a long life (None: unknown, no cells.json)
     cells: tuple[tuple[str, dict], ...]  # (cell id, its overrides), in the study's order
-    jobs: tuple[Job, ...]
+    jobs: tuple[ResultRow, ...]
     #: the cells left out for want of a data file: (cell id, overrides, ((key, value), ...))
     skipped: tuple[tuple[str, dict, tuple[tuple[str, str], ...]], ...] = ()
 
-    def group(self, cell: str, arch: str) -> list[Job]:
+    def group(self, cell: str, arch: str) -> list[ResultRow]:
         """The jobs of one (cell, arch), in seed order."""
         return sorted((j for j in self.jobs if j.cell == cell and j.arch == arch),
                       key=lambda j: j.seed)
@@ -137,104 +114,6 @@ class Study:
 
 def _natural(s: str) -> list:
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
-
-
-def _int(path: Path, line: int, column: str, text: str, optional: bool) -> int | None:
-    t = text.strip()
-    if t == "":
-        if optional:
-            return None
-        raise RunError(f"{path} line {line}: {column} is empty")
-    try:
-        v = float(t)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v == int(v)):
-        raise RunError(f"{path} line {line}: {column} = {t!r} is not a whole number")
-    if v < 0:
-        raise RunError(f"{path} line {line}: {column} = {t!r} is negative")
-    return int(v)
-
-
-def _float(path: Path, line: int, column: str, text: str) -> float | None:
-    t = text.strip()
-    if t == "":
-        return None
-    try:
-        v = float(t)
-    except ValueError:
-        v = math.nan
-    if not math.isfinite(v):
-        raise RunError(f"{path} line {line}: {column} = {t!r} is not a finite number")
-    return v
-
-
-def _read_results(path: Path) -> tuple[list[str], list[Job]]:
-    if not path.is_file():
-        what = "is not a file" if path.exists() else "does not exist"
-        raise RunError(f"{path} {what}: not a study directory, or no job of the study has "
-                       "finished yet")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise RunError(f"{path} is not a text CSV file") from None
-    except OSError as e:
-        raise RunError(f"cannot read {path} ({e.strerror})") from None
-    try:
-        table = list(csv.reader(io.StringIO(text)))
-    except csv.Error as e:
-        raise RunError(f"{path} is not a valid CSV file ({e})") from None
-    if not table or not any(c.strip() for c in table[0]):
-        raise RunError(f"{path} is empty: no header line")
-    header = [h.strip() for h in table[0]]
-    missing = [c for c in RESULT_COLUMNS if c not in header]
-    if missing:
-        raise RunError(f"{path} lacks the column{'s' * (len(missing) > 1)} "
-                       f"{', '.join(missing)}: not a results.csv of `anticipate study`")
-    dup = sorted({h for h in header if header.count(h) > 1})
-    if dup:
-        raise RunError(f"{path}: the column{'s' * (len(dup) > 1)} {', '.join(dup)} "
-                       "appear more than once")
-    grid_keys = [h for h in header if h not in RESULT_COLUMNS]
-    col = {h: i for i, h in enumerate(header)}
-    jobs: list[Job] = []
-    seen: dict[tuple[str, str, int], int] = {}
-    for line, row in enumerate(table[1:], start=2):
-        if not any(c.strip() for c in row):
-            continue
-        if len(row) != len(header):
-            raise RunError(f"{path} line {line}: {len(row)} values for {len(header)} columns")
-        get = {h: row[i] for h, i in col.items()}
-        cell, arch = get["cell"].strip(), get["arch"].strip()
-        for name, v in (("cell", cell), ("arch", arch)):
-            if not v:
-                raise RunError(f"{path} line {line}: {name} is empty")
-        free = get["crash_free"].strip().lower()
-        if free not in ("yes", "no"):
-            raise RunError(f"{path} line {line}: crash_free = {get['crash_free']!r} is neither "
-                           "yes nor no")
-        job = Job(
-            cell=cell, arch=arch,
-            seed=_int(path, line, "seed", get["seed"], False),
-            crashes=_int(path, line, "crashes", get["crashes"], False),
-            crash_free=free == "yes",
-            first_crash_epoch=_int(path, line, "first_crash_epoch", get["first_crash_epoch"],
-                                   True),
-            frozen_crashes=_int(path, line, "frozen_crashes", get["frozen_crashes"], True),
-            extended_epochs=_int(path, line, "extended_epochs", get["extended_epochs"], True),
-            extended_crashes=_int(path, line, "extended_crashes", get["extended_crashes"], True),
-            grid=tuple(get[k] for k in grid_keys),
-            online_best=_float(path, line, "online_best", get["online_best"]),
-        )
-        key = (cell, arch, job.seed)
-        if key in seen:
-            raise RunError(f"{path} line {line}: cell {cell}, arch {arch}, seed {job.seed} "
-                           f"appears twice (first on line {seen[key]})")
-        seen[key] = line
-        jobs.append(job)
-    if not jobs:
-        raise RunError(f"{path} holds no job yet: nothing to summarize")
-    return grid_keys, jobs
 
 
 def _read_cells(path: Path) -> dict | None:
@@ -267,9 +146,9 @@ def _read_cells(path: Path) -> dict | None:
     return data
 
 
-def _read_skipped(path: Path, jobs: Sequence[Job]) -> tuple:
+def _read_skipped(path: Path, jobs: Sequence[ResultRow]) -> tuple:
     """The cells ``skipped.json`` lists that have no row in results.csv (a rerun that found
-    their data files ran them), as :attr:`Study.skipped`; none without the file."""
+    their data files ran them), as :attr:`StudyTables.skipped`; none without the file."""
     if not path.exists():
         return ()
     try:
@@ -294,14 +173,14 @@ def _read_skipped(path: Path, jobs: Sequence[Job]) -> tuple:
                  for c in cells if c["id"] not in ran)
 
 
-def read_study(out_dir: str | Path) -> Study:
+def read_study(out_dir: str | Path) -> StudyTables:
     """The study stored in ``out_dir``: results.csv, checked row by row, and cells.json and
-    skipped.json when they are there (the cells skipped are not among :attr:`Study.cells`).
+    skipped.json when they are there (the cells skipped are not among :attr:`StudyTables.cells`).
     A missing or malformed file is a one-line :class:`~anticipate.files.RunError`
     naming the file (and line) and what is wrong."""
     out = Path(out_dir)
     results = out / RESULTS
-    grid_keys, jobs = _read_results(results)
+    grid_keys, jobs = read_results(results)
     meta = _read_cells(out / CELLS)
     skipped = _read_skipped(out / SKIPPED, jobs)
     if meta is None:
@@ -310,7 +189,7 @@ def read_study(out_dir: str | Path) -> Study:
         cells = tuple((c, {k: v for k, v in zip(grid_keys, first[c].grid, strict=True) if v})
                       for c in cell_ids)
         archs = tuple(sorted({j.arch for j in jobs}))
-        return Study(out.name, tuple(grid_keys), archs, None, None, cells, tuple(jobs),
+        return StudyTables(out.name, tuple(grid_keys), archs, None, None, cells, tuple(jobs),
                      skipped)
     left_out = {c for c, _, _ in skipped}
     cells = tuple((c["id"], dict(c.get("overrides", {}))) for c in meta["cells"]
@@ -324,13 +203,13 @@ def read_study(out_dir: str | Path) -> Study:
         if j.arch not in archs:
             raise RunError(f"{results}: arch {j.arch!r} (cell {j.cell}, seed {j.seed}) is not "
                            f"one of the study's archs ({', '.join(archs)}) in {out / CELLS}")
-    return Study(str(meta.get("name") or out.name), tuple(grid_keys), archs, meta.get("runs"),
+    return StudyTables(str(meta.get("name") or out.name), tuple(grid_keys), archs, meta.get("runs"),
                  meta.get("long_epochs"), cells, tuple(jobs), skipped)
 
 
 # ------------------------------------------------------------------------------ statistics
 
-def _seed(*coords: str) -> int:
+def bootstrap_seed(*coords: str) -> int:
     """A bootstrap's seed from its coordinates (cell, arch, quantity): fixed, and different
     for every quantity, so no two intervals share their resamples."""
     return zlib.crc32("/".join(coords).encode())
@@ -361,7 +240,7 @@ def few_crashes_max(long_epochs: int | None) -> int:
     return FEW_CRASHES_PER_1000 * long_epochs // 1000
 
 
-def _grid_values(study: Study, cell: str, overrides: Mapping) -> list[str]:
+def grid_values(study: StudyTables, cell: str, overrides: Mapping) -> list[str]:
     for j in study.jobs:
         if j.cell == cell:
             return list(j.grid)
@@ -382,22 +261,23 @@ def _median(values: Sequence[float]) -> float:
     return float(np.median(values)) if len(values) else math.nan
 
 
-def cell_rows(study: Study) -> list[dict]:
+def cell_rows(study: StudyTables) -> list[dict]:
     """One dict per (cell, arch), keyed by :func:`summary_columns` (NaN / None: no value),
     plus ``_direction`` (not written): the sign of the learning - frozen rank sums."""
     rows = []
     few_max = few_crashes_max(study.long_epochs)
     for cell, overrides in study.cells:
-        grid = dict(zip(study.grid_keys, _grid_values(study, cell, overrides), strict=True))
+        grid = dict(zip(study.grid_keys, grid_values(study, cell, overrides), strict=True))
         for arch in study.archs:
             jobs = study.group(cell, arch)
             c = np.array([j.crashes for j in jobs], dtype=float)
-            med = stats.bootstrap_median_ci(c, LEVEL, N_RESAMPLES, _seed(cell, arch, "crashes"))
+            med = stats.bootstrap_median_ci(c, LEVEL, N_RESAMPLES,
+                                            bootstrap_seed(cell, arch, "crashes"))
             mean = stats.bootstrap_mean_ci(c, LEVEL, N_RESAMPLES,
-                                           _seed(cell, arch, "crashes-mean"))
+                                           bootstrap_seed(cell, arch, "crashes-mean"))
             best = stats.bootstrap_mean_ci([j.online_best for j in jobs
                                             if j.online_best is not None], LEVEL, N_RESAMPLES,
-                                           _seed(cell, arch, "online-best"))
+                                           bootstrap_seed(cell, arch, "online-best"))
             k_free = sum(j.crash_free for j in jobs)
             k_few = int((c <= few_max).sum())
             free = stats.wilson_ci(k_free, len(jobs), LEVEL)
@@ -409,7 +289,7 @@ def cell_rows(study: Study) -> list[dict]:
             if paired:
                 learn, frozen = np.array(paired, dtype=float).T
                 diff = stats.paired_median_difference(learn, frozen, LEVEL, N_RESAMPLES,
-                                                      _seed(cell, arch, "learning-frozen"))
+                                                      bootstrap_seed(cell, arch, "learning-frozen"))
                 w = stats.paired_wilcoxon(learn, frozen)
                 direction = _direction(learn - frozen)
             firsts = [j.first_crash_epoch for j in jobs if j.first_crash_epoch is not None]
@@ -450,7 +330,7 @@ def compared_pair(archs: Sequence[str]) -> tuple[str, str] | None:
     return None
 
 
-def comparison_rows(study: Study) -> list[dict]:
+def comparison_rows(study: StudyTables) -> list[dict]:
     """One dict per cell comparing the crashes of :func:`compared_pair`'s ``a`` and ``b``:
     Mann-Whitney U (of ``a``) and two-sided p; Cliff's delta of ``a`` against ``b`` with its
     bootstrap CI (positive: ``a`` crashes more); ``fewer_crashes``: the architecture whose
@@ -464,7 +344,7 @@ def comparison_rows(study: Study) -> list[dict]:
         ca = np.array([j.crashes for j in study.group(cell, a)], dtype=float)
         cb = np.array([j.crashes for j in study.group(cell, b)], dtype=float)
         row = {"cell": cell,
-               **dict(zip(study.grid_keys, _grid_values(study, cell, overrides), strict=True)),
+               **dict(zip(study.grid_keys, grid_values(study, cell, overrides), strict=True)),
                "overrides": overrides_in_words(overrides), "arch_a": a, "arch_b": b,
                "n_a": ca.size, "n_b": cb.size, "crashes_median_a": _median(ca),
                "crashes_median_b": _median(cb)}
@@ -472,7 +352,8 @@ def comparison_rows(study: Study) -> list[dict]:
         delta = (math.nan,) * 3
         if ca.size and cb.size:
             u, p = stats.mann_whitney(ca, cb)
-            delta = stats.cliffs_delta_ci(ca, cb, LEVEL, N_RESAMPLES, _seed(cell, a, b, "cliff"))
+            delta = stats.cliffs_delta_ci(ca, cb, LEVEL, N_RESAMPLES,
+                                          bootstrap_seed(cell, a, b, "cliff"))
         fewer = "unclear"
         if delta[1] > 0:
             fewer = b
