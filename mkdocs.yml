@@ -56,6 +56,7 @@ nav:
       - An optimizer: extending/optimizer.md
       - An executor: extending/executor.md
       - A preset: extending/preset.md
+      - A kernel-selecting setting: extending/kernels.md
   - Reference:
       - IR sensors: sensors.md
       - Watching a life (monitor, animate): monitor.md
