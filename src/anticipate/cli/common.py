@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import difflib
 import shlex
 import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from anticipate.console import did_you_mean
 
 if TYPE_CHECKING:  # for annotations only: importing runs at run time would load numba
     from anticipate.config import Config
@@ -113,8 +114,8 @@ def check_arch(arch: str, flag: str = "--arch") -> str:
     from anticipate import controllers
 
     if arch not in controllers.REGISTRY:
-        close = difflib.get_close_matches(arch, list(controllers.ARCHITECTURES), n=1)
-        hint = f"did you mean {close[0]!r}? " if close else ""
+        hint = did_you_mean(arch, controllers.ARCHITECTURES)
+        hint = f"{hint} " if hint else ""
         raise UserError(f"unknown architecture {arch!r} in {flag}; {hint}"
                         f"allowed: {', '.join(controllers.ARCHITECTURES)}")
     return arch
