@@ -1,7 +1,7 @@
 site_name: anticipate
 site_description: >-
-  Auto-teaching vs anticipatory (AAA) neural controllers on a simulated Khepera:
-  the PPSN 2004 study, reproduced in full and fast.
+  Auto-teaching vs anticipatory (AAA: Action, Anticipation, Adaptation) neural controllers
+  on a simulated Khepera: the PPSN 2004 study, reproduced in full and fast.
 docs_dir: docs
 site_dir: site
 strict: true
@@ -26,15 +26,50 @@ extra_css:
 
 nav:
   - Home: index.md
-  - Getting started: getting-started.md
-  - User guide:
+  - Tutorial: tutorial.md
+  - How-to guides:
+      - Install, and reach the commands: getting-started.md
+      - Run a study, locally or on a cluster: studies.md
+      - Search the readings for the paper's numbers: calibration.md
+      - Run the steps from Python: python.md
+      - Step many robots a call (vector env): vector-env.md
+      - "Watch a life: monitor, animate": monitor.md
+      - "Extend: a controller, a task, an optimizer":
+          - extending/index.md
+          - A controller: extending/controller.md
+          - A task: extending/task.md
+          - An optimizer: extending/optimizer.md
+          - An executor: extending/executor.md
+          - A preset: extending/preset.md
+          - A kernel-selecting setting: extending/kernels.md
+  - Reference:
+      - Commands: commands.md
+      - Settings: settings.md
+      - What a run writes: outputs.md
+      - The Gymnasium environment: env.md
+      - Examples: examples.md
+      - IR sensors: sensors.md
+      - Reliability: hardening.md
+      - API:
+          - api/index.md
+          - anticipate.sim: api/sim.md
+          - anticipate.config: api/config.md
+          - anticipate.controllers: api/controllers.md
+          - anticipate.tasks: api/tasks.md
+          - anticipate.kernel: api/kernel.md
+          - anticipate.evolution: api/evolution.md
+          - anticipate.protocol: api/protocol.md
+          - anticipate.studies: api/studies.md
+          - anticipate.calibration: api/calibration.md
+          - anticipate.viz: api/viz.md
+          - anticipate.envs: api/envs.md
+          - anticipate.files, anticipate.data: api/files.md
+  - Explanation:
       - The protocol as run: protocol.md
       - Assumptions: assumptions.md
-      - Studies, locally and on a cluster: studies.md
-      - Calibration, a search over readings: calibration.md
-      - From Python and Gymnasium: python.md
-      - The vector env, many robots a call: vector-env.md
-      - Commands: commands.md
+      - Determinism and resume: determinism.md
+      - How it is fast: speed.md
+      - The kernels against the machine: performance.md
   - Results:
       - results/index.md
       - "Does the paper reproduce? Claim by claim": reproduction.md
@@ -42,39 +77,11 @@ nav:
       - paper-100 (100 runs): results/paper-100.md
       - One assumption at a time: results/assumptions.md
       - The assumptions together: results/interactions.md
+      - The closest reading at fresh seeds: results/closest-reading.md
       - The calibration search: results/calibration.md
       - AAA variants and a recurrent net: results/variants.md
       - Other tasks: results/tasks.md
       - Other optimizers: results/optimizers.md
-  - How it is fast: speed.md
-  - The kernels against the machine: performance.md
-  - Determinism and resume: determinism.md
-  - Extending:
-      - extending/index.md
-      - A controller: extending/controller.md
-      - A task: extending/task.md
-      - An optimizer: extending/optimizer.md
-      - An executor: extending/executor.md
-      - A preset: extending/preset.md
-      - A kernel-selecting setting: extending/kernels.md
-  - Reference:
-      - IR sensors: sensors.md
-      - Watching a life (monitor, animate): monitor.md
-      - Reliability: hardening.md
-  - API:
-      - api/index.md
-      - anticipate.sim: api/sim.md
-      - anticipate.config: api/config.md
-      - anticipate.controllers: api/controllers.md
-      - anticipate.tasks: api/tasks.md
-      - anticipate.kernel: api/kernel.md
-      - anticipate.evolution: api/evolution.md
-      - anticipate.protocol: api/protocol.md
-      - anticipate.studies: api/studies.md
-      - anticipate.calibration: api/calibration.md
-      - anticipate.viz: api/viz.md
-      - anticipate.envs: api/envs.md
-      - anticipate.files, anticipate.data: api/files.md
 
 plugins:
   - search
