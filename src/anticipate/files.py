@@ -145,6 +145,13 @@ def read_input(path: str | Path, what: str, limit: int | None = None) -> bytes:
     return data
 
 
+def read_input_text(path: str | Path, what: str, limit: int | None = None) -> str:
+    """The text of the input file ``path`` (a ``what``), checked as :func:`read_input` does
+    and decoded as UTF-8 (bytes that are not raise ``UnicodeDecodeError``, which each loader
+    words as its own one line)."""
+    return read_input(path, what, limit).decode("utf-8")
+
+
 def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` via a temporary file and a rename; on failure (a full or
     read-only disk, a Ctrl-C in the middle) the previous version of ``path`` is left intact,

@@ -141,7 +141,8 @@ def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
 
 def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
     """Each individual lives ``final_lives`` independent lives of ``epochs`` epochs, the wall
-    colour alternating by life from ``first_colour`` (SPEC §1); returns fitness[individual,
+    colour alternating by life from ``first_colour`` (docs/assumptions.md); returns
+    fitness[individual,
     life]."""
     return reevaluate_batch([cfg], [population])[0]
 
@@ -213,7 +214,7 @@ def _read_timing(path: Path, generations: int) -> list[str]:
     keeps; a row for a generation the checkpoint does not hold is dropped).  Rows of an older
     timing.csv without the robot_steps column are kept as they are."""
     try:
-        lines = path.read_text().splitlines()[1:]
+        lines = files.read_input_text(path, "timing table").splitlines()[1:]
     except OSError:
         return []
     keep = []
@@ -349,7 +350,8 @@ def _stored_hashes(out: Path) -> tuple[str, ...]:
     (:func:`anticipate.config.hashes` of its config.toml); none when there is none, or it
     does not parse (then :func:`~anticipate.protocol.runs.prepare_run_dir` says why)."""
     try:
-        return config_mod.hashes(config_mod.from_toml((out / "config.toml").read_text()))
+        return config_mod.hashes(config_mod.from_toml(
+            files.read_input_text(out / "config.toml", "config file")))
     except (OSError, ValueError, config_mod.ConfigError):
         return ()
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from anticipate.files import read_input_text
 from anticipate.report.claims import Claim, Reading, ReportError, load_claims
 from anticipate.report.render import Context, render
 from anticipate.report.tables import stale_tables
@@ -75,7 +76,7 @@ def regenerate(root: str | Path = ".", claims_file: str | Path | None = None
     ctx = Context(results, readings, claims)
     out: dict[Path, str] = {}
     for page in pages(base):
-        text = page.read_text(encoding="utf-8")
+        text = read_input_text(page, "docs page")
         if "report:" not in text:
             continue
         _check_markers(page, text)

@@ -11,7 +11,7 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from anticipate.files import RunError
+from anticipate.files import RunError, read_input_text
 
 __all__ = ["CLAIMS_FILE", "TESTS", "Claim", "Reading", "ReportError", "load_claims"]
 
@@ -90,9 +90,11 @@ def load_claims(path: str | Path | None = None) -> tuple[list[Reading], list[Cla
     """The readings and claims of ``path`` (default: the shipped :data:`CLAIMS_FILE`)."""
     p = Path(path) if path is not None else CLAIMS_FILE
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = tomllib.loads(read_input_text(p, "claims file"))
     except OSError as e:
         raise ReportError(f"{p}: cannot read the claims file ({e.strerror or e})") from None
+    except UnicodeDecodeError:
+        raise ReportError(f"{p}: the claims file is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as e:
         raise ReportError(f"{p}: not valid TOML ({e})") from None
     readings = _entries(p, data, "reading", Reading)

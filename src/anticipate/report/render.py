@@ -21,12 +21,14 @@ report:NAME -->``:
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from anticipate import stats
+from anticipate.files import read_input_text
 from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
@@ -61,6 +63,15 @@ class Context:
     def studies(self) -> dict[str, StoredStudy]:
         """Every study read so far, by name."""
         return dict(self._studies)
+
+
+def _csv(path: Path) -> list[dict]:
+    """The rows of a committed table, read through the input-file checks."""
+    try:
+        return list(csv.DictReader(io.StringIO(read_input_text(path, "results table"),
+                                               newline="")))
+    except UnicodeDecodeError:
+        raise ReportError(f"{path}: not UTF-8 text") from None
 
 
 def _table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
@@ -212,8 +223,7 @@ def _effects(t: StoredStudy) -> str:
     path = t.path / "effects.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    with path.open(newline="", encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
+    rows = _csv(path)
     out = []
     for r in rows:
         est, lo, hi = (float(r[k]) for k in ("estimate", "lo", "hi"))
@@ -230,16 +240,14 @@ def _reproduce(ctx: Context, name: str) -> str:
     path = ctx.results / name / "summary.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    with path.open(newline="", encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
+    rows = _csv(path)
     out = []
     for r in rows:
         arch = r["architecture"]
         per = ctx.results / name / "longlife" / f"{arch}.csv"
         dark = MISSING
         if per.is_file():
-            with per.open(newline="", encoding="utf-8") as f:
-                runs = list(csv.DictReader(f))
+            runs = _csv(per)
             crashes = np.array([float(x["crashes"]) for x in runs])
             again = stats_row(crashes)
             for key, value in again.items():
@@ -276,8 +284,7 @@ def _calibration_best(ctx: Context) -> str:
     path = ctx.results / "calibration" / "trials.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    with path.open(newline="", encoding="utf-8") as f:
-        trials = list(csv.DictReader(f))
+    trials = _csv(path)
     finite = [t for t in trials if t.get("distance") not in ("", None)]
     if not finite:
         raise ReportError(f"{path}: no finished trial")

@@ -11,12 +11,14 @@ longer matches its per-run rows.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from anticipate.files import read_input_text
 from anticipate.report.claims import ReportError
 from anticipate.studies.jobs import SCENARIO_SWITCH
 from anticipate.studies.scenarios import COMPARE, Life, read_scenarios, scenario_rows
@@ -123,8 +125,8 @@ def stale_tables(tables: StoredStudy) -> list[str]:
         path = tables.path / name
         if not path.is_file():
             continue
-        with path.open(newline="", encoding="utf-8") as f:
-            committed = list(csv.DictReader(f))
+        committed = list(csv.DictReader(io.StringIO(read_input_text(path, "results table"),
+                                                    newline="")))
         if len(committed) != len(rows):
             found.append(f"{path}: {len(committed)} rows, its regeneration from the per-run "
                          f"tables has {len(rows)}")

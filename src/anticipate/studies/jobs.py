@@ -104,7 +104,7 @@ def read_result(run_dir: str | Path) -> dict[str, Any] | None:
     """The ``result.json`` in ``run_dir``, or None when there is none (yet)."""
     p = Path(run_dir) / "result.json"
     try:
-        return json.loads(p.read_text())
+        return json.loads(files.read_input_text(p, "job result"))
     except FileNotFoundError:
         return None
     except (OSError, ValueError):

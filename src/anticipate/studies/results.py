@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from anticipate import files
 from anticipate.files import RunError, atomic_write_text
 from anticipate.studies.spec import format_value
 
@@ -138,7 +139,7 @@ def read_results(path: Path) -> tuple[list[str], list[ResultRow]]:
         raise RunError(f"{path} {what}: not a study directory, or no job of the study has "
                        "finished yet")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = files.read_input_text(path, "results table")
     except UnicodeDecodeError:
         raise RunError(f"{path} is not a text CSV file") from None
     except OSError as e:

@@ -146,7 +146,7 @@ def claim_out(out: Path, what: str, own: tuple[str, ...], identity_file: str,
     stored_path = out / identity_file
     if stored_path.exists():
         try:
-            stored = json.loads(stored_path.read_text())
+            stored = json.loads(files.read_input_text(stored_path, "study identity"))
         except ValueError:
             stored = {}
         differ = [k for k in identity if k not in may_change
@@ -548,7 +548,35 @@ def run_study(path: str | Path, out: str | Path, executor: str = "local",
               workers: int | None = None, address: str | None = None, runs_: int | None = None,
               overrides: list[str] = (), progress: bool = True,
               batch: int = MAX_BATCH) -> Path:
-    """``anticipate study``: run the study file ``path`` into ``out``; returns results.csv."""
+    """Run a study into ``out``: what ``anticipate study`` does; returns results.csv's path.
+
+    Loads the study (:func:`anticipate.studies.spec.load_study`), runs every job that is not
+    finished in ``out`` yet on the executor, then writes the summary (summary.md,
+    summary.csv, comparisons.csv) and the figures.  A job is one (cell, architecture, seed):
+    its evolution, its long life and, as the file asks, its frozen control, adaptation
+    scenarios and extended life; its result does not depend on the executor or on the number
+    of workers.  The same call again skips the finished jobs, so a stopped study resumes.
+
+    :param path: a shipped study's name (``anticipate study --list``: ``"smoke"``,
+        ``"paper-100"``, ...) or the path of a study file.
+    :param out: the study's directory (created; refused when it holds another study).
+    :param executor: where the jobs run: ``"local"`` (worker processes on this machine),
+        ``"inline"`` (this process) or ``"ray"`` (:mod:`anticipate.studies.executors`).
+    :param workers: jobs at a time; None: one a core (with ``address``: the cluster's CPUs).
+    :param address: with ``"ray"``, a running cluster (``"auto"``, ``"ray://HOST:10001"``);
+        None starts a local Ray instance.
+    :param runs_: seeds 1..N per (cell, architecture), instead of the file's ``runs``.
+    :param overrides: ``section.key=value`` settings of every cell, added to the file's
+        ``[set]`` (as ``--set``).
+    :param progress: print a progress line.
+    :param batch: the most jobs a worker runs together, in lockstep (``--batch``).
+    :returns: the path of ``out/results.csv``.
+
+    From Python::
+
+        import anticipate
+        anticipate.run_study("smoke", "runs/smoke", workers=2)
+    """
     from anticipate.studies.executors import get_executor
     from anticipate.studies.spec import load_study
 

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from anticipate import files
 from anticipate.files import RunError
 from anticipate.protocol import stats
 from anticipate.studies.jobs import SCENARIO_SWITCH
@@ -63,7 +64,7 @@ DESCRIPTIONS = {
     "white_then_alternate": f"{SCENARIO_SWITCH} epochs of white walls, then dark and white by "
                             f"turns every {SCENARIO_SWITCH} (Fig. 5-right)",
     "dark_then_alternate": f"{SCENARIO_SWITCH} epochs of dark walls, then white and dark by "
-                           f"turns every {SCENARIO_SWITCH} (the reverse, SPEC §2.3)",
+                           f"turns every {SCENARIO_SWITCH} (the reverse)",
 }
 #: the columns of scenario_summary.csv after the cell, its grid keys and overrides
 SUMMARY_COLUMNS = ("arch", "scenario", "n", "after_switch_mean", "last_mean",
@@ -116,7 +117,7 @@ def _whole(path: Path, line: int, column: str, text: str, least: int) -> int:
 
 def _table(path: Path) -> list[list[str]]:
     try:
-        text = path.read_text(encoding="utf-8")
+        text = files.read_input_text(path, "scenarios table")
     except UnicodeDecodeError:
         raise RunError(f"{path} is not a text CSV file") from None
     except OSError as e:

@@ -69,7 +69,7 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
-from anticipate import data
+from anticipate import data, files
 from anticipate.config import Config, ConfigError
 from anticipate.console import did_you_mean
 
@@ -229,7 +229,7 @@ def study_path(name_or_path: str | Path) -> Path:
 
 def describe(path: str | Path) -> str:
     """A study file's one-line description: its first comment line (empty without one)."""
-    for line in Path(path).read_text(encoding="utf-8").splitlines():
+    for line in files.read_input_text(path, "study file").splitlines():
         if line.strip().startswith("#"):
             return line.strip().lstrip("#").strip()
         if line.strip():

@@ -13,7 +13,7 @@ champion, no config, no simulation, no numba kernel)::
 :func:`cell_rows` gives one row per (cell, arch) of the cells that ran, :func:`comparison_rows`
 one per cell comparing two architectures; :mod:`anticipate.studies.summary` writes them.
 
-Statistics (:mod:`anticipate.protocol.stats`, SPEC §4): percentile bootstrap with
+Statistics (:mod:`anticipate.protocol.stats`): percentile bootstrap with
 :data:`N_RESAMPLES` resamples at level :data:`LEVEL`; each bootstrap's generator is seeded from
 its coordinates (cell, arch, quantity), and each group of runs is taken in seed order, so the
 numbers depend on the rows of results.csv only, not on their order. The ``crash_free`` column
@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
+from anticipate import files
 from anticipate.files import RunError
 from anticipate.protocol import stats
 from anticipate.studies.results import RESULT_COLUMNS, ResultRow, read_results
@@ -120,7 +121,7 @@ def _read_cells(path: Path) -> dict | None:
     if not path.exists():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(files.read_input_text(path, "study cells file"))
     except json.JSONDecodeError as e:
         raise RunError(f"{path} is not valid JSON ({e.msg} at line {e.lineno})") from None
     except (OSError, UnicodeDecodeError) as e:
@@ -152,7 +153,7 @@ def _read_skipped(path: Path, jobs: Sequence[ResultRow]) -> tuple:
     if not path.exists():
         return ()
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(files.read_input_text(path, "skipped-cells file"))
     except json.JSONDecodeError as e:
         raise RunError(f"{path} is not valid JSON ({e.msg} at line {e.lineno})") from None
     except (OSError, UnicodeDecodeError) as e:

@@ -1,4 +1,4 @@
-"""Where a study's jobs run: the Executor seam (SPEC §4) and its registry.
+"""Where a study's jobs run: the Executor seam and its registry.
 
 An executor maps a function over independent jobs and yields the results as they finish::
 
