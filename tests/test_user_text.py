@@ -13,6 +13,7 @@ development machines' ``../shared`` folder.
 
 from __future__ import annotations
 
+import argparse
 import re
 from pathlib import Path
 
@@ -98,8 +99,8 @@ def test_the_command_line_help_points_nowhere_outside(capsys):
     def helps(parser) -> list[str]:  # the parser's help and every subcommand's, nested
         out = [parser.format_help()]
         for action in parser._actions:
-            for sub in (getattr(action, "choices", None) or {}).values():
-                if hasattr(sub, "format_help"):
+            if isinstance(action, argparse._SubParsersAction):
+                for sub in action.choices.values():
                     out += helps(sub)
         return out
 

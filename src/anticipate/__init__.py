@@ -82,7 +82,8 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time __getattr__ im
 def make_env(**kwargs: Any) -> Any:
     """``gymnasium.make("anticipate/KheperaArena-v0", **kwargs)``: the arena as a Gymnasium
     environment (spec sheet: :class:`anticipate.envs.KheperaArenaEnv`).  Needs the optional
-    extra ``pip install "anticipate-khepera[gym]"``; importing :mod:`anticipate.envs` registers it."""
+    extra ``pip install "anticipate-khepera[gym]"``; importing :mod:`anticipate.envs` registers
+    it."""
     from anticipate import envs  # first: it says how to install Gymnasium when it is missing
 
     # isort: split

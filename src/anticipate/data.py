@@ -8,8 +8,8 @@ project, and a setting may name them by file name alone (``sensors.table_file =
 1. the folders of the environment variable ``ANTICIPATE_DATA`` (one folder, or several
    separated by ``os.pathsep``: ``:`` on Linux and macOS, ``;`` on Windows) -- the rule;
 2. ``./data`` in the current directory;
-3. ``../shared/data`` beside the source checkout (``src/anticipate/`` two levels below it),
-   when the package runs from one.
+3. the ``data`` folder of a ``shared`` folder beside the source checkout
+   (``src/anticipate/`` two levels below it), when the package runs from one.
 
 A path that exists as given is used as given (relative to the current directory); one that
 does not, and is not absolute, is looked up in those folders (first the path, then its file
@@ -56,8 +56,8 @@ def env_dirs() -> list[Path]:
 
 
 def fallback_dirs() -> list[Path]:
-    """The folders searched after ``ANTICIPATE_DATA``: ``./data``, then ``../shared/data``
-    beside a source checkout."""
+    """The folders searched after ``ANTICIPATE_DATA``: ``./data``, then the ``data`` folder
+    of a ``shared`` folder beside a source checkout."""
     dirs = [Path.cwd() / "data"]
     root = _checkout_root()
     if root is not None:

@@ -1,5 +1,5 @@
 """One run and the paper's protocol from the command line: config, evolve, longrun,
-trajectories, reproduce, plot (paper §2, SPEC §2).
+trajectories, reproduce, plot (paper §2, docs/protocol.md).
 
 Every value and file is checked before any work starts (a bad one is a one-line ``error:``,
 exit 2). An output directory is accepted when it is new, empty, or holds this command's own
@@ -386,7 +386,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="recompute, replacing what --out holds")
     p.set_defaults(func=cmd_trajectories)
 
-    p = sub.add_parser("reproduce", help="the paper's whole protocol (SPEC §2)")
+    p = sub.add_parser("reproduce", help="the paper's whole protocol, end to end")
     p.add_argument("--out", help="output directory (default runs/SCALE)")
     p.add_argument("--scale", default="paper", help="paper or quick")
     p.add_argument("--runs", type=int, help="runs per architecture (default: 11 paper, 2 quick)")

@@ -1,4 +1,4 @@
-"""Typed, frozen configuration of a study: every assumption of SPEC §1 is one named value.
+"""Typed, frozen configuration of a study: each assumption (docs/assumptions.md) one value.
 
 A :class:`Config` is a tree of frozen dataclasses, one per TOML section::
 
@@ -135,7 +135,8 @@ def register_preset(name: str, config: Config, doc: str) -> Config:
     return config
 
 
-_PAPER = register_preset("paper", Config(), "SPEC §1 defaults (the paper's modified ES)")
+_PAPER = register_preset("paper", Config(), "the defaults: the paper's values and modified "
+                         "ES; docs/assumptions.md where it is silent")
 register_preset(
     "nolfi1997",
     dataclasses.replace(
@@ -294,7 +295,8 @@ def to_toml(cfg: Config, comments: bool = True) -> str:
     ``# doc [unit]`` line above it. ``tomllib.loads`` reads it back exactly."""
     lines: list[str] = []
     if comments:
-        lines.append("# anticipate configuration (every value resolved; see SPEC §1)")
+        lines.append("# anticipate configuration (every value resolved; the readings of the paper: "
+                     "docs/assumptions.md)")
         lines.append(f"# config_hash = {config_hash(cfg)}")
         lines.append("")
     lines += _toml.render({name: getattr(cfg, name) for name in SECTIONS}, comments)

@@ -1,5 +1,6 @@
 """The sections of a :class:`Config`, one frozen dataclass per TOML table, and the checks
-that span sections (:func:`validate`); every assumption of SPEC §1 is one named value here.
+that span sections (:func:`validate`); every assumption (docs/assumptions.md) is one named
+value here.
 
 Every field carries its meaning and unit in ``_setting(default, doc, unit, ...)``; values are
 validated when a section is constructed, so a section that exists is a valid one.  The
@@ -66,7 +67,7 @@ def _controller(arch: str) -> Any:
 
 @dataclass(frozen=True)
 class WorldConfig(_Section):
-    """Arena, Khepera robot, time and epoch (paper §2.1; SPEC §1)."""
+    """Arena, Khepera robot, time and epoch (paper §2.1; docs/assumptions.md)."""
 
     SECTION: ClassVar[str] = "world"
 
@@ -120,7 +121,7 @@ class WorldConfig(_Section):
 
 @dataclass(frozen=True)
 class SensorConfig(_Section):
-    """Infra-red sensor model (SPEC §1: IR response, dark walls, noise)."""
+    """Infra-red sensor model (docs/assumptions.md: IR response, dark walls, noise)."""
 
     SECTION: ClassVar[str] = "sensors"
 
@@ -165,7 +166,7 @@ class SensorConfig(_Section):
 
 @dataclass(frozen=True)
 class ControllerConfig(_Section):
-    """Neural architecture and its online learning (paper §2.1, §3; SPEC §1)."""
+    """Neural architecture and its online learning (paper §2.1, §3; docs/assumptions.md)."""
 
     SECTION: ClassVar[str] = "controller"
 

@@ -1,6 +1,7 @@
 """The reactive control: the AAA agent network alone, 4-5-2 sigmoid units, no learning.
 
-It separates what learning does over a long life from what evolution built (SPEC §2, item 5).
+It separates what learning does over a long life from what evolution built (docs/protocol.md, the
+frozen control).
 
 Genome layout (37 genes):
 

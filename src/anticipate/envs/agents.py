@@ -1,8 +1,9 @@
 """A kernel controller (reactive, auto-teaching, AAA) as an agent for the Gymnasium arena.
 
 :class:`ControllerAgent` runs a controller's compiled ``step`` on a one-robot lane buffer,
-writing the same rows the lifetime kernel writes (``lifetime._sense``) and reading the motors
-it reads (``lifetime._act``), so a genome behaves -- and learns -- in the environment as it
+writing the same rows the lifetime kernel writes (``kernel.loop._sense``) and reading the
+motors it reads (``kernel.loop._act``), so a genome behaves -- and learns -- in the environment
+as it
 does in ``anticipate evolve`` (tests/test_env.py compares the two trace by trace).
 """
 
@@ -42,7 +43,7 @@ class ControllerAgent:
     the architecture (AAA 0.1, auto-teaching 0.2, reactive 0); ``model_learning_rate``: the
     AAA model's own rate (``None``: the agent's, ``learning_rate``; both the config's when
     ``learning_rate`` is ``None`` too); ``learning=False`` freezes the
-    weights at the genome (the frozen control of SPEC §2, item 5); ``precision``: the
+    weights at the genome (the frozen control of docs/protocol.md); ``precision``: the
     kernel's floating-point type (``run.precision``, float32 by default) the step computes in.
 
     A life is many epochs (episodes): the weights carry over from one episode to the next, as
@@ -140,7 +141,8 @@ class ControllerAgent:
 
 
 def random_genome(arch: str, seed: int = 0, scale: float = 1.0) -> np.ndarray:
-    """A genome of ``arch`` uniform in [-scale, scale] (SPEC §1 initial genomes at scale 1)."""
+    """A genome of ``arch`` uniform in [-scale, scale] (docs/assumptions.md: initial genomes at
+    scale 1)."""
     n = controllers.get(arch).n_genes
     return np.random.default_rng(seed).uniform(-scale, scale, n)
 

@@ -38,7 +38,8 @@ class KheperaArenaEnv(gym.Env):
     ## Description
 
     The arena of "Robustness in the long run: Auto-teaching vs Anticipation in Evolutionary
-    Robotics" (PPSN 2004, §2.1), with the assumptions of SPEC §1 where the paper is silent.
+    Robotics" (PPSN 2004, §2.1), with the assumptions of docs/assumptions.md where the paper is
+    silent.
     A disc-shaped differential-drive robot (radius 2.75 cm, wheel base 5.3 cm) senses the
     four walls with 8 infra-red proximity sensors and must reach a target disc of radius 2 cm
     that it cannot see.  All walls have one colour at a time: *white* walls are seen up to
@@ -99,10 +100,10 @@ class KheperaArenaEnv(gym.Env):
 
     Robot centre uniform with its disc at least 1 mm inside the walls, heading uniform in
     [-pi, pi); target centre uniform with the target disc inside the arena; a draw with the
-    robot centre already inside the target is drawn again (SPEC §1 "starts").  Drawn from
-    ``np_random``.  ``options={"start": (x, y, th, target_x, target_y)}`` (m, m, rad, m, m)
-    sets it exactly, e.g. from :func:`anticipate.kernel.lives.start_state` to start where the
-    kernel started a given (life, epoch).
+    robot centre already inside the target is drawn again (docs/assumptions.md, "starts").
+    Drawn from ``np_random``.  ``options={"start": (x, y, th, target_x, target_y)}``
+    (m, m, rad, m, m) sets it exactly, e.g. from :func:`anticipate.kernel.lives.start_state`
+    to start where the kernel started a given (life, epoch).
 
     Other tasks: the task's own start (the kernel's compiled one, :mod:`anticipate.tasks`),
     drawn from a start key: ``np_random``'s, or ``options={"start_key": key, "epoch": e}``
@@ -185,7 +186,7 @@ class KheperaArenaEnv(gym.Env):
         self.observation = observation
         self.wall_colour = wall_colour
 
-        # physical constants, from the config (SPEC §1)
+        # physical constants, from the config (docs/assumptions.md)
         self.width = w.arena_width  # m, along x
         self.height = w.arena_height  # m, along y
         self.robot_radius = w.robot_radius  # m

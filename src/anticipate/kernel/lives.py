@@ -272,26 +272,38 @@ def run_lives(
     full: bool | None = None,
     learning_rates: np.ndarray | None = None,
 ) -> Lives:
-    """Live ``len(genomes)`` lives of ``colours.shape[1]`` epochs each.
+    """Live ``len(genomes)`` lives of ``colours.shape[1]`` epochs each: the one evaluation seam.
 
-    ``colours[l, e]`` is the wall colour (``codes.DARK``/``WHITE``) of epoch e of life l
-    (a broadcast view is fine); ``start_keys[l]`` and ``noise_keys[l]`` are the uint64 keys of
-    life l's start draws and sensor noise (equal start keys = the same starts).  ``trace``
-    lists (life, epoch) pairs whose every step is recorded.  ``threads`` 0 means all cores;
-    ``unit`` (lives per parallel task, 0 = automatic) changes speed only, never results; so
-    does ``full`` (None = automatic: the all-lanes kernel when a unit holds at least
-    ``FULL_MIN_LIVES`` lives, see :func:`compiled_kernel`).
-    ``learning_rates``: per life, so one call can hold learning lives and their frozen
-    controls (rate 0).  Shape [life] (or a scalar): life l learns at ``learning_rates[l]``,
-    both agent and model of AAA (0 freezes every weight); shape [life, 2]: (agent, model)
-    rates of AAA and its variants (rows R_LR, R_LR2; a one-rate controller reads the first).
-    ``None``: every life learns at ``params.rates``.
-    Genomes enter the kernel rounded to its precision (float32 unless ``params.precision`` is
-    "float64"); ``final_weights`` hold the kernel's values, so a segment continued from them
-    is the same life.
-    ``epoch0``: the absolute index of the first epoch, for a life run in segments (start
-    draws and noise are keyed by the absolute epoch, so segments of a life run one after the
-    other, each from the previous one's final weights, equal the life run in one go).
+    A pure function of its arguments: the same arguments give the same bits, whatever the
+    threads, the unit size or the lane variant.
+
+    :param controller: the architecture whose step runs (:func:`anticipate.controllers.get`).
+    :param genomes: one genome per life, shape (lives, ``controller.n_genes``); they enter the
+        kernel rounded to its precision (float32 unless ``params.precision`` is "float64").
+    :param colours: the wall colour (``codes.DARK``/``WHITE``) of each epoch of each life,
+        shape (lives, epochs); a broadcast view is fine.
+    :param start_keys: uint64 per life, the key of its start draws (equal keys: the same
+        starts).
+    :param noise_keys: uint64 per life, the key of its sensor noise.
+    :param params: the world's, the sensors' and the task's scalars (:class:`KernelParams`,
+        from a config).
+    :param trace: (life, epoch) pairs whose every step is recorded in ``traces``.
+    :param threads: kernel threads; 0 means all cores.
+    :param unit: lives per parallel task, 0 automatic; it changes speed only, never results.
+    :param announce: say on stderr when a kernel variant compiles first, and how long it took.
+    :param epoch0: the absolute index of the first epoch, for a life run in segments: start
+        draws and noise are keyed by the absolute epoch, so segments of a life run one after
+        the other, each from the previous one's final weights, equal the life run in one go.
+    :param full: the lane variant, None automatic (all lanes when a unit holds at least
+        ``FULL_MIN_LIVES`` lives, see :func:`compiled_kernel`); it changes speed only.
+    :param learning_rates: per life, so one call can hold learning lives and their frozen
+        controls (rate 0).  Shape [life] (or a scalar): life l learns at
+        ``learning_rates[l]``, both agent and model of AAA (0 freezes every weight); shape
+        [life, 2]: the (agent, model) rates of AAA and its variants (rows R_LR, R_LR2; a
+        one-rate controller reads the first).  None: every life learns at ``params.rates``.
+    :returns: the lives (:class:`Lives`): outcome, step, fitness, error and weight norm per
+        epoch, the final weights (the kernel's values, so a segment continued from them is
+        the same life), the traces.
     """
     genomes = _kernel_array(genomes, np.float64)
     if genomes.ndim != 2 or genomes.shape[1] != controller.n_genes:

@@ -3,9 +3,9 @@
 What :func:`~anticipate.kernel.lives.run_lives` (the one evaluation seam) runs, compiled per
 kernel variant by :mod:`anticipate.kernel.build`.
 
-Step order (SPEC §1): sense s_t -> the controller learns from its previous step (AAA: not on
-an epoch's first step) and acts -> move -> crash test, then the task's own test (the target;
-:mod:`anticipate.tasks`).
+Step order (docs/assumptions.md): sense s_t -> the controller learns from its previous step
+(AAA: not on an epoch's first step) and acts -> move -> crash test, then the task's own test
+(the target; :mod:`anticipate.tasks`).
 
 How it is fast: lives are cut into *units*; a unit runs ``LANES`` robots side by side on one
 lane buffer (:mod:`anticipate.sim.lanes`), robot index innermost, so every operation of a step is

@@ -142,8 +142,7 @@ def evaluate_batch(cfgs: list[config_mod.Config], genomes: list[np.ndarray],
 def reevaluate(cfg: config_mod.Config, population: np.ndarray) -> np.ndarray:
     """Each individual lives ``final_lives`` independent lives of ``epochs`` epochs, the wall
     colour alternating by life from ``first_colour`` (docs/assumptions.md); returns
-    fitness[individual,
-    life]."""
+    fitness[individual, life]."""
     return reevaluate_batch([cfg], [population])[0]
 
 

@@ -1,4 +1,4 @@
-"""The whole protocol of SPEC §2 for several architectures, resumable, and its figures.
+"""The whole protocol (docs/protocol.md) for several architectures, resumable, and its figures.
 
 - :func:`reproduce`: evolve every (architecture, seed), pick the champions, live their long
   lives, frozen controls, adaptation scenarios and trajectories, then :func:`plot_study` and
@@ -38,7 +38,7 @@ from anticipate.protocol.runs import CHECKPOINT_SECONDS
 
 @dataclass(frozen=True)
 class Scale:
-    """How big a reproduction is (SPEC §2)."""
+    """How big a reproduction is."""
 
     name: str
     preset: str           # the config preset evolution runs with
@@ -63,7 +63,7 @@ FIGURE_WORKERS = 2
 
 
 def scenarios(scale: Scale) -> dict[str, str]:
-    """The adaptation scenarios of paper §4.3 (Fig. 5) and the reverse one (SPEC §2.3)."""
+    """The adaptation scenarios of paper §4.3 (Fig. 5) and the reverse one (docs/protocol.md)."""
     p = scale.phase
     return {
         "white_then_dark": f"white:{p},dark:{scale.scenario_epochs - p}",
@@ -82,9 +82,10 @@ def run_config(scale: Scale, overrides: list[str], arch: str, seed: int) -> conf
 def reproduce(out: str | Path, scale: Scale, archs: list[str], n_runs: int | None = None,
               overrides: list[str] = (), progress: bool = True,
               checkpoint_s: float = CHECKPOINT_SECONDS) -> Path:
-    """SPEC §2 end to end into ``out``; rerunning skips what is finished.  It holds the lock
-    of ``out`` meanwhile (:func:`~anticipate.files.hold_lock`): a second reproduction there
-    refuses at once.  ``checkpoint_s``: the evolutions' (:func:`evolve_batch`)."""
+    """The paper's protocol (docs/protocol.md) end to end into ``out``; rerunning skips what is
+    finished.  It holds the lock of ``out`` meanwhile (:func:`~anticipate.files.hold_lock`): a
+    second reproduction there refuses at once.  ``checkpoint_s``: the evolutions'
+    (:func:`evolve_batch`)."""
     out = runs.make_out(out)
     with files.hold_lock(out, "reproduce"):
         return _reproduce(out, scale, archs, n_runs, overrides, progress, checkpoint_s)

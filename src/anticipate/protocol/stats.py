@@ -10,7 +10,7 @@ Everything here works on plain numpy arrays, so it never imports the simulation:
 The paper reports crashes per 1000 epochs of the champions' long lives (§2.3: about 400 for
 auto-teaching, 142 for the best one; §4.2: 8 of 11 AAA champions never crash), compares
 crash rates over epochs (Fig. 5), and tests nothing; we add a two-sided Mann-Whitney U test
-between the architectures (SPEC §2.6).
+between the architectures (docs/protocol.md, the summary).
 
 The statistics of many-run studies (bootstrap CIs, Wilson, Cliff's delta, Mann-Whitney, the
 paired tests) live in :mod:`anticipate.stats`; the names used here are imported from there
@@ -197,7 +197,7 @@ def crashes_per_1000(outcome) -> np.ndarray:
 
 
 def architecture_table(per_arch: Mapping[str, Sequence[float]]) -> list[dict]:
-    """One row per architecture from its crashes per run (the summary table of SPEC §2.6).
+    """One row per architecture from its crashes per run (the summary table of docs/protocol.md).
 
     Each row: ``architecture``, ``n_runs``, ``mean``, ``median``, ``min``, ``max`` (of the
     crashes per run) and ``crash_free_runs`` (runs with no crash). Rows follow the order of

@@ -1,4 +1,4 @@
-"""The simulated world, as pure functions over arrays (paper §2.1, §4.1; SPEC §1).
+"""The simulated world, as pure functions over arrays (paper §2.1, §4.1; docs/assumptions.md).
 
 ==============  ================================================================================
 ``world``       arena, differential-drive kinematics, crash and target tests, start draws

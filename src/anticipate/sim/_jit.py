@@ -8,7 +8,7 @@ decorator elsewhere spells its own options.
 and marked ``alwaysinline`` for LLVM (``forceinline``): LLVM inlines it into the lane loops,
 which then vectorise.  Not numba's ``inline="always"``: that copies and re-types the numba IR
 of a body at every call site, transitively, which cost 1-3 minutes of compiling per kernel
-variant (``shared/notes/compile-profile.md``; numba #8989, #9204) for no run-time gain.
+variant (measured with numba's own compile profiler; numba #8989, #9204) for no run-time gain.
 
 ``KERNEL`` -- the lifetime kernel's own functions (and the Gymnasium env's scalar twins of
 them); ``nogil``: the kernel's units run on Python threads.

@@ -1,4 +1,5 @@
-"""The IR response's fitted parameters and the range rule they imply (SPEC §1, "IR response").
+"""The IR response's fitted parameters and the range rule they imply (docs/assumptions.md, "IR
+response").
 
 Numbers only, no numba: :mod:`anticipate.config` checks a config against them when it loads
 (an arena too small for the curve's range), and :mod:`anticipate.sim.sensors` evaluates the

@@ -274,11 +274,13 @@ def _alternating(n: int, first: str | int, what: str) -> np.ndarray:
 def evolution_colours(n_generations: int, first: str | int = "dark") -> np.ndarray:
     """Wall colour of each generation of evolution: alternating every generation (§2.1).
 
-    ``evolution_colours(4)`` is ``[DARK, WHITE, DARK, WHITE]`` (SPEC §1: generation 0 dark).
+    ``evolution_colours(4)`` is ``[DARK, WHITE, DARK, WHITE]`` (docs/assumptions.md: generation 0
+    dark).
     """
     return _alternating(n_generations, first, "n_generations")
 
 
 def reevaluation_colours(n_lives: int, first: str | int = "dark") -> np.ndarray:
-    """Wall colour of each life of the champion re-evaluation: alternating by life (SPEC §1)."""
+    """Wall colour of each life of the champion re-evaluation: alternating by life
+    (docs/assumptions.md)."""
     return _alternating(n_lives, first, "n_lives")

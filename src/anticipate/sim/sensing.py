@@ -3,14 +3,13 @@
 The response curve of one sensor to one wall lives in :mod:`anticipate.sim.sensors` (the sensor
 *models*); this module places the sensors on the robot and sums the walls.
 
-Geometry (SPEC §1): sensor i sits on the body rim at angle ``phi_i`` from the heading and
-looks outward along that direction.  For each of the 4 walls the sensor's distance to the
-wall line and the angle between its axis and the wall normal go into the single-wall
+Geometry (docs/assumptions.md): sensor i sits on the body rim at angle ``phi_i`` from the
+heading and looks outward along that direction.  For each of the 4 walls the sensor's distance
+to the wall line and the angle between its axis and the wall normal go into the single-wall
 response of :mod:`anticipate.sim.sensors`; the 4 contributions are summed and clipped to 1, as
-EvoRobot does, so in a corner both walls count.  Dark walls: distances are divided by the
-colour factor ``rho`` (0.5: a dark wall is seen at half the range).  Noise: additive
-Gaussian, then clipped to [0, 1].  The network sees the 4 pair means (left, front, right,
-back) of paper §4.1.
+EvoRobot does, so in a corner both walls count.  Dark walls: distances are divided by the colour
+factor ``rho`` (0.5: a dark wall is seen at half the range).  Noise: additive Gaussian, then
+clipped to [0, 1].  The network sees the 4 pair means (left, front, right, back) of paper §4.1.
 
 Everything here is scalar and libm-free (for the default curve model) so that the kernel's
 loop over robots vectorises, and the Gymnasium environment calls the very same functions.

@@ -2,8 +2,9 @@
 
 Where the sensors sit and how walls add up is :mod:`anticipate.sim.sensing`.
 
-Spec sheet (SPEC §1, rows "IR sensors", "network inputs", "IR response", "dark walls"; the
-researcher's version with the figures and the command that measured them is docs/sensors.md).
+Spec sheet (docs/assumptions.md, rows "IR sensors", "network inputs", "IR response", "dark
+walls"; the researcher's version with the figures and the command that measured them is
+docs/sensors.md).
 
 Layout
     8 sensors on the body rim (radius ``ROBOT_RADIUS`` = 0.0275 m) at +90, +45, +10, -10, -45,
@@ -79,7 +80,7 @@ Corners (both models)
     ``if (act[s] > 1.0) act[s] = 1.0``).  For a robot inside a rectangular arena the nearest
     point of each wall segment is the foot of the perpendicular, so lines and segments agree.
 
-Dark walls (SPEC §1 "dark walls")
+Dark walls (docs/assumptions.md, "dark walls")
     Dark walls are seen at half the range: the caller divides the distance by the colour
     factor rho (1 white, 0.5 dark) before calling either model, as ``robot_wall_curve`` does.
 """
@@ -110,7 +111,7 @@ SENSOR_ANGLES: np.ndarray = np.radians(np.array(SENSOR_ANGLES_DEG, dtype=np.floa
 PAIRS: tuple[tuple[int, int], ...] = ((0, 1), (2, 3), (4, 5), (6, 7))
 N_SENSORS = 8
 N_INPUTS = 4
-#: Radius of the body rim on which the sensors sit (m); the Khepera I radius of SPEC §1.
+#: Radius of the body rim on which the sensors sit (m); the Khepera I radius of docs/assumptions.md.
 ROBOT_RADIUS = 0.0275  # m
 
 _SENSOR_ANGLES = SENSOR_ANGLES  # module global, frozen into the compiled code

@@ -1,5 +1,5 @@
-"""Every seed-stream tag of the project, in one table (SPEC §3: "every stream derives from
-(run seed, generation, individual, life, epoch) with ``numpy.random.SeedSequence``").
+"""Every seed-stream tag of the project, in one table (docs/determinism.md: "every stream
+derives from (run seed, generation, individual, life, epoch) with ``numpy.random.SeedSequence``").
 
 Two kinds of streams, each a namespace of its own; within a namespace every tag is distinct
 (``tests/test_streams.py``), so a new stream cannot collide with an old one unnoticed.

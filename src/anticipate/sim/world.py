@@ -1,6 +1,6 @@
 """The Khepera world of the paper (§2.1) as small pure functions on scalars.
 
-Spec sheet (SPEC §1; every value is a field of :class:`anticipate.config.WorldConfig`):
+Spec sheet (docs/assumptions.md; every value is a field of :class:`anticipate.config.WorldConfig`):
 
 =====================  =========================  ===========================================
 what                   default                    meaning
@@ -120,7 +120,8 @@ def in_target(x: float, y: float, tx: float, ty: float, target_radius: float) ->
 
 
 #: redraws of an epoch's start when the robot begins inside the target (or the tracked
-#: object); SPEC §1 'starts'. The kernel's tasks and the Gymnasium env read this one value.
+#: object); docs/assumptions.md, 'starts'. The kernel's tasks and the Gymnasium env read this one
+#: value.
 MAX_START_ATTEMPTS = 1000
 
 

@@ -1,8 +1,8 @@
 """The paper's task (§2.1): find an invisible target disc.
 
 The robot centre must get strictly inside a disc of radius ``world.target_radius`` drawn
-anew every epoch (SPEC §1 "target", "starts"); the epoch ends there and scores ``T - t``
-(t the 1-based step, T = ``world.epoch_steps``); a crash or a timeout scores 0.  A start
+anew every epoch (docs/assumptions.md: "target", "starts"); the epoch ends there and scores
+``T - t`` (t the 1-based step, T = ``world.epoch_steps``); a crash or a timeout scores 0.  A start
 draw with the robot centre already inside the target is drawn again.
 """
 
@@ -42,7 +42,7 @@ def start(S, TS, k, key, ea, sc, tp, path):
 @helper
 def update(S, TS, n, w, tp, path):
     """The target test after the move: the centre inside the target ends the epoch (a
-    crash on the same step wins, SPEC §1 step order)."""
+    crash on the same step wins: the step order of docs/assumptions.md)."""
     added = 0
     for k in range(n):
         ev = S[at(R_EVENT, k)]
