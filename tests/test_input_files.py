@@ -160,3 +160,25 @@ def test_a_fifo_where_a_command_keeps_its_record_is_refused(champion_file, tmp_p
                        text=True, timeout=120)
     assert p.returncode == 2, p.stderr[-3000:]
     assert p.stderr.splitlines() == [f"error: {what} {out / name} is a FIFO, not a regular file"]
+
+
+@pytest.mark.parametrize("name", ["cells.json", "results.csv", "scenarios.csv"])
+def test_a_fifo_among_a_stored_studys_tables_is_refused_in_one_line(tmp_path, name):
+    """``study --replot DIR`` and ``report --check`` over a study whose table is a FIFO: one
+    ``error:`` line naming it, exit 2, no hang."""
+    import shutil
+
+    root = tmp_path / "repo"
+    study = root / "docs" / "results" / "paper-100"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "docs" / "results" / "paper-100",
+                    study)
+    (study / name).unlink(missing_ok=True)
+    os.mkfifo(study / name)
+    (root / "docs" / "page.md").write_text(
+        "<!-- BEGIN report:paper-100/archs -->\n<!-- END report:paper-100/archs -->\n")
+    for argv in (["study", "--replot", str(study)], ["report", "--check", "--root", str(root)]):
+        p = subprocess.run([sys.executable, "-m", "anticipate.cli", *argv], capture_output=True,
+                           text=True, timeout=60)
+        lines = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: "), p.stderr
+        assert "a FIFO" in lines[0] and name in lines[0], lines[0]

@@ -93,7 +93,7 @@ def _replot(args: argparse.Namespace) -> int:
         raise UserError("--replot DIR redraws a finished study; FILE and --out cannot go "
                         "with it")
     d = Path(args.replot)
-    if not (d / "results.csv").is_file():
+    if not (d / "results.csv").exists():  # one that is no regular file is refused when read
         raise files.RunError(f"{d} holds no finished study (no results.csv); allowed: the --out "
                              "of an `anticipate study` that ran to the end")
     written = runner.summarize(d)

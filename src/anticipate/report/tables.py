@@ -89,13 +89,13 @@ def load_study(path: str | Path) -> StoredStudy:
     """The study stored in ``path``: results.csv (and scenarios.csv when there), read and
     checked, with its summary rows recomputed."""
     p = Path(path)
-    if not (p / RESULTS).is_file():
+    if not (p / RESULTS).exists():
         raise ReportError(f"{p / RESULTS}: no such table (the report reads the committed "
                           f"results of every study it cites)")
     study = read_study(p)
     lives: tuple[Life, ...] = ()
     scen: list[dict] = []
-    if (p / SCENARIOS).is_file():
+    if (p / SCENARIOS).exists():  # a FIFO or a device there is refused when read
         lives = tuple(read_scenarios(p / SCENARIOS, study))
         scen, _ = scenario_rows(study, lives)
     return StoredStudy(p, study, cell_rows(study), comparison_rows(study), scen, lives)

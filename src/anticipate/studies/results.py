@@ -134,9 +134,8 @@ def read_results(path: Path) -> tuple[list[str], list[ResultRow]]:
     """results.csv read and checked row by row: its grid keys (the columns besides
     :data:`RESULT_COLUMNS`) and its rows; a malformed file is a one-line RunError naming the
     line."""
-    if not path.is_file():
-        what = "is not a file" if path.exists() else "does not exist"
-        raise RunError(f"{path} {what}: not a study directory, or no job of the study has "
+    if not path.exists():
+        raise RunError(f"{path} does not exist: not a study directory, or no job of the study has "
                        "finished yet")
     try:
         text = files.read_input_text(path, "results table")
