@@ -13,6 +13,9 @@ report:NAME -->``:
 ``STUDY/scenarios``       its adaptation scenarios, counted both ways
 ``STUDY/cells``           a study of several cells: one row a cell
 ``STUDY/effects``         a factorial's effects (its ``effects.csv``)
+``STUDY/cell-archs``      every cell's per-architecture table
+``STUDY/comparisons``     every cell's two architectures compared
+``STUDY/fitness``         on-line best and re-evaluation score per cell and architecture
 ``RUN/reproduce``         a reproduction's summary (``summary.csv``, ``longlife/ARCH.csv``)
 ``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
 ========================  ====================================================================
@@ -99,34 +102,93 @@ def _claims(ctx: Context, claims: Sequence[Claim], readings: Sequence[Reading]) 
     return _table(header, "l" * len(header), rows)
 
 
+ARCH_HEADER = ["n", "median crashes [CI]", "mean crashes [CI]", "crash-free [CI]",
+               "≤ 10 crashes [CI]", "frozen: median", "learning − frozen: median [CI]",
+               "Wilcoxon p (zeros dropped)", "crash-free at 50,000 epochs",
+               "on-line best: mean [CI]"]
+
+
+def _arch_cells(r: dict) -> list[str]:
+    ext = f"{r['extended_crash_free']} of {r['extended_n']}" if r["extended_n"] else MISSING
+    frozen = bool(r["frozen_n"])
+    return [
+        str(r["n"]),
+        ci(r["crashes_median"], r["crashes_median_lo"], r["crashes_median_hi"]),
+        ci(r["crashes_mean"], r["crashes_mean_lo"], r["crashes_mean_hi"],
+           lambda v: num(round(v))),
+        fraction(r["crash_free"], r["n"], r["crash_free_lo"], r["crash_free_hi"]),
+        fraction(r["few_crashes"], r["n"], r["few_crashes_lo"], r["few_crashes_hi"]),
+        num(r["frozen_crashes_median"]) if frozen else MISSING,
+        ci(r["learning_minus_frozen_median"], r["learning_minus_frozen_lo"],
+           r["learning_minus_frozen_hi"]) if frozen else MISSING,
+        p_value(r["wilcoxon_p"]) if frozen else MISSING,
+        ext,
+        ci(r["online_best_mean"], r["online_best_lo"], r["online_best_hi"],
+           lambda v: num(round(v))),
+    ]
+
+
 def _archs(t: StoredStudy, cell: str = "c00") -> str:
-    header = ["arch", "n", "median crashes [CI]", "mean crashes [CI]", "crash-free [CI]",
-              "≤ 10 crashes [CI]", "frozen: median", "learning − frozen: median [CI]",
-              "Wilcoxon p (zeros dropped)", "crash-free at 50,000 epochs",
-              "on-line best: mean [CI]"]
+    rows = [[arch, *_arch_cells(r)] for arch in t.study.archs
+            if (r := t.row(cell, arch)) is not None]
+    return _table(["arch", *ARCH_HEADER], "l" + "r" * len(ARCH_HEADER), rows)
+
+
+def _grid(t: StoredStudy, cell: str) -> list[str]:
+    r = next(x for x in t.cells if x["cell"] == cell)
+    return [str(r[k]) for k in t.study.grid_keys]
+
+
+def _cell_archs(t: StoredStudy) -> str:
+    """The per-architecture table of every cell of a study, one row a (cell, arch)."""
+    keys = list(t.study.grid_keys)
+    rows = [[cell, *_grid(t, cell), arch, *_arch_cells(r)]
+            for cell, _ in t.study.cells for arch in t.study.archs
+            if (r := t.row(cell, arch)) is not None]
+    return _table(["cell", *keys, "arch", *ARCH_HEADER],
+                  "l" * (len(keys) + 2) + "r" * len(ARCH_HEADER), rows)
+
+
+def _comparisons(t: StoredStudy) -> str:
+    """Every cell's two architectures compared: Mann-Whitney and Cliff's δ."""
+    keys = list(t.study.grid_keys)
     rows = []
-    for arch in t.study.archs:
-        r = t.row(cell, arch)
+    for cell, _ in t.study.cells:
+        r = t.comparison(cell)
         if r is None:
             continue
-        ext = (f"{r['extended_crash_free']} of {r['extended_n']}" if r["extended_n"]
-               else MISSING)
-        rows.append([
-            arch, str(r["n"]),
-            ci(r["crashes_median"], r["crashes_median_lo"], r["crashes_median_hi"]),
-            ci(r["crashes_mean"], r["crashes_mean_lo"], r["crashes_mean_hi"],
-               lambda v: num(round(v))),
-            fraction(r["crash_free"], r["n"], r["crash_free_lo"], r["crash_free_hi"]),
-            fraction(r["few_crashes"], r["n"], r["few_crashes_lo"], r["few_crashes_hi"]),
-            num(r["frozen_crashes_median"]) if r["frozen_n"] else MISSING,
-            ci(r["learning_minus_frozen_median"], r["learning_minus_frozen_lo"],
-               r["learning_minus_frozen_hi"]) if r["frozen_n"] else MISSING,
-            p_value(r["wilcoxon_p"]) if r["frozen_n"] else MISSING,
-            ext,
-            ci(r["online_best_mean"], r["online_best_lo"], r["online_best_hi"],
-               lambda v: num(round(v))),
-        ])
-    return _table(header, "lrrrrrrrrrr", rows)
+        rows.append([cell, *_grid(t, cell),
+                     f"{num(r['crashes_median_a'])} / {num(r['crashes_median_b'])}",
+                     f"{num(r['mann_whitney_u'])}, p = {p_value(r['mann_whitney_p'])}",
+                     ci(r["cliffs_delta"], r["cliffs_delta_lo"], r["cliffs_delta_hi"], signed),
+                     ARCH_NAMES.get(r["fewer_crashes"], r["fewer_crashes"])])
+    a, b = (ARCH_NAMES.get(x, x) for x in (t.comparisons[0]["arch_a"],
+                                            t.comparisons[0]["arch_b"]))
+    return _table(["cell", *keys, f"median crashes {a} / {b}", "Mann-Whitney U, p",
+                   f"Cliff's δ [CI] (> 0: {a} crashes more)", "fewer crashes"],
+                  "l" * (len(keys) + 1) + "rrrl", rows)
+
+
+def _fitness(t: StoredStudy) -> str:
+    """Per (cell, arch): the on-line best fitness of the last generation and the champion's
+    re-evaluation score, median [inter-quartile range] and mean over runs."""
+    keys = list(t.study.grid_keys)
+    with_scores = {(r["cell"], r["arch"], int(r["seed"])): r for r in _csv(t.path / "results.csv")}
+    rows = []
+    for cell, _ in t.study.cells:
+        for arch in t.study.archs:
+            runs = [with_scores[(cell, arch, j.seed)] for j in t.runs(cell, arch)]
+            if not runs:
+                continue
+            best = np.array([float(r["online_best"]) for r in runs])
+            score = np.array([float(r["reeval_score"]) for r in runs])
+            q = [np.percentile(v, [50, 25, 75]) for v in (best, score)]
+            rows.append([cell, *_grid(t, cell), arch, str(len(runs)),
+                         f"{q[0][0]:.0f} [{q[0][1]:.0f}, {q[0][2]:.0f}]", f"{best.mean():.0f}",
+                         f"{q[1][0]:.0f} [{q[1][1]:.0f}, {q[1][2]:.0f}]"])
+    return _table(["cell", *keys, "arch", "n", "on-line best at the end: median [IQR]", "mean",
+                   "re-evaluated champion score: median [IQR]"],
+                  "l" * (len(keys) + 2) + "rrrr", rows)
 
 
 def _comparison(t: StoredStudy, cell: str = "c00") -> str:
@@ -334,7 +396,8 @@ def render(ctx: Context, name: str, where: str) -> str:
     if table == "reproduce" and (ctx.results / study).is_dir():
         return _reproduce(ctx, study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
-              "cells": _cells, "effects": _effects}
+              "cells": _cells, "effects": _effects, "cell-archs": _cell_archs,
+              "comparisons": _comparisons, "fitness": _fitness}
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
