@@ -22,6 +22,7 @@ PKG = SRC / "anticipate"
 
 RANKS = {
     "anticipate.files": 0, "anticipate.faults": 0, "anticipate.data": 0, "anticipate._lazy": 0,
+    "anticipate.version": 0,
     "anticipate.fmt": 0, "anticipate.stats": 0, "anticipate.console": 0,
     "anticipate.sim": 1,
     "anticipate.controllers": 2, "anticipate.tasks": 2,
@@ -40,6 +41,7 @@ WHAT = {
     "anticipate.faults": "fault injection for the tests (crash, kill, full disk at a named point)",
     "anticipate.data": "where the data files (sensor tables) are found",
     "anticipate._lazy": "the lazy public names of ``import anticipate``",
+    "anticipate.version": "the installed distribution's version",
     "anticipate.fmt": "how numbers are written in tables and reports",
     "anticipate.stats": "generic statistics: bootstrap, Wilson, Cliff's delta, the paired tests",
     "anticipate.console": "status lines, rate meters and name suggestions of the commands",

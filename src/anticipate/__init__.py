@@ -7,6 +7,7 @@ and the layers below it (generated from tests/test_layers.py)::
         faults       fault injection for the tests (crash, kill, full disk at a named point)
         data         where the data files (sensor tables) are found
         _lazy        the lazy public names of ``import anticipate``
+        version      the installed distribution's version
         fmt          how numbers are written in tables and reports
         stats        generic statistics: bootstrap, Wilson, Cliff's delta, the paired tests
         console      status lines, rate meters and name suggestions of the commands
@@ -41,15 +42,10 @@ nor any kernel; the kernel compiles (or loads from its disk cache) at the first 
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
 from anticipate._lazy import lazy_getattr
-
-try:  # the distribution's name (pyproject.toml); the import name stays ``anticipate``
-    __version__ = version("anticipate-khepera")
-except PackageNotFoundError:  # run from a source tree that was never installed
-    __version__ = "0.1.0"  # pyproject.toml's version
+from anticipate.version import __version__
 
 #: public name -> the module that defines it (imported when the name is first used)
 _LAZY: dict[str, str] = {

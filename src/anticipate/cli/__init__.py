@@ -36,7 +36,7 @@ import signal
 import sys
 import threading
 
-from anticipate import __version__
+from anticipate.version import __version__
 from anticipate.cli import calibrate, kernel, report, run, study, watch
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
