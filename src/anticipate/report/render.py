@@ -254,29 +254,45 @@ def _fig5(ctx: Context) -> str:
     return _table(["reading", *FIG5_HEADER], "lllrrrrrrrrrrr", rows)
 
 
+#: a study of more grid keys than this names each cell's changes in words, in one column
+WORDS_OVER = 3
+
+
 def _cells(t: StoredStudy) -> str:
-    """One row a cell: AAA's crash-free fraction and crashes, auto-teaching's, the contrast."""
+    """One row a cell: AAA's crash-free fraction and crashes, its learning against frozen,
+    auto-teaching's crashes, the contrast. The cell's settings one column a grid key, or in
+    words for a study of many keys (one changed at a time)."""
     keys = list(t.study.grid_keys)
-    header = ["cell", *keys, "AAA crash-free [CI]", "AAA median crashes [CI]",
-              "AAA mean crashes [CI]", "auto-teaching mean crashes [CI]", "Cliff's δ [CI]",
-              "fewer crashes"]
+    words = len(keys) > WORDS_OVER
+    header = ["cell", *(["changes"] if words else keys), "AAA crash-free [CI]",
+              "AAA median crashes [CI]", "AAA mean crashes [CI]",
+              "AAA learning − frozen: median [CI], Wilcoxon p",
+              "auto-teaching mean crashes [CI]", "Cliff's δ [CI]", "fewer crashes"]
     rows = []
     for cell, _ in t.study.cells:
         aaa, at, comp = t.row(cell, "aaa"), t.row(cell, "autoteaching"), t.comparison(cell)
         if aaa is None or at is None or comp is None:
             continue
+        settings = ([aaa["overrides"]] if words else
+                    [sig(aaa[k], 3) if _numeric(aaa[k]) else str(aaa[k]) for k in keys])
+        learn = MISSING
+        if aaa["frozen_n"]:
+            d = ci(aaa["learning_minus_frozen_median"], aaa["learning_minus_frozen_lo"],
+                   aaa["learning_minus_frozen_hi"])
+            learn = f"{d}, p = {p_value(aaa['wilcoxon_p'])}"
         rows.append([
-            cell, *(sig(aaa[k], 3) if _numeric(aaa[k]) else str(aaa[k]) for k in keys),
+            cell, *settings,
             fraction(aaa["crash_free"], aaa["n"], aaa["crash_free_lo"], aaa["crash_free_hi"]),
             ci(aaa["crashes_median"], aaa["crashes_median_lo"], aaa["crashes_median_hi"]),
             ci(aaa["crashes_mean"], aaa["crashes_mean_lo"], aaa["crashes_mean_hi"],
                lambda v: num(round(v))),
+            learn,
             ci(at["crashes_mean"], at["crashes_mean_lo"], at["crashes_mean_hi"],
                lambda v: num(round(v))),
             ci(comp["cliffs_delta"], comp["cliffs_delta_lo"], comp["cliffs_delta_hi"], signed),
             ARCH_NAMES.get(comp["fewer_crashes"], comp["fewer_crashes"]),
         ])
-    return _table(header, "l" + "r" * (len(header) - 2) + "l", rows)
+    return _table(header, "l" * (len(header) - 7) + "rrrrrrl", rows)
 
 
 def _effects(t: StoredStudy) -> str:
