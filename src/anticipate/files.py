@@ -19,6 +19,7 @@ of a read that blocks, or fills memory, without end.
 from __future__ import annotations
 
 import contextlib
+import csv
 import datetime
 import errno
 import fcntl
@@ -150,6 +151,24 @@ def read_input_text(path: str | Path, what: str, limit: int | None = None) -> st
     and decoded as UTF-8 (bytes that are not raise ``UnicodeDecodeError``, which each loader
     words as its own one line)."""
     return read_input(path, what, limit).decode("utf-8")
+
+
+def read_input_csv(path: str | Path, what: str) -> list[list[str]]:
+    """The rows of the CSV input file ``path`` (a ``what``), read as :func:`read_input_text`
+    reads it; text that is not UTF-8, a file that cannot be read and a malformed CSV are each
+    one :class:`RunError` line naming the file."""
+    try:
+        text = read_input_text(path, what)
+    except UnicodeDecodeError:
+        raise RunError(f"{path} is not a text CSV file") from None
+    except InputFileError:
+        raise
+    except OSError as e:
+        raise RunError(f"cannot read {path} ({e.strerror})") from None
+    try:
+        return list(csv.reader(io.StringIO(text)))
+    except csv.Error as e:
+        raise RunError(f"{path} is not a valid CSV file ({e})") from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> None:

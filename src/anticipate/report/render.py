@@ -23,19 +23,16 @@ report:NAME -->``:
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from anticipate import stats
-from anticipate.files import read_input_text
 from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
-from anticipate.report.tables import StoredStudy, load_study
+from anticipate.report.tables import StoredStudy, load_study, read_rows
 from anticipate.studies.scenarios import COMPARE, ORDER
 
 __all__ = ["FIG5_LIKE", "Context", "render"]
@@ -66,15 +63,6 @@ class Context:
     def studies(self) -> dict[str, StoredStudy]:
         """Every study read so far, by name."""
         return dict(self._studies)
-
-
-def _csv(path: Path) -> list[dict]:
-    """The rows of a committed table, read through the input-file checks."""
-    try:
-        return list(csv.DictReader(io.StringIO(read_input_text(path, "results table"),
-                                               newline="")))
-    except UnicodeDecodeError:
-        raise ReportError(f"{path}: not UTF-8 text") from None
 
 
 def _table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
@@ -173,7 +161,8 @@ def _fitness(t: StoredStudy) -> str:
     """Per (cell, arch): the on-line best fitness of the last generation and the champion's
     re-evaluation score, median [inter-quartile range] and mean over runs."""
     keys = list(t.study.grid_keys)
-    with_scores = {(r["cell"], r["arch"], int(r["seed"])): r for r in _csv(t.path / "results.csv")}
+    with_scores = {(r["cell"], r["arch"], int(r["seed"])): r
+                   for r in read_rows(t.path / "results.csv")}
     rows = []
     for cell, _ in t.study.cells:
         for arch in t.study.archs:
@@ -301,7 +290,7 @@ def _effects(t: StoredStudy) -> str:
     path = t.path / "effects.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    rows = _csv(path)
+    rows = read_rows(path)
     out = []
     for r in rows:
         est, lo, hi = (float(r[k]) for k in ("estimate", "lo", "hi"))
@@ -318,14 +307,14 @@ def _reproduce(ctx: Context, name: str) -> str:
     path = ctx.results / name / "summary.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    rows = _csv(path)
+    rows = read_rows(path)
     out = []
     for r in rows:
         arch = r["architecture"]
         per = ctx.results / name / "longlife" / f"{arch}.csv"
         dark = MISSING
         if per.is_file():
-            runs = _csv(per)
+            runs = read_rows(per)
             crashes = np.array([float(x["crashes"]) for x in runs])
             again = stats_row(crashes)
             for key, value in again.items():
@@ -362,7 +351,7 @@ def _calibration_best(ctx: Context) -> str:
     path = ctx.results / "calibration" / "trials.csv"
     if not path.is_file():
         raise ReportError(f"{path}: no such table")
-    trials = _csv(path)
+    trials = read_rows(path)
     finite = [t for t in trials if t.get("distance") not in ("", None)]
     if not finite:
         raise ReportError(f"{path}: no finished trial")

@@ -10,21 +10,19 @@ longer matches its per-run rows.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from anticipate.files import read_input_text
+from anticipate.files import read_input_csv
 from anticipate.report.claims import ReportError
 from anticipate.studies.jobs import SCENARIO_SWITCH
 from anticipate.studies.scenarios import COMPARE, Life, read_scenarios, scenario_rows
 from anticipate.studies.tables import StudyTables, cell_rows, comparison_rows, read_study
 
-__all__ = ["Span", "StoredStudy", "load_study", "stale_tables"]
+__all__ = ["Span", "StoredStudy", "load_study", "read_rows", "stale_tables"]
 
 RESULTS = "results.csv"
 SCENARIOS = "scenarios.csv"
@@ -101,6 +99,15 @@ def load_study(path: str | Path) -> StoredStudy:
     return StoredStudy(p, study, cell_rows(study), comparison_rows(study), scen, lives)
 
 
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a committed table as dicts keyed by its header, read through the
+    input-file checks (:func:`anticipate.files.read_input_csv`)."""
+    table = read_input_csv(path, "results table")
+    if not table:
+        raise ReportError(f"{path} is empty: no header line")
+    return [dict(zip(table[0], row, strict=False)) for row in table[1:] if row]
+
+
 def _same(text: str, value: object) -> bool:
     if isinstance(value, (float, np.floating)):
         if math.isnan(value):
@@ -125,8 +132,7 @@ def stale_tables(tables: StoredStudy) -> list[str]:
         path = tables.path / name
         if not path.is_file():
             continue
-        committed = list(csv.DictReader(io.StringIO(read_input_text(path, "results table"),
-                                                    newline="")))
+        committed = read_rows(path)
         if len(committed) != len(rows):
             found.append(f"{path}: {len(committed)} rows, its regeneration from the per-run "
                          f"tables has {len(rows)}")

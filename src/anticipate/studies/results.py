@@ -137,16 +137,7 @@ def read_results(path: Path) -> tuple[list[str], list[ResultRow]]:
     if not path.exists():
         raise RunError(f"{path} does not exist: not a study directory, or no job of the study has "
                        "finished yet")
-    try:
-        text = files.read_input_text(path, "results table")
-    except UnicodeDecodeError:
-        raise RunError(f"{path} is not a text CSV file") from None
-    except OSError as e:
-        raise RunError(f"cannot read {path} ({e.strerror})") from None
-    try:
-        table = list(csv.reader(io.StringIO(text)))
-    except csv.Error as e:
-        raise RunError(f"{path} is not a valid CSV file ({e})") from None
+    table = files.read_input_csv(path, "results table")
     if not table or not any(c.strip() for c in table[0]):
         raise RunError(f"{path} is empty: no header line")
     header = [h.strip() for h in table[0]]

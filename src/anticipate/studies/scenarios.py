@@ -24,8 +24,6 @@ take each group's runs in seed order: the same table, in any row order, gives th
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -116,16 +114,7 @@ def _whole(path: Path, line: int, column: str, text: str, least: int) -> int:
 
 
 def _table(path: Path) -> list[list[str]]:
-    try:
-        text = files.read_input_text(path, "scenarios table")
-    except UnicodeDecodeError:
-        raise RunError(f"{path} is not a text CSV file") from None
-    except OSError as e:
-        raise RunError(f"cannot read {path} ({e.strerror})") from None
-    try:
-        return list(csv.reader(io.StringIO(text)))
-    except csv.Error as e:
-        raise RunError(f"{path} is not a valid CSV file ({e})") from None
+    return files.read_input_csv(path, "scenarios table")
 
 
 def read_scenarios(path: str | Path, study: StudyTables | None = None) -> list[Life]:
