@@ -36,7 +36,6 @@ import signal
 import sys
 import threading
 
-from anticipate.version import __version__
 from anticipate.cli import calibrate, kernel, report, run, study, watch
 from anticipate.cli.common import (
     EXIT_INTERRUPTED,
@@ -45,6 +44,7 @@ from anticipate.cli.common import (
     Terminated,
     UserError,
 )
+from anticipate.version import __version__
 
 
 class _Parser(argparse.ArgumentParser):
