@@ -7,7 +7,6 @@ site_dir: site
 strict: true
 exclude_docs: |
   _griffe/
-  results/*/summary.md
 
 theme:
   name: material

@@ -27,7 +27,7 @@ def test_import_loads_no_numba():
 
 
 def test_version_is_the_installed_one():
-    assert anticipate.__version__ == importlib.metadata.version("anticipate")
+    assert anticipate.__version__ == importlib.metadata.version("anticipate-khepera")
 
 
 @pytest.mark.parametrize("name", [n for n in anticipate.__all__ if n != "__version__"])
