@@ -33,6 +33,7 @@ from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
 from anticipate.report.tables import StoredStudy, load_study, read_rows
+from anticipate.studies.jobs import SCENARIO_SWITCH
 from anticipate.studies.scenarios import COMPARE, ORDER
 
 __all__ = ["FIG5_LIKE", "Context", "render"]
@@ -220,7 +221,8 @@ def _fig5_rows(t: StoredStudy, cell: str, label: str | None) -> list[list[str]]:
     return rows
 
 
-FIG5_HEADER = ["arch", "scenario", "n", f"crashes in {100}–{100 + COMPARE - 1}: mean",
+FIG5_HEADER = ["arch", "scenario", "n",
+               f"crashes in {SCENARIO_SWITCH}–{SCENARIO_SWITCH + COMPARE - 1}: mean",
                f"in the last {COMPARE}: mean", "after − last: median [CI]",
                "stop crashing", "start crashing", "fewer / more at the end",
                f"like Fig. 5 (≥ {FIG5_LIKE}, then 0)", "Wilcoxon p (zeros dropped)",
