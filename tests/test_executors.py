@@ -126,7 +126,9 @@ def test_a_ray_node_lost_mid_study_changes_nothing(tmp_path):
     --quiet, and what Ray prints while it shuts down)."""
     from ray.cluster_utils import Cluster
 
-    argv = [SMOKE, "--runs", "1", *GENS]  # 4 jobs of 40 generations
+    # 4 jobs of 150 generations: long enough that two are under way at once on a quiet
+    # machine too, where 40-generation jobs could finish before the second node started one
+    argv = [SMOKE, "--runs", "1", "--set", "evolution.generations=150"]
     ref = tmp_path / "local"
     assert _study([*argv, "--out", str(ref), "--workers", "2"]) == 0
     small = {"object_store_memory": 80 * 2**20}
