@@ -130,6 +130,21 @@ def _float(path: Path, line: int, column: str, text: str) -> float | None:
     return v
 
 
+def checked_header(path: Path, table: list[list[str]], required: Sequence[str],
+                   name: str) -> list[str]:
+    """The stripped header of a study's CSV ``table`` read from ``path``, once it is there and
+    holds every ``required`` column; else a one-line RunError saying it is not a ``name`` of
+    `anticipate study`."""
+    if not table or not any(c.strip() for c in table[0]):
+        raise RunError(f"{path} is empty: no header line")
+    header = [h.strip() for h in table[0]]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise RunError(f"{path} lacks the column{'s' * (len(missing) > 1)} "
+                       f"{', '.join(missing)}: not a {name} of `anticipate study`")
+    return header
+
+
 def read_results(path: Path) -> tuple[list[str], list[ResultRow]]:
     """results.csv read and checked row by row: its grid keys (the columns besides
     :data:`RESULT_COLUMNS`) and its rows; a malformed file is a one-line RunError naming the
@@ -138,13 +153,7 @@ def read_results(path: Path) -> tuple[list[str], list[ResultRow]]:
         raise RunError(f"{path} does not exist: not a study directory, or no job of the study has "
                        "finished yet")
     table = files.read_input_csv(path, "results table")
-    if not table or not any(c.strip() for c in table[0]):
-        raise RunError(f"{path} is empty: no header line")
-    header = [h.strip() for h in table[0]]
-    missing = [c for c in RESULT_COLUMNS if c not in header]
-    if missing:
-        raise RunError(f"{path} lacks the column{'s' * (len(missing) > 1)} "
-                       f"{', '.join(missing)}: not a results.csv of `anticipate study`")
+    header = checked_header(path, table, RESULT_COLUMNS, "results.csv")
     dup = sorted({h for h in header if header.count(h) > 1})
     if dup:
         raise RunError(f"{path}: the column{'s' * (len(dup) > 1)} {', '.join(dup)} "

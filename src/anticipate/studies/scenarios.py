@@ -35,7 +35,7 @@ from anticipate import files
 from anticipate.files import RunError
 from anticipate.protocol import stats
 from anticipate.studies.jobs import SCENARIO_SWITCH
-from anticipate.studies.results import SCENARIO_COLUMNS
+from anticipate.studies.results import SCENARIO_COLUMNS, checked_header
 from anticipate.studies.tables import (
     LEVEL,
     N_RESAMPLES,
@@ -113,24 +113,14 @@ def _whole(path: Path, line: int, column: str, text: str, least: int) -> int:
     return v
 
 
-def _table(path: Path) -> list[list[str]]:
-    return files.read_input_csv(path, "scenarios table")
-
-
 def read_scenarios(path: str | Path, study: StudyTables | None = None) -> list[Life]:
     """The lives of ``scenarios.csv``, one per (cell, arch, seed, scenario), sorted so.  Each
     row is checked (whole numbers, at most as many crashes as epochs in its window, no window
     twice), each life's windows must follow one another from epoch 0, and with ``study``
     every cell and arch must be the study's.  Anything else is a one-line RunError."""
     path = Path(path)
-    table = _table(path)
-    if not table or not any(c.strip() for c in table[0]):
-        raise RunError(f"{path} is empty: no header line")
-    header = [h.strip() for h in table[0]]
-    missing = [c for c in SCENARIO_COLUMNS if c not in header]
-    if missing:
-        raise RunError(f"{path} lacks the column{'s' * (len(missing) > 1)} "
-                       f"{', '.join(missing)}: not a scenarios.csv of `anticipate study`")
+    table = files.read_input_csv(path, "scenarios table")
+    header = checked_header(path, table, SCENARIO_COLUMNS, "scenarios.csv")
     col = {h: i for i, h in enumerate(header)}
     windows: dict[tuple, dict[int, tuple[int, int, int]]] = {}  # life -> start -> (len, c, line)
     cells = {c for c, _ in study.cells} if study is not None else None
