@@ -16,6 +16,10 @@ CI or a p-value means the same on every page.
   ``n`` at a fraction), :func:`binomial_acceptance` (the fractions a test at ``n`` would not
   reject), :func:`resampled_statistic_p` (where a statistic of ``n`` runs, such as the mean
   of 11, falls among the same statistic of ``n`` runs drawn from ours).
+* How plausible a small study's observation is under ours (the probability of the very
+  data, not a tail): :func:`beta_binomial_pmf` (``k`` of ``n`` under a fraction known from
+  ``x`` of ``m``), :func:`predictive_mean_in` (a mean of ``n`` runs inside an interval, under
+  ours and its uncertainty: the Bayesian bootstrap).
 
 Every bootstrap takes a ``seed``: the same input and seed give the same bits.
 """
@@ -28,6 +32,7 @@ import numpy as np
 
 __all__ = [
     "BOOTSTRAP_BATCH",
+    "beta_binomial_pmf",
     "binomial_acceptance",
     "binomial_p",
     "bootstrap_mean_ci",
@@ -39,6 +44,7 @@ __all__ = [
     "paired_median_difference",
     "paired_wilcoxon",
     "paired_wilcoxon_pratt",
+    "predictive_mean_in",
     "resampled_statistic_interval",
     "resampled_statistic_p",
     "sign_test",
@@ -378,3 +384,53 @@ def resampled_statistic_interval(x, n: int, statistic=np.mean, level: float = 0.
     s = _resampled(x, n, statistic, n_resamples, seed)
     lo, hi = np.quantile(s, [(1 - level) / 2, (1 + level) / 2])
     return float(lo), float(hi)
+
+
+def beta_binomial_pmf(k: int, n: int, x: int, m: int, prior: tuple[float, float] = (1.0, 1.0),
+                      ) -> float:
+    """The probability of exactly ``k`` of ``n`` when our study saw ``x`` of ``m``.
+
+    The fraction's posterior after ``x`` of ``m`` is Beta(a + x, b + m - x) from the prior
+    Beta(a, b) (uniform by default), and ``k`` of ``n`` is its beta-binomial predictive: the
+    binomial averaged over what the fraction may be, so a fraction known from few runs gives
+    a flatter answer than its point estimate would."""
+    for name, v in (("k", k), ("n", n), ("x", x), ("m", m)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise ValueError(f"{name} must be a whole number >= 0, got {v!r}")
+    if k > n or x > m:
+        raise ValueError(f"k <= n and x <= m, got {k} of {n} and {x} of {m}")
+    a, b = prior
+    if not (a > 0 and b > 0):
+        raise ValueError(f"the prior's a and b must be > 0, got {prior!r}")
+    return float(_sps().betabinom.pmf(k, n, a + x, b + m - x))
+
+
+def predictive_mean_in(x, n: int, low: float, high: float, n_draws: int = 20_000,
+                       seed=0) -> float:
+    """The probability that the mean of ``n`` new runs falls in ``[low, high]`` under ours.
+
+    Ours is the values ``x`` of our runs, with their uncertainty: each draw takes Dirichlet(1,
+    ..., 1) weights over our runs (Rubin's Bayesian bootstrap: a distribution our runs could
+    have come from), then ``n`` runs from those weights, and their mean.  The answer is the
+    share of ``n_draws`` draws whose mean is in the interval, floored at ``0.5 / n_draws`` so
+    that no observation is impossible (the draws cannot tell apart what they never saw)."""
+    v = _sample("x", x)
+    if v.size == 0:
+        raise ValueError("a predictive mean needs at least one value")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if not low <= high:
+        raise ValueError(f"low <= high, got [{low}, {high}]")
+    _check_level(0.5, n_draws)
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for start in range(0, int(n_draws), BOOTSTRAP_BATCH):
+        size = min(BOOTSTRAP_BATCH, int(n_draws) - start)
+        w = rng.dirichlet(np.ones(v.size), size=size)
+        cum = np.cumsum(w, axis=1)
+        cum[:, -1] = 1.0
+        u = rng.random((size, int(n)))
+        idx = np.stack([np.searchsorted(c, r, side="right") for c, r in zip(cum, u)])
+        means = v[np.minimum(idx, v.size - 1)].mean(axis=1)
+        hits += int(((means >= low) & (means <= high)).sum())
+    return max(hits / int(n_draws), 0.5 / int(n_draws))
