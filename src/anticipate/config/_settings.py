@@ -286,8 +286,8 @@ def _unknown_key(key: str, source: str | None, sections: Mapping[str, type]) -> 
     keys = _all_keys(sections)
     name = key.rsplit(".", 1)[-1]
     same_name = [k for k in keys if k.rsplit(".", 1)[-1] == name]
-    if same_name:
-        hint = f"did you mean {same_name[0]!r}?"
+    if same_name:  # the key of that name in another section, however far its section's name
+        hint = did_you_mean(key, same_name, cutoff=0.0)
     else:
         section = key.split(".", 1)[0]  # else a misspelt key in the right section
         names = [k for k in keys if k.startswith(section + ".")]

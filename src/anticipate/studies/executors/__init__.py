@@ -75,6 +75,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from anticipate.console import did_you_mean
 from anticipate.studies.executors.base import (
     FORWARDED_ENV,
     WORKER_ENV,
@@ -148,9 +149,7 @@ del _cls
 def get_executor(name: str, workers: int | None = None, address: str | None = None) -> Executor:
     """The executor ``name`` (:data:`EXECUTORS`)."""
     if name not in EXECUTORS:
-        import difflib
-
-        close = difflib.get_close_matches(name, list(EXECUTORS), n=1)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        raise ExecutorError(f"unknown executor {name!r}; {hint}allowed: {', '.join(EXECUTORS)}")
+        hint = did_you_mean(name, EXECUTORS)
+        raise ExecutorError(f"unknown executor {name!r}; {hint + ' ' if hint else ''}allowed: "
+                            f"{', '.join(EXECUTORS)}")
     return EXECUTORS[name](workers, address)
