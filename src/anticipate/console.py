@@ -1,9 +1,12 @@
-"""What a command shows on stderr while it works, and how it suggests a name: one status line,
-one rate meter, one "did you mean" for every command.
+"""What a command shows on stderr while it works, how it times its phases, and how it
+suggests a name: one status line, one rate meter, one phase timer, one "did you mean" for
+every command.
 
 :class:`StatusLine`   one line on stderr: redrawn in place on a terminal; elsewhere (a log
                       file, CI) printed at most every ``every`` seconds, and always the last one
 :class:`Meter`        work done against a total since a start: the rate and the time left
+:class:`PhaseTimer`   seconds and work (the kernel's robot-steps) per phase and architecture:
+                      what a ``timing.json`` is written from
 :func:`did_you_mean`  the closest of some names to a mistyped one, as a message's hint
 """
 
@@ -11,10 +14,12 @@ from __future__ import annotations
 
 import difflib
 import sys
+import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 
-__all__ = ["Meter", "StatusLine", "closest", "did_you_mean"]
+__all__ = ["Meter", "PhaseTimer", "StatusLine", "closest", "did_you_mean"]
 
 #: the width a status line is padded to on a terminal (so a shorter line wipes a longer one)
 WIDTH = 78
@@ -81,6 +86,47 @@ class Meter:
         """:meth:`left` as ``"12 s"`` (``digits`` after the point), ``"?"`` before the first."""
         left = self.left(done)
         return "?" if left is None else f"{left:.{digits}f} s"
+
+
+class PhaseTimer:
+    """Seconds and work (``count()``: a running total, the kernel's robot-steps) per phase of
+    each key (an architecture; None: no one's), in ``acc[key][phase] = [seconds, work]``:
+    ``into``, when given, is the dict added to.  A phase may be timed many times (and from
+    several threads); its figures add up.  ``t0``: when the timer was made."""
+
+    def __init__(self, count: Callable[[], int], into: dict | None = None) -> None:
+        self.count, self.t0 = count, time.perf_counter()
+        self.acc: dict = {} if into is None else into
+        self._lock = threading.Lock()
+
+    def add(self, phase: str, key: str | None, seconds: float, work: int) -> None:
+        """Add ``seconds`` and ``work`` to ``phase`` of ``key``."""
+        with self._lock:
+            acc = self.acc.setdefault(key, {}).setdefault(phase, [0.0, 0])
+            acc[0] += seconds
+            acc[1] += work
+
+    @contextmanager
+    def phase(self, phase: str, key: str | None = None) -> Iterator[None]:
+        """Time the block as ``phase`` of ``key``: its seconds and the work counted meanwhile
+        (a block that raises adds nothing)."""
+        t0, n0 = time.perf_counter(), self.count()
+        yield
+        self.add(phase, key, time.perf_counter() - t0, self.count() - n0)
+
+    def share(self, seconds: float, parts: dict[str, int], key: str | None = None) -> None:
+        """Work done for several phases at once (one batch of kernel calls): ``parts`` gives
+        each phase's work, and ``seconds`` go to the phases in the same proportions; a phase
+        of no work stays out."""
+        total = sum(parts.values())
+        for phase, n in parts.items():
+            if n:
+                self.add(phase, key, seconds * n / total, n)
+
+    def summed(self, phase: str) -> tuple[float, int]:
+        """``phase``'s seconds and work, all keys together."""
+        got = [ph[phase] for ph in self.acc.values() if phase in ph]
+        return sum(g[0] for g in got), sum(g[1] for g in got)
 
 
 def closest(name: str, names: Iterable[str], cutoff: float = 0.6) -> str | None:

@@ -12,7 +12,6 @@ import json
 import sys
 import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from anticipate import config as config_mod
 from anticipate import controllers, files, kernel
+from anticipate.console import PhaseTimer
 from anticipate.protocol import runs, stats
 from anticipate.protocol.experiments import (
     evolve_batch,
@@ -119,7 +119,7 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
                   file=sys.stderr, flush=True)
 
     # 0. every kernel variant the protocol needs, compiled up front in parallel
-    meter = _PhaseMeter()
+    meter = PhaseTimer(kernel.robot_steps_total)
     with meter.phase("compile"):
         say(f"compile the kernels of {', '.join(archs)} (cached after the first time)",
             counts=False)
@@ -195,7 +195,7 @@ def _reproduce(out: Path, scale: Scale, archs: list[str], n_runs: int | None,
         bg.join()
     with meter.phase("figures"):
         write_summary(out, drawn)
-    timing = meter.as_dict()
+    timing = _timing(meter)
     files.atomic_write_text(out / "timing.json", json.dumps(timing, indent=1) + "\n")
     tot = timing["total"]
     say(f"done: {out / 'summary.md'}", counts=False)
@@ -222,20 +222,18 @@ class _Background:
     its partial file every segment) and a rerun resumes it.  :meth:`join` waits and raises
     what ``fn`` raised."""
 
-    def __init__(self, meter: _PhaseMeter, phase: str, arch: str, fn, *args) -> None:
+    def __init__(self, meter: PhaseTimer, phase: str, arch: str, fn, *args) -> None:
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._run, args=(meter, phase, arch, fn, args),
                                        name=f"anticipate-{phase}-{arch}", daemon=True)
         self.thread.start()
 
-    def _run(self, meter: _PhaseMeter, phase: str, arch: str, fn, args: tuple) -> None:
-        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
+    def _run(self, meter: PhaseTimer, phase: str, arch: str, fn, args: tuple) -> None:
         try:
-            fn(*args)
+            with meter.phase(phase, arch):
+                fn(*args)
         except BaseException as e:  # noqa: BLE001 - raised again by join()
             self.error = e
-        finally:
-            meter.add(phase, arch, time.perf_counter() - t0, kernel.robot_steps_total() - n0)
 
     def join(self) -> None:
         self.thread.join()
@@ -243,73 +241,30 @@ class _Background:
             raise self.error
 
 
-class _PhaseMeter:
-    """Wall time and the kernel's robot-steps per phase of ``reproduce`` (timing.json), in all
-    and by architecture.  A phase may be entered several times (long lives of each
+#: the phases of ``reproduce``'s timing.json (and ``compile``, its ``compile_s``)
+_PHASES = ("evolve", "long_lives", "extended", "scenarios", "trajectories", "figures")
+
+
+def _timing(meter: PhaseTimer) -> dict:
+    """timing.json of ``reproduce``: the wall time and the kernel's robot-steps per phase, in
+    all and by architecture.  A phase may be entered several times (long lives of each
     architecture); its figures add up.  The extended lives run beside the other phases (their
     own thread, :class:`_Background`): their seconds overlap the others', so the phases' sum
     exceeds the total.  Only the work of this invocation counts: a rerun that skips finished
     work reports what it did."""
 
-    PHASES = ("evolve", "long_lives", "extended", "scenarios", "trajectories", "figures")
+    def entry(seconds: float, steps: int) -> dict:
+        return {"seconds": round(seconds, 3), "robot_steps": int(steps),
+                "robot_steps_per_s": round(steps / seconds, 1) if seconds > 0 else 0.0}
 
-    def __init__(self) -> None:
-        self.t0 = time.perf_counter()
-        self.acc: dict[tuple[str, str | None], list[float]] = {}
-        self.current: tuple[str, str | None, float, int] | None = None
-        self.lock = threading.Lock()  # add() comes from a background thread too
-
-    def add(self, name: str, arch: str | None, seconds: float, steps: int) -> None:
-        with self.lock:
-            acc = self.acc.setdefault((name, arch), [0.0, 0])
-            acc[0] += seconds
-            acc[1] += steps
-
-    def start(self, name: str, arch: str | None = None) -> None:
-        self.stop()
-        self.current = (name, arch, time.perf_counter(), kernel.robot_steps_total())
-
-    def share(self, seconds: float, parts: dict[str, int], arch: str | None = None) -> None:
-        """Work done for several phases at once (one batch of kernel calls): ``parts`` gives
-        each phase's robot-steps, and ``seconds`` go to the phases in the same proportions."""
-        total = sum(parts.values())
-        for name, n in parts.items():
-            if n:  # a phase this architecture has no part in (reactive's scenarios) stays out
-                self.add(name, arch, seconds * n / total, n)
-
-    def stop(self) -> None:
-        if self.current is not None:
-            name, arch, t, n = self.current
-            self.add(name, arch, time.perf_counter() - t, kernel.robot_steps_total() - n)
-            self.current = None
-
-    @contextmanager
-    def phase(self, name: str, arch: str | None = None):
-        self.start(name, arch)
-        try:
-            yield
-        finally:
-            self.stop()
-
-    def as_dict(self) -> dict:
-        self.stop()
-
-        def entry(seconds: float, steps: int) -> dict:
-            return {"seconds": round(seconds, 3), "robot_steps": int(steps),
-                    "robot_steps_per_s": round(steps / seconds, 1) if seconds > 0 else 0.0}
-
-        def summed(phase: str, arch: str | None = None) -> list[float]:
-            got = [v for (p, a), v in self.acc.items() if p == phase and arch in (None, a)]
-            return [sum(g[0] for g in got), sum(g[1] for g in got)]
-
-        archs = sorted({a for _, a in self.acc if a is not None})
-        total_s = time.perf_counter() - self.t0
-        total_n = sum(n for _, n in self.acc.values())
-        return {"compile_s": round(summed("compile")[0], 3),
-                "phases": {p: entry(*summed(p)) for p in self.PHASES},
-                "archs": {a: {p: entry(*self.acc[(p, a)]) for p in self.PHASES
-                              if (p, a) in self.acc} for a in archs},
-                "total": entry(total_s, total_n)}
+    acc = meter.acc
+    total_s = time.perf_counter() - meter.t0
+    total_n = sum(n for ph in acc.values() for _, n in ph.values())
+    return {"compile_s": round(meter.summed("compile")[0], 3),
+            "phases": {p: entry(*meter.summed(p)) for p in _PHASES},
+            "archs": {a: {p: entry(*acc[a][p]) for p in _PHASES if p in acc[a]}
+                      for a in sorted(a for a in acc if a is not None)},
+            "total": entry(total_s, total_n)}
 
 
 # ------------------------------------------------------------------------------ figures, summary

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -45,6 +44,7 @@ from typing import Any
 
 from anticipate import config as config_mod
 from anticipate import faults, files
+from anticipate.console import PhaseTimer
 from anticipate.protocol.runs import CHECKPOINT_SECONDS
 from anticipate.studies.results import RESULT_KEYS
 
@@ -178,14 +178,6 @@ def new_timing() -> dict[str, dict[str, list[float]]]:
     return {}
 
 
-def _meter(timing: dict, arch: str, phase: str, t0: float, n0: int) -> None:
-    from anticipate import kernel
-
-    acc = timing.setdefault(arch, {}).setdefault(phase, [0.0, 0])
-    acc[0] += time.perf_counter() - t0
-    acc[1] += kernel.robot_steps_total() - n0
-
-
 def _groups(items: list, key: Callable[[Any], Any]) -> list[list]:
     """``items`` grouped by ``key`` (groups in order of first appearance)."""
     out: dict[Any, list] = {}
@@ -208,7 +200,7 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     from anticipate import kernel
     from anticipate.protocol import experiments, longlife, runs, stats
 
-    timing = new_timing() if timing is None else timing
+    meter = PhaseTimer(kernel.robot_steps_total, new_timing() if timing is None else timing)
     results: list[dict[str, Any] | None] = [read_result(j.run_dir) for j in jobs]
     todo = [i for i, j in enumerate(jobs) if not finished(j, results[i])]
     if not todo:
@@ -220,9 +212,8 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
         return tuple(kernel.config_variants([job.config]))
 
     for group in _groups([jobs[i] for i in todo], variants):
-        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        ensure_compiled(kernel.config_variants(j.config for j in group))
-        _meter(timing, group[0].arch, "compile", t0, n0)
+        with meter.phase("compile", group[0].arch):
+            ensure_compiled(kernel.config_variants(j.config for j in group))
     cfgs = {i: jobs[i].config for i in todo}
     for i in todo:
         job = jobs[i]
@@ -236,11 +227,10 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     # 1. evolution, in lockstep by batch key (a job whose champion exists has evolved)
     evolving = [i for i in todo if not (Path(jobs[i].run_dir) / "champion.npz").exists()]
     for group in _groups(evolving, keys.__getitem__):
-        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
-                                 resume=True, progress=False, options=False,
-                                 checkpoint_s=jobs[group[0]].checkpoint_s)
-        _meter(timing, jobs[group[0]].arch, "evolve", t0, n0)
+        with meter.phase("evolve", jobs[group[0]].arch):
+            experiments.evolve_batch([cfgs[i] for i in group], [jobs[i].run_dir for i in group],
+                                     resume=True, progress=False, options=False,
+                                     checkpoint_s=jobs[group[0]].checkpoint_s)
     champs = {i: runs.load_champion(jobs[i].run_dir, arch=jobs[i].arch, config=cfgs[i])
               for i in todo}
 
@@ -248,9 +238,9 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     lives = {i: _job_lives(jobs[i], champs[i]) for i in todo}
     tables: dict[int, list[dict]] = {}
     for group in _groups(todo, keys.__getitem__):
-        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        got = longlife.long_lives_batch([lv for i in group for lv in lives[i]], progress=False)
-        _meter(timing, jobs[group[0]].arch, "long_lives", t0, n0)
+        with meter.phase("long_lives", jobs[group[0]].arch):
+            got = longlife.long_lives_batch([lv for i in group for lv in lives[i]],
+                                            progress=False)
         for i in group:
             tables[i], got = got[:len(lives[i])], got[len(lives[i]):]
     rows = {i: _job_result(jobs[i], cfgs[i], champs[i], tables[i]) for i in todo}
@@ -258,13 +248,12 @@ def run_batch(jobs: Sequence[Job], timing: dict | None = None) -> list[dict[str,
     # 3. the crash-free champions' extended lives, together
     ext = [i for i in todo if rows[i]["crashes"] == 0 and jobs[i].extended_epochs > 0]
     for group in _groups(ext, keys.__getitem__):
-        t0, n0 = time.perf_counter(), kernel.robot_steps_total()
-        got = longlife.long_lives_batch(
-            [longlife.LongLife([champs[i]], jobs[i].extended_epochs, jobs[i].schedule,
-                               Path(jobs[i].run_dir) / "extended.npz", seed=jobs[i].seed,
-                               label=f"extended life {jobs[i].label}") for i in group],
-            progress=False)
-        _meter(timing, jobs[group[0]].arch, "extended", t0, n0)
+        with meter.phase("extended", jobs[group[0]].arch):
+            got = longlife.long_lives_batch(
+                [longlife.LongLife([champs[i]], jobs[i].extended_epochs, jobs[i].schedule,
+                                   Path(jobs[i].run_dir) / "extended.npz", seed=jobs[i].seed,
+                                   label=f"extended life {jobs[i].label}") for i in group],
+                progress=False)
         for i, t in zip(group, got, strict=True):
             rows[i]["extended_epochs"] = int(t["outcome"].shape[1])
             rows[i]["extended_crashes"] = int(stats.crash_summary(t["outcome"])["crashes"][0])
