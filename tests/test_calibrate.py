@@ -154,8 +154,9 @@ BAD = [
     ({"extra_target": '[[variant]]\n"sensors.noise_sigma" = 0.1\n'},
      "a calibration file has no [variant]"),
     ({"replace": ("seed = 3", "seeds = 3")}, "unknown key 'seeds'"),
-    ({"replace": ("trials = 4", "trials = 4\nscenarios = true")},
-     "a calibration file has no 'scenarios'"),
+    ({"replace": ("trials = 4", "trials = 4\nscenarios = 1")}, "'scenarios'"),
+    ({"replace": ("trials = 4", "trials = 4\nrungs = [3, 6]")}, "does not start at runs"),
+    ({"extra_target": '"aaa.fig5_fall_mean" = 1\n'}, "needs the adaptation scenarios"),
 ]
 
 

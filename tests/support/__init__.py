@@ -13,7 +13,8 @@ import signal
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["WALL_CLOCK", "byte_tree", "default_sigint", "tiny_calibration", "tiny_study"]
+__all__ = ["WALL_CLOCK", "byte_tree", "default_sigint", "tiny_calibration", "tiny_race",
+           "tiny_study"]
 
 #: the files that hold wall-clock seconds (or the executor's name): the one difference
 #: between two runs that must otherwise be byte-identical
@@ -73,3 +74,18 @@ def tiny_calibration(archs: Iterable[str] = ("aaa", "autoteaching"), runs: int =
             f"trials = {trials}\nseed = 3\nstartup_trials = 2\nconfirm_runs = {confirm_runs}\n\n"
             f'[set]\n"evolution.generations" = {generations}\n"world.epoch_steps" = 50\n'
             f"{extra_set}\n[space]\n{space}{extra_space}\n[target]\n{target}{extra_target}")
+
+
+def tiny_race(trials: int = 6, budget: int = 30) -> str:
+    """The tiny calibration raced over rungs of 1, 2 and 4 runs (the best half promoted, a
+    budget in runs), the defaults as the reference trial 0, the scenarios of Fig. 5 and a
+    40-epoch extended life at the top rung, Fig. 5's fall as a target, and the paper-like
+    observations of the plausibility."""
+    text = tiny_calibration(runs=1, trials=trials, confirm_runs=0,
+                            extra_target='"aaa.fig5_fall_fraction" = {value = 1, weight = 0.5}\n')
+    racing = (f"rungs = [1, 2, 4]\npromote = 2\nbudget = {budget}\n"
+              "top_rung_extended_epochs = 40\nreference = true\nscenarios = true\n")
+    text = text.replace("confirm_runs = 0\n", "confirm_runs = 0\n" + racing)
+    return text + ('\n[observed]\n"aaa.crash_free" = {k = 8, n = 11}\n'
+                   '"aaa.extended_crash_free" = {k = 8, n = 8}\n'
+                   '"autoteaching.crashes" = {mean_of = 11, low = 3, high = 6}\n')

@@ -109,11 +109,14 @@ def race(racing: Racing, evaluate: Callable[[Step], float],
 
 
 def best_of(racing: Racing, distances: dict[int, list[float]]) -> int | None:
-    """The best trial: the least distance among those at the highest rung reached (the
-    top rung once a trial is there), the first of equals.  The reference is one of them:
-    the defaults may be the best reading there is."""
+    """The best trial: the least distance among those at the highest rung reached with a
+    finite distance (the top rung once a trial is there), the first of equals.  The
+    reference is one of them: the defaults may be the best reading there is."""
     if not distances:
         return None
-    rung = max(len(d) for d in distances.values()) - 1
-    at = {k: d[rung] for k, d in distances.items() if len(d) > rung}
-    return min(at, key=lambda k: (at[k], k))
+    for rung in reversed(range(max(len(d) for d in distances.values()))):
+        at = {k: d[rung] for k, d in distances.items()
+              if len(d) > rung and math.isfinite(d[rung])}
+        if at:
+            return min(at, key=lambda k: (at[k], k))
+    return min(distances)

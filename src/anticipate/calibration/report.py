@@ -2,6 +2,14 @@
 
 ``trials.csv``  one row a finished trial, in trial order: ``trial``, each setting of
                 ``[space]``, each statistic recorded (the targets first), ``distance``.
+                With racing, after the settings: ``rung`` (the highest it reached, 0 the
+                first), ``runs`` (per architecture there), ``spent`` (its runs, every
+                architecture); the statistics are those of its highest rung, then
+                ``distance_at_N`` for each rung of N runs and ``distance`` (its highest
+                rung's); with ``[observed]``, for the trials at the top rung:
+                ``log10_plausibility`` (of the paper's observations under the trial),
+                ``log10_bayes_factor`` (against the reference, trial 0) and
+                ``p_ARCH.QUANTITY`` per observation.
                 Nothing in it depends on time or on the executor: a resumed or a Ray
                 calibration writes the same bytes.
 ``best.toml``   the best trial's settings and the file's ``[set]`` as a config layer:
@@ -44,6 +52,8 @@ class Trials(Protocol):
 
     def best(self) -> tuple[int, Any] | None: ...
 
+    def best_distance(self) -> float | None: ...
+
 TOP = 10  # trials listed in summary.md
 
 
@@ -54,8 +64,50 @@ def _stat_names(run: Trials, finished: dict) -> list[str]:
     return targets + others
 
 
+def _raced_rows(run: Trials) -> tuple[list[str], list[list[str]]]:
+    """trials.csv of a racing search: its rows from ``run.rungs`` (every rung reached)."""
+    cal = run.cal
+    racing = cal.racing
+    finished = run.finished()
+    keys = [p.key for p in cal.space]
+    targets = [t.name for t in cal.targets]
+    others = sorted({s for v in run.rungs.values() for e in v for s in e["statistics"]}
+                    - set(targets))
+    stats = targets + others
+    obs = [o.name for o in cal.observed]
+    ref = run.rungs.get(0, [])
+    ref_plaus = (ref[-1].get("plausibility", (math.nan, {}))[0]
+                 if racing.reference and len(ref) == len(racing.rungs) else math.nan)
+    header = ["trial", *keys, "rung", "runs", "spent", *stats,
+              *(f"distance_at_{n}" for n in racing.rungs), "distance"]
+    if obs:
+        header += ["log10_plausibility", "log10_bayes_factor", *(f"p_{o}" for o in obs)]
+    rows = []
+    for k in sorted(run.rungs):
+        entries = run.rungs[k]
+        top = entries[-1]
+        st = top["statistics"]
+        dists = [format_value(e["distance"]) for e in entries]
+        dists += [""] * (len(racing.rungs) - len(dists))
+        row = [str(k), *(format_value(finished[k].params[p]) for p in keys),
+               str(top["rung"]), str(racing.rungs[top["rung"]]),
+               str(racing.spent(top["rung"])), *(format_value(st.get(s)) for s in stats),
+               *dists, format_value(float(top["distance"]))]
+        if obs:
+            if "plausibility" in top:
+                total, each = top["plausibility"]
+                row += [format_value(total), format_value(total - ref_plaus),
+                        *(format_value(each[o]) for o in obs)]
+            else:
+                row += [""] * (2 + len(obs))
+        rows.append(row)
+    return header, rows
+
+
 def trials_rows(run: Trials) -> tuple[list[str], list[list[str]]]:
     """trials.csv's header and rows (text), in trial order."""
+    if getattr(run, "rungs", None):
+        return _raced_rows(run)
     finished = run.finished()
     keys = [p.key for p in run.cal.space]
     stats = _stat_names(run, finished)
@@ -72,8 +124,9 @@ def best_toml(run: Trials, k: int, trial: Any) -> str:
     """The best settings, with the file's fixed ones, as a config TOML layer."""
     cal = run.cal
     settings = {**cal.study.settings, **{p.key: trial.params[p.key] for p in cal.space}}
+    dist = run.best_distance()
     lines = [f"# The best reading found by `anticipate calibrate` of {cal.path.name}: trial {k},",
-             f"# distance {trial.value:.6g} to its targets; over the {cal.study.base!r} base."]
+             f"# distance {dist:.6g} to its targets; over the {cal.study.base!r} base."]
     by_section: dict[str, list[str]] = {}
     for key, v in settings.items():
         section, _, name = key.partition(".")
@@ -93,11 +146,28 @@ def _markdown(run: Trials, header: list[str], rows: list[list[str]],
     cal = run.cal
     finished = run.finished()
     best = run.best()
-    out = [f"# Calibration {cal.name}", "",
-           f"{len(finished)} of {cal.trials} trials finished; each trial is a study of "
-           f"{', '.join(cal.study.archs)} at {cal.study.runs} runs (seeds 1–{cal.study.runs}), "
-           f"{cal.study.long_epochs}-epoch lives. Optuna's TPE sampler, seeded per trial from "
-           f"seed {cal.seed}, {cal.startup_trials} random trials first.", "",
+    if cal.raced:
+        r = cal.racing
+        at_top = sum(1 for row in rows if row[header.index("rung")] == str(r.top))
+        spent = sum(int(row[header.index("spent")]) for row in rows)
+        how = (f"{len(finished)} trials started, {at_top} at the top rung, {spent} runs spent "
+               f"of a budget of {r.budget or 'unlimited'}. Each trial is a study of "
+               f"{', '.join(cal.study.archs)}, raced over rungs of "
+               f"{', '.join(map(str, r.rungs))} runs (seeds 1–N: a rung extends the seeds of "
+               f"the one below), the best 1/{r.promote} of a rung's trials promoted; the best "
+               f"is chosen at the top rung. {cal.study.long_epochs}-epoch lives"
+               + (f", {cal.top_rung_extended_epochs}-epoch extended lives at the top rung"
+                  if cal.top_rung_extended_epochs else "")
+               + f". Optuna's TPE sampler, seeded per trial from seed {cal.seed}, "
+               f"{cal.startup_trials} random trials first, told each trial's first-rung "
+               "distance.")
+    else:
+        how = (f"{len(finished)} of {cal.trials} trials finished; each trial is a study of "
+               f"{', '.join(cal.study.archs)} at {cal.study.runs} runs (seeds "
+               f"1–{cal.study.runs}), {cal.study.long_epochs}-epoch lives. Optuna's TPE "
+               f"sampler, seeded per trial from seed {cal.seed}, {cal.startup_trials} random "
+               "trials first.")
+    out = [f"# Calibration {cal.name}", "", how, "",
            "Browse the trials (live while it runs) from this directory: "
            "`optuna-dashboard sqlite:///optuna.db`.", "",
            "## Space", "", "| setting | values |", "|---|---|"]
@@ -110,11 +180,16 @@ def _markdown(run: Trials, header: list[str], rows: list[list[str]],
         out += ["", "## The best trials", "",
                 "The distance is the weighted root mean square of the scaled errors (0: every "
                 "target met).", ""]
-        ranked = sorted(rows, key=lambda r: (float(r[-1]), int(r[0])))[:TOP]
+        di = header.index("distance")
+        if cal.raced:  # the top rung first: the best is chosen there
+            ri = header.index("rung")
+            ranked = sorted(rows, key=lambda r: (-int(r[ri]), float(r[di]), int(r[0])))[:TOP]
+        else:
+            ranked = sorted(rows, key=lambda r: (float(r[di]), int(r[0])))[:TOP]
         out += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(_short(c) for c in r) + " |" for r in ranked]
-        out += ["", f"Best: trial {k}, distance {sig(t.value, 4)}; its settings are in "
-                    "`best.toml`."]
+        out += ["", f"Best: trial {k}, distance {sig(run.best_distance(), 4)}; its settings "
+                    "are in `best.toml`."]
     if confirmed:
         out += ["", "## Confirmation", "",
                 f"The best settings again at {cal.confirm_runs} fresh seeds "
@@ -123,14 +198,15 @@ def _markdown(run: Trials, header: list[str], rows: list[list[str]],
                 "`confirm/summary.md`.", "",
                 "| statistic | target | trial | confirmed [CI] |", "|---|---:|---:|---:|"]
         by_arch = {r["arch"]: r for r in confirmed}
-        st = t.user_attrs["statistics"]
+        raced = getattr(run, "rungs", None)
+        st = raced[k][-1]["statistics"] if raced else t.user_attrs["statistics"]
         for tg in cal.targets:
             r = by_arch[tg.arch]
             lo, hi = _ci_columns(tg.stat)
             ci = f" [{sig(r.get(lo))}, {sig(r.get(hi))}]" if lo else ""
             out.append(f"| `{tg.name}` | {sig(tg.value, 4)} | {sig(st.get(tg.name))} | "
-                       f"{sig(r[tg.stat])}{ci} |")
-        stats = {tg.name: by_arch[tg.arch][tg.stat] for tg in cal.targets}
+                       f"{sig(r.get(tg.stat))}{ci} |")
+        stats = {tg.name: by_arch[tg.arch].get(tg.stat) for tg in cal.targets}
         out += ["", f"Distance at confirmation: {sig(cal.distance(_floats(stats)), 4)}."]
     if figures:
         out += ["", "## Figures", ""]

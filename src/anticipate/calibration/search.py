@@ -11,14 +11,20 @@
                         one job's run directory, named by the hash of its config: a job that
                         two trials share (equal config hash and seed) runs once
     trials/kNNNN/       one trial's results.csv and cells.json (a study directory: ``anticipate
-                        study --replot`` draws it)
+                        study --replot`` draws it); with racing, at the first rung, and
+    trials/kNNNN-rR/    the same trial at rung R (its seeds extend those of the rung below)
     confirm/            the confirmation study of the best settings, at ``confirm_runs`` fresh
                         seeds (the trials' seeds are 1..runs; these are runs+1..runs+confirm_runs,
                         so the best is not judged on the seeds that chose it)
     trials.csv, best.toml, summary.md, figures/
                         :mod:`anticipate.calibration.report`
 
-Trials follow one another; the jobs of a trial run in parallel on the executor.  Trial k's
+Trials follow one another; the jobs of a trial run in parallel on the executor.  With
+``rungs`` a trial races over seeds (:mod:`anticipate.calibration.racing`): the steps (a new
+trial, or a trial promoted to the next rung) are a function of the distances alone, so a
+resumed search replays them, and finds on disk what was done.  Optuna is told a trial's
+distance at the first rung (TPE models the trials at one rung, comparable with each other);
+the distances of the rungs above come from their tables.  Trial k's
 proposal comes from a fresh TPE sampler seeded by ``SeedSequence(seed, spawn_key=(k,))`` over
 the trials finished before it, so a resumed search proposes what the uninterrupted one would.
 A trial interrupted before it was told its distance is run again (its finished jobs are
@@ -39,13 +45,15 @@ from typing import Any
 import numpy as np
 
 from anticipate.calibration import report
+from anticipate.calibration.racing import Step, best_of, race
 from anticipate.calibration.spec import Calibration, identity_text
 from anticipate.console import Meter, StatusLine
 from anticipate.files import RunError
-from anticipate.studies import tables
+from anticipate.studies import plausibility, tables
 from anticipate.studies.executors import Executor
 from anticipate.studies.jobs import Job
 from anticipate.studies.runner import MAX_BATCH, Row, StudyEngine, summarize
+from anticipate.studies.scenarios import COMPARE, SCENARIO_SWITCH, read_scenarios
 from anticipate.studies.spec import Study
 
 __all__ = ["OWN_FILES", "CalibrationRun", "run_calibration", "storage_url", "trial_seed"]
@@ -88,12 +96,24 @@ class _TrialLine:
         self.ran = 0  # trials run by this invocation (the rate counts these only)
 
     def show(self, k: int, jobs: str, best: float | None, best_k: int | None,
-             final: bool = False) -> None:
+             final: bool = False, rung: str = "") -> None:
         per = self.meter.per_unit(self.ran)
         eta = "?" if per is None else f"{per * (self.total - k - (1 if final else 0)):.0f} s"
         best_s = "-" if best is None else f"{best:.4g} (trial {best_k})"
-        self.line.show(f"calibrate: trial {k + 1}/{self.total} | jobs {jobs} | best distance "
-                       f"{best_s} | ETA {eta}", final=final)
+        self.line.show(f"calibrate: trial {k + 1}/{self.total}{rung} | jobs {jobs} | best "
+                       f"distance {best_s} | ETA {eta}", final=final)
+
+
+class _RaceLine(_TrialLine):
+    """The status line of a race: the runs spent of the budget, the step's trial and rung,
+    the best distance at the highest rung reached."""
+
+    def show_step(self, step: Step, spent: int, jobs: str, best: str,
+                  final: bool = False) -> None:
+        per = self.meter.per_unit(self.ran)  # seconds a run, over this invocation's runs
+        left = "" if per is None else f" | ETA {per * (self.total - spent):.0f} s"
+        self.line.show(f"calibrate: runs {spent}/{self.total} | trial {step.k} rung "
+                       f"{step.rung} | jobs {jobs} | best {best}{left}", final=final)
 
 
 class CalibrationRun(StudyEngine):
@@ -148,6 +168,9 @@ class CalibrationRun(StudyEngine):
                                                   n_startup_trials=self.cal.startup_trials)
         study = self.optuna.load_study(study_name=self.cal.name, storage=self.storage,
                                        sampler=sampler)
+        waiting = study.get_trials(deepcopy=False, states=(T.WAITING,))
+        if k == 0 and self.cal.racing.reference and not waiting:
+            study.enqueue_trial(self.cal.defaults())  # the reference: the defaults
         trial = study.ask(self.distributions)
         trial.set_user_attr("k", k)
         return trial, dict(trial.params)
@@ -177,7 +200,9 @@ class CalibrationRun(StudyEngine):
 
     def statistics(self, cell_rows: list[dict]) -> dict[str, float]:
         """``{ARCH.STAT: value}`` of the targets and :data:`RECORDED` (NaN: no value)."""
-        wanted = {(t.arch, t.stat) for t in self.cal.targets}
+        from anticipate.calibration.spec import DERIVED
+
+        wanted = {(t.arch, t.stat) for t in self.cal.targets if t.stat not in DERIVED}
         wanted |= {(a, s) for a in self.cal.study.archs for s in RECORDED}
         out = {}
         for r in cell_rows:
@@ -187,20 +212,120 @@ class CalibrationRun(StudyEngine):
                     out[f"{arch}.{stat}"] = math.nan if v is None else float(v)
         return dict(sorted(out.items()))
 
-    def run_trial(self, k: int, bar: _TrialLine, best) -> float:
+    def run_trial(self, k: int, bar: _TrialLine, best, say=None) -> float:
         trial, params = self._ask(k)
-        study = self.cal.trial_study(params)
+        study = self.cal.rung_study(params, 0)
         rows, jobs = self._jobs(study)
-        results = self._run_jobs(jobs, lambda j: bar.show(k, j, *best))
-        stats = self.statistics(self._write_study(study, rows, results,
-                                                  self.out / "trials" / f"k{k:04d}"))
-        dist = self.cal.distance(stats)
+        results = self._run_jobs(jobs, say or (lambda j: bar.show(k, j, *best)))
+        d = self.out / "trials" / f"k{k:04d}"
+        self._write_study(study, rows, results, d)
+        stats = self.trial_statistics(study, d)
+        dist = self.cal.distance(stats, rung=0)
         trial.set_user_attr("statistics", stats)
         self.study.tell(trial.number, dist)
         return dist
 
+    def trial_statistics(self, study: Study, d: Path) -> dict[str, float]:
+        """The statistics of the study directory ``d``: :meth:`statistics` of its cells,
+        and :data:`~anticipate.calibration.spec.DERIVED` (the extended lives' crash-free
+        share; Fig. 5-left's fall, with the scenarios)."""
+        from anticipate.calibration.spec import DERIVED
+
+        st = tables.read_study(d)
+        out = self.statistics(tables.cell_rows(st))
+        lives = read_scenarios(d / "scenarios.csv", st) if study.scenarios else []
+        derived = {t.arch for t in self.cal.targets if t.stat in DERIVED}
+        for arch in sorted(derived):  # for the archs a derived statistic is a target of
+            ext = plausibility.run_values(st, "c00", arch, "extended_crash_free")
+            out[f"{arch}.extended_crash_free_fraction"] = (sum(ext) / len(ext) if ext
+                                                           else math.nan)
+            if not study.scenarios:
+                continue
+            falls = []
+            for v in lives:
+                if v.arch == arch and v.scenario == "white_then_dark":
+                    after = v.crashes_in(SCENARIO_SWITCH, SCENARIO_SWITCH + COMPARE)
+                    last = v.crashes_in(v.epochs - COMPARE, v.epochs)
+                    if after is not None and last is not None:
+                        falls.append((after, last))
+            mean_after = sum(a for a, _ in falls) / len(falls) if falls else math.nan
+            fall = sum(a - b for a, b in falls) / len(falls) if falls else math.nan
+            out[f"{arch}.fig5_fall_mean"] = fall
+            out[f"{arch}.fig5_fall_fraction"] = (fall / mean_after if mean_after > 0
+                                                 else math.nan)
+        return dict(sorted(out.items()))
+
+    def rung_dir(self, k: int, rung: int) -> Path:
+        return self.out / "trials" / (f"k{k:04d}" if rung == 0 else f"k{k:04d}-r{rung}")
+
+    def run_rung(self, k: int, rung: int, params: dict, say) -> dict[str, float]:
+        """Trial k at ``rung`` (above the first): its study on the seeds of the rung below
+        extended, its tables, and their statistics (idempotent: done jobs are kept)."""
+        study = self.cal.rung_study(params, rung)
+        rows, jobs = self._jobs(study)
+        results = self._run_jobs(jobs, say)
+        d = self.rung_dir(k, rung)
+        self._write_study(study, rows, results, d)
+        return self.trial_statistics(study, d)
+
+    def race(self) -> None:
+        """The racing search: its steps in order (:func:`~anticipate.calibration.racing.
+        race`), each done or found done; the distances, statistics and plausibilities of
+        every trial at every rung it reached end in ``self.rungs``."""
+        cal = self.cal
+        racing = cal.racing
+        say = print if self.progress else (lambda *a, **k: None)
+        finished = self.finished()
+        say(f"calibrate {cal.name}: racing over rungs of {', '.join(map(str, racing.rungs))} "
+            f"runs ({len(cal.study.archs)} archs), the best 1/{racing.promote} promoted, a "
+            f"budget of {racing.budget or 'unlimited'} runs, at most {racing.trials} trials; "
+            f"{len(finished)} trials started already -> {self.out}", file=sys.stderr, flush=True)
+        say(f"calibrate: watch it live with optuna-dashboard {storage_url(self.out)}",
+            file=sys.stderr, flush=True)
+        bar = _RaceLine(racing.budget or racing.trials * racing.spent(racing.top),
+                        self.progress)
+        self.rungs: dict[int, list[dict]] = {}
+        state = {"spent": 0, "best": "-"}
+
+        def evaluate(step: Step) -> float:
+            k, r = step.k, step.rung
+            fresh = r > 0 or k not in finished
+            show = lambda j: bar.show_step(step, state["spent"], j, state["best"])  # noqa: E731
+            if r == 0:
+                if k in finished:
+                    t = finished[k]
+                else:
+                    self.run_trial(k, bar, (None, None), say=show)
+                    t = self.finished()[k]
+                    finished[k] = t
+                st, params = t.user_attrs["statistics"], dict(t.params)
+            else:
+                params = dict(finished[k].params)
+                st = self.run_rung(k, r, params, show)
+            dist = cal.distance(st, rung=r)
+            entry = {"rung": r, "statistics": st, "distance": dist}
+            if r == racing.top and cal.observed:
+                tb = tables.read_study(self.rung_dir(k, r))
+                entry["plausibility"] = plausibility.log10_plausibility(tb, "c00",
+                                                                        cal.observed)
+            self.rungs.setdefault(k, []).append(entry)
+            if fresh:
+                bar.ran += racing.cost(r)
+            return dist
+
+        for step, _, distances in race(racing, evaluate):
+            state["spent"] += racing.cost(step.rung)
+            k = best_of(racing, distances)
+            if k is not None:
+                state["best"] = f"{distances[k][-1]:.4g} (trial {k}, rung {len(distances[k]) - 1})"
+            bar.show_step(step, state["spent"], "done", state["best"], final=True)
+        self.distances = {k: [e["distance"] for e in v] for k, v in self.rungs.items()}
+
     def run_trials(self) -> None:
         cal = self.cal
+        if cal.raced or cal.racing.reference:
+            self.race()
+            return
         finished = self.finished()
         say = print if self.progress else (lambda *a, **k: None)
         say(f"calibrate {cal.name}: {cal.trials} trials of {len(cal.study.archs)} archs x "
@@ -222,11 +347,24 @@ class CalibrationRun(StudyEngine):
     # ------------------------------------------------------------------ the confirmation
 
     def best(self) -> tuple[int, Any] | None:
-        """The finished trial of least distance (the first of equals), as (k, trial)."""
+        """The finished trial of least distance (the first of equals), as (k, trial); with
+        racing, of least distance among those at the highest rung reached."""
         finished = self.finished()
         if not finished:
             return None
+        distances = getattr(self, "distances", None)
+        if distances:
+            k = best_of(self.cal.racing, distances)
+            return k, finished[k]
         return min(finished.items(), key=lambda kt: (kt[1].value, kt[0]))
+
+    def best_distance(self) -> float | None:
+        """The best trial's distance (at the highest rung it reached)."""
+        best = self.best()
+        if best is None:
+            return None
+        distances = getattr(self, "distances", None)
+        return distances[best[0]][-1] if distances else float(best[1].value)
 
     def confirm(self) -> list[dict] | None:
         """The best settings at ``confirm_runs`` fresh seeds, in ``DIR/confirm``: a study
@@ -236,16 +374,17 @@ class CalibrationRun(StudyEngine):
         if best is None or cal.confirm_runs == 0:
             return None
         k, trial = best
-        n = cal.study.runs + cal.confirm_runs
+        used = cal.racing.rungs[-1]  # the trials' seeds are 1..used
+        n = used + cal.confirm_runs
         study = dataclasses.replace(cal.trial_study(dict(trial.params), runs=cal.confirm_runs),
-                                    name=f"{cal.name}-confirmed", first_seed=cal.study.runs + 1,
+                                    name=f"{cal.name}-confirmed", first_seed=used + 1,
                                     frozen_control=cal.confirm_frozen_control,
                                     extended_epochs=cal.confirm_extended_epochs,
                                     scenarios=cal.confirm_scenarios)
         rows, jobs = self._jobs(study)
         if self.progress:
             print(f"calibrate: confirming trial {k} at {cal.confirm_runs} fresh seeds "
-                  f"({cal.study.runs + 1}..{n}), {len(jobs)} jobs", file=sys.stderr, flush=True)
+                  f"({used + 1}..{n}), {len(jobs)} jobs", file=sys.stderr, flush=True)
         line = StatusLine(self.progress, every=math.inf)  # on a terminal only
         try:
             results = self._run_jobs(jobs, lambda j: line.show(f"calibrate: confirmation "
