@@ -235,3 +235,39 @@ def test_the_statistic_of_n_resampled_runs():
     assert stats.resampled_statistic_interval([0.0, 1000.0], 11, np.min) == (0.0, 0.0)
     a = stats.resampled_statistic_p(np.arange(100.0), 11, 30.0, seed=3)
     assert a == stats.resampled_statistic_p(np.arange(100.0), 11, 30.0, seed=3)
+
+
+# ------------------------------------------------------------------ how sure: plausibility
+
+def test_the_plausibility_of_8_of_11_is_the_beta_binomial_predictive():
+    """Under the defaults (19 of 100 crash-free AAA champions in paper-100), the probability
+    of the paper's 8 of 11, by hand: C(11, 8) B(8 + 20, 3 + 82) / B(20, 82)."""
+    from math import comb, exp, lgamma
+
+    def log_beta(a: float, b: float) -> float:
+        return lgamma(a) + lgamma(b) - lgamma(a + b)
+
+    want = comb(11, 8) * exp(log_beta(8 + 20, 3 + 82) - log_beta(20, 82))
+    assert stats.beta_binomial_pmf(8, 11, 19, 100) == pytest.approx(want, rel=1e-12)
+    # no run to go on: the uniform prior's predictive, 1 / (n + 1)
+    assert stats.beta_binomial_pmf(8, 8, 0, 0) == pytest.approx(1 / 9)
+    text = (ROOT / "docs" / "reproduction.md").read_text(encoding="utf-8")
+    region = text.split("<!-- BEGIN report:plausibility -->")[1].split("<!-- END")[0]
+    defaults = next(line for line in region.splitlines() if line.startswith("| defaults"))
+    assert defaults.split(" | ")[1] == f"{want:.2g}"
+
+
+def test_a_predictive_mean_is_certain_or_impossible_at_the_extremes():
+    """Runs all at 400: a mean of 11 is 400, inside [350, 450] in every draw (probability 1)
+    and never inside [500, 600] (the floor, 0.5 / draws); the same seed, the same bits."""
+    x = np.full(30, 400.0)
+    assert stats.predictive_mean_in(x, 11, 350, 450, 2000, seed=1) == 1.0
+    assert stats.predictive_mean_in(x, 11, 500, 600, 2000, seed=1) == 0.5 / 2000
+    y = np.arange(60.0) * 15
+    assert stats.predictive_mean_in(y, 11, 350, 450, seed=4) == \
+        stats.predictive_mean_in(y, 11, 350, 450, seed=4)
+    # the Bayesian bootstrap adds the runs' own uncertainty: a mean of 11 falls outside
+    # the central 95 % of the plain resampled means more often than 5 % of the time
+    lo, hi = stats.resampled_statistic_interval(y, 11, seed=4)
+    inside = stats.predictive_mean_in(y, 11, lo, hi, 20_000, seed=4)
+    assert 0.80 < inside < 0.95

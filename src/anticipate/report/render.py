@@ -8,6 +8,7 @@ report:NAME -->``:
 ``rule``                  the verdict rule, as :mod:`anticipate.report.judge` applies it
 ``headline``              the claims and readings marked ``headline`` (README, docs home)
 ``fig5``                  Fig. 5 counted both ways, per reading with scenarios
+``plausibility``          the paper's observations' probability per reading, × the defaults'
 ``STUDY/archs``           a study's per-architecture table (STUDY: its folder under results/)
 ``STUDY/comparison``      its two architectures compared (Mann-Whitney, Cliff's δ)
 ``STUDY/scenarios``       its adaptation scenarios, counted both ways
@@ -32,6 +33,7 @@ from anticipate import stats
 from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
+from anticipate.report.plausible import plausibility_region
 from anticipate.report.tables import StoredStudy, load_study, read_rows
 from anticipate.studies.jobs import SCENARIO_SWITCH
 from anticipate.studies.scenarios import COMPARE, ORDER
@@ -397,6 +399,8 @@ def render(ctx: Context, name: str, where: str) -> str:
         return RULE
     if name == "fig5":
         return _fig5(ctx)
+    if name == "plausibility":
+        return plausibility_region(ctx)
     if name == "calibration/best":
         return _calibration_best(ctx)
     study, _, table = name.rpartition("/")
@@ -408,6 +412,6 @@ def render(ctx: Context, name: str, where: str) -> str:
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
-                      f"fig5, calibration/best, STUDY/{{{', '.join(tables)}}} with STUDY a "
+                      f"fig5, plausibility, calibration/best, STUDY/{{{', '.join(tables)}}} with STUDY a "
                       f"folder under {ctx.results})")
 
