@@ -219,12 +219,14 @@ class Calibration:
 
     def identity(self) -> dict[str, Any]:
         """What ``DIR/calibration.json`` holds: what the trials depend on.  Not ``trials``
-        (more trials extend a calibration) nor the confirmation's lives (changed, the rerun
+        nor ``budget`` (more extend a calibration) nor the confirmation's lives (changed, the rerun
         redoes the confirmation and keeps the trials); anything else makes it another."""
-        racing = {}  # only what a raced file sets: a file of one rung keeps its identity
+        # only what a raced file sets: a file of one rung keeps its identity.  Not the budget:
+        # a step's trial is proposed from the trials before it alone (promotions tell Optuna
+        # nothing), so a larger budget extends a search as more trials do
+        racing = {}
         if self.raced:
             racing = {"rungs": list(self.racing.rungs), "promote": self.racing.promote,
-                      "budget": self.racing.budget,
                       "top_rung_extended_epochs": self.top_rung_extended_epochs}
         if self.racing.reference:
             racing["reference"] = True
@@ -393,10 +395,11 @@ def calibration_path(name_or_path: str | Path) -> Path:
 
 
 def load_calibration(path: str | Path, trials: int | None = None,
-                     overrides: tuple[str, ...] | list[str] = ()) -> Calibration:
+                     overrides: tuple[str, ...] | list[str] = (),
+                     budget: int | None = None) -> Calibration:
     """Read and validate the calibration file ``path`` (or the packaged calibration of that
     name: :func:`calibration_path`); ``trials`` replaces its ``trials``, ``overrides``
-    (``--set`` items) add to its ``[set]``."""
+    (``--set`` items) add to its ``[set]``, ``budget`` replaces its ``budget``."""
     path = calibration_path(path)
     src = str(path)
     d = config_mod.parse_toml(config_mod.read_toml_text(
@@ -419,6 +422,10 @@ def load_calibration(path: str | Path, trials: int | None = None,
     confirm_scenarios = _bool_key(d, "confirm_scenarios", False, src)
     space = tuple(_param(k, v, study, src) for k, v in _table(d, "space", src).items())
     racing = _racing(d, study, n, src)
+    if budget is not None:
+        if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+            raise _bad("budget", budget, CALIBRATION_KEYS["budget"], "--budget")
+        racing = dataclasses.replace(racing, budget=budget)
     top_extended = _int_key(d, "top_rung_extended_epochs", 0, study_spec.MAX_EPOCHS, 0, src)
     if top_extended and len(racing.rungs) < 2:
         raise ConfigError("top_rung_extended_epochs needs rungs",
