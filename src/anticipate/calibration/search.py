@@ -156,6 +156,15 @@ class CalibrationRun(StudyEngine):
     def done(self) -> int:
         return len(self.finished())
 
+    def progress_words(self) -> str:
+        """How far the search got, for an interrupt's message."""
+        if self.cal.raced:
+            spent = sum(self.cal.racing.spent(len(v) - 1) for v in getattr(self, "rungs",
+                                                                           {}).values())
+            return (f"{self.done} trials started, {spent} of {self.cal.racing.budget or '-'} "
+                    "runs spent")
+        return f"{self.done} of {self.cal.trials} trials finished"
+
     def _ask(self, k: int):
         """Trial k: the one an interrupted run left fully proposed, else a new proposal."""
         T = self.optuna.trial.TrialState
@@ -289,8 +298,14 @@ class CalibrationRun(StudyEngine):
 
         def evaluate(step: Step) -> float:
             k, r = step.k, step.rung
-            fresh = r > 0 or k not in finished
-            show = lambda j: bar.show_step(step, state["spent"], j, state["best"])  # noqa: E731
+            ran = []  # whether this step ran a job (a replayed step finds them all done)
+
+            def show(jobs: str) -> None:
+                done, _, total = jobs.partition("/")
+                if done != total:
+                    ran.append(True)
+                bar.show_step(step, state["spent"], jobs, state["best"])
+
             if r == 0:
                 if k in finished:
                     t = finished[k]
@@ -309,12 +324,12 @@ class CalibrationRun(StudyEngine):
                 entry["plausibility"] = plausibility.log10_plausibility(tb, "c00",
                                                                         cal.observed)
             self.rungs.setdefault(k, []).append(entry)
-            if fresh:
+            if ran:  # the rate counts the runs of this invocation only
                 bar.ran += racing.cost(r)
+            state["spent"] += racing.cost(r)
             return dist
 
         for step, _, distances in race(racing, evaluate):
-            state["spent"] += racing.cost(step.rung)
             k = best_of(racing, distances)
             if k is not None:
                 state["best"] = f"{distances[k][-1]:.4g} (trial {k}, rung {len(distances[k]) - 1})"
