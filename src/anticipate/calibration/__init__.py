@@ -11,6 +11,8 @@ to the ``[target]`` values (the paper's numbers), each trial a small study
     search      Optuna's TPE, seeded per trial, over SQLite storage; trials, job reuse, the
                 confirmation study (:class:`CalibrationRun`)
     report      trials.csv, best.toml, summary.md and Optuna's figures
+    sensitivity the one-at-a-time study around a reading, each setting a step down and up
+                (``calibrate FILE --sensitivity best.toml --write STUDY.toml``)
 
 From Python::
 

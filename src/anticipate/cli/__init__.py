@@ -13,6 +13,7 @@
     anticipate study FILE --out DIR [--executor local|ray] [--workers N] [--runs N]
     anticipate study --replot DIR
     anticipate calibrate FILE --out DIR [--trials N] [--executor local|ray] [--workers N]
+    anticipate calibrate FILE --sensitivity READING.toml --write STUDY.toml [--runs N]
     anticipate compile [--archs A,B] [--precision P] [--models M] [--json]
     anticipate bench [--arch A] [--task K,...] [--robots N] [--steps T] [--json]
 

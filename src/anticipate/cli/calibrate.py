@@ -1,5 +1,7 @@
 """The calibration search from the command line: ``anticipate calibrate FILE --out DIR``
-(:mod:`anticipate.calibration`)."""
+(:mod:`anticipate.calibration`); ``anticipate calibrate FILE --sensitivity READING.toml
+--write STUDY.toml`` writes the one-at-a-time study around a reading and runs nothing
+(:mod:`anticipate.calibration.sensitivity`)."""
 
 from __future__ import annotations
 
@@ -19,6 +21,11 @@ from anticipate.cli.common import (
 def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.list:
         return _list(args)
+    if args.sensitivity is not None or args.write is not None:
+        return _sensitivity(args)
+    for flag, value in (("--runs", args.runs), ("--first-seed", args.first_seed)):
+        if value is not None:
+            raise UserError(f"{flag} goes with --sensitivity READING.toml --write STUDY.toml")
     if not args.file or not args.out:
         raise UserError("calibrate needs FILE (a calibration file or a packaged calibration's "
                         "name) and --out DIR (or --list)")
@@ -42,6 +49,44 @@ def _list(args: argparse.Namespace) -> int:
     width = max(map(len, shipped), default=0)
     for name, path in shipped.items():
         print(f"{name:<{width}}  {describe(path)}".rstrip())
+    return 0
+
+
+def _sensitivity(args: argparse.Namespace) -> int:
+    """``calibrate FILE --sensitivity READING.toml --write STUDY.toml``: the one-at-a-time
+    study around the reading (:mod:`anticipate.calibration.sensitivity`), written and
+    checked; no search runs."""
+    from anticipate import files
+    from anticipate.calibration import sensitivity, spec
+    from anticipate.studies.spec import MAX_RUNS
+
+    if not args.file or not args.sensitivity or not args.write:
+        raise UserError("--sensitivity needs FILE (the calibration), READING.toml (after "
+                        "--sensitivity: a best.toml) and --write STUDY.toml")
+    if args.out:
+        raise UserError("--sensitivity writes a study file and runs no search; --out cannot "
+                        "go with it (run the study with `anticipate study STUDY.toml --out "
+                        "DIR`)")
+    runs = 30 if args.runs is None else args.runs
+    check_count("--runs", runs, 1, MAX_RUNS)
+    check_count("--first-seed", args.first_seed, 1)
+    out = Path(args.write)
+    if out.exists() or out.is_symlink():
+        raise UserError(f"--write {out}: the file exists; remove it or name another")
+    cal = spec.load_calibration(args.file, overrides=args.overrides)
+    reading = sensitivity.reading_from_toml(args.sensitivity, cal)
+    text = sensitivity.study_text(cal, reading, runs=runs, first_seed=args.first_seed,
+                                  name=out.stem, source=str(args.sensitivity))
+    files.atomic_write_text(out, text)
+    try:
+        n = sensitivity.check_loads(out)
+    except Exception:
+        out.unlink(missing_ok=True)  # a file that does not load is not left behind
+        raise
+    print(out)
+    if not args.quiet:
+        print(f"{n} cells × {len(cal.study.archs)} architectures × {runs} runs; run it with: "
+              f"anticipate study {out} --out runs/{out.stem}")
     return 0
 
 
@@ -97,6 +142,18 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of every trial, added to the file's [set] (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--sensitivity", metavar="READING.toml",
+                   help="write the one-at-a-time study around this reading (a config layer "
+                        "of [section] key = value, as best.toml): each [space] setting one "
+                        "step down and one step up; with --write, and no search runs")
+    p.add_argument("--runs", type=int, help="with --sensitivity: runs per cell and "
+                                            "architecture (default 30)")
+    p.add_argument("--first-seed", type=int,
+                   help="with --sensitivity: the first seed (default: the first one the "
+                        "calibration did not use)")
+    p.add_argument("--write", metavar="STUDY.toml",
+                   help="with --sensitivity: the study file to write (its stem is the "
+                        "study's name)")
     p.add_argument("--list", action="store_true",
                    help="list the packaged calibrations, each with its description, and exit")
     p.set_defaults(func=cmd_calibrate)
