@@ -10,6 +10,7 @@
     scenarios   scenarios.csv read back: Fig. 5's crash rate with bootstrap bands, and the
                 paired test of the crashes after the switch against the last 100 epochs
     summary     the summary's tables, summary.md and figures from them alone (--replot)
+    one_at_a_time  a center cell and cells that each move one setting: the tornado figure
 
 From Python::
 

@@ -17,6 +17,8 @@ the adaptation scenarios: :mod:`anticipate.studies.scenarios`) and nothing else,
                      for want of a data file, the figures
     figures/forest.{png,svg}   crash-free fraction and median crashes per cell and arch, CIs
     figures/crashes.{png,svg}  crashes per run per cell and arch (strip plot, symlog axis)
+    figures/tornado.{png,svg}  a one-at-a-time study (:mod:`anticipate.studies.one_at_a_time`):
+                     each setting's steps down and up around the center, with CIs
     figures/scenarios_<cell>_<arch>.{png,svg}  with scenarios.csv: crash rate per 50 epochs
                      in each scenario, mean over runs with a bootstrap band (paper Fig. 5)
 
@@ -37,7 +39,7 @@ import numpy as np
 
 from anticipate import data, files, fmt
 from anticipate.protocol import stats
-from anticipate.studies import scenarios
+from anticipate.studies import one_at_a_time, scenarios
 from anticipate.studies.tables import (
     CELLS,
     COMPARISON_COLUMNS,
@@ -377,7 +379,9 @@ def _figures(study: StudyTables, rows: list[dict], fig_dir: Path) -> tuple[list[
          "Crashes per run, one point per run, per cell (rows) and architecture (colour); the "
          "black bar is the median; symlog axis (linear below 1, logarithmic above)."),
     ]
-    return written, captions
+    more, more_captions = one_at_a_time.tornado(study, rows, fig_dir,
+                                                one_at_a_time.center_values(fig_dir.parent))
+    return written + more, captions + more_captions
 
 
 def summarize(out_dir: str | Path) -> list[Path]:
