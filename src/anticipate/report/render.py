@@ -17,6 +17,7 @@ report:NAME -->``:
 ``STUDY/cell-archs``      every cell's per-architecture table
 ``STUDY/comparisons``     every cell's two architectures compared
 ``STUDY/fitness``         on-line best and re-evaluation score per cell and architecture
+``STUDY/sensitivity``     a one-at-a-time study: each setting down and up, keeps or breaks
 ``RUN/reproduce``         a reproduction's summary (``summary.csv``, ``longlife/ARCH.csv``)
 ``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
 ========================  ====================================================================
@@ -34,6 +35,7 @@ from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
 from anticipate.report.plausible import plausibility_region
+from anticipate.report.sensitivity import sensitivity_region
 from anticipate.report.tables import StoredStudy, load_study, read_rows
 from anticipate.studies.jobs import SCENARIO_SWITCH
 from anticipate.studies.scenarios import COMPARE, ORDER
@@ -408,7 +410,7 @@ def render(ctx: Context, name: str, where: str) -> str:
         return _reproduce(ctx, study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
               "cells": _cells, "effects": _effects, "cell-archs": _cell_archs,
-              "comparisons": _comparisons, "fitness": _fitness}
+              "comparisons": _comparisons, "fitness": _fitness, "sensitivity": sensitivity_region}
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
