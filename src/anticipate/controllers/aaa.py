@@ -42,8 +42,8 @@ from anticipate.controllers.base import (
     at,
     layout,
 )
-from anticipate.sim._jit import helper
-from anticipate.sim._math import fma, like, sigmoid, sigmoid_reference
+from anticipate.sim.jit import helper
+from anticipate.sim.math import fma, like, sigmoid, sigmoid_reference
 
 NI, NH, NM, NZ, NP = 4, 5, 2, 5, 4  # inputs, agent hidden, motors, model hidden, predictions
 

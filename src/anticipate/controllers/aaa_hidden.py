@@ -49,8 +49,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
-from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid_reference
+from anticipate.sim.jit import helper
+from anticipate.sim.math import like, sigmoid_reference
 
 NI, NH, NM, NZ = 4, 5, 2, 5  # inputs, agent hidden, motors, model hidden
 NP = NH  # predictions: the agent's hidden units

@@ -34,8 +34,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
-from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid_reference
+from anticipate.sim.jit import helper
+from anticipate.sim.math import like, sigmoid_reference
 
 NI, NM = 4, 2
 BLOCKS = layout(

@@ -36,8 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from anticipate.sim._jit import helper
-from anticipate.sim._math import fma, like, sigmoid
+from anticipate.sim.jit import helper
 from anticipate.sim.lanes import (
     LANES,
     R_ERR,
@@ -55,6 +54,7 @@ from anticipate.sim.lanes import (
     new_buffer,
     row,
 )
+from anticipate.sim.math import fma, like, sigmoid
 
 #: what a controller module needs, in one import (the lane-buffer names come from lanes.py)
 __all__ = [

@@ -38,8 +38,8 @@ from anticipate.controllers.base import (
     row,
     sigmoid_layer,
 )
-from anticipate.sim._jit import helper
-from anticipate.sim._math import like, sigmoid, sigmoid_reference
+from anticipate.sim.jit import helper
+from anticipate.sim.math import like, sigmoid, sigmoid_reference
 
 NI, NH, NM = 4, 5, 2
 BLOCKS = layout(

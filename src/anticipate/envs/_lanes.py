@@ -34,10 +34,9 @@ import numpy as np
 from anticipate import controllers, tasks
 from anticipate.kernel import act_template, sense_template
 from anticipate.kernel.build import bind, source_tag
-from anticipate.sim import _jit
-from anticipate.sim._jit import helper
-from anticipate.sim._math import PRECISIONS, like
+from anticipate.sim import jit as sim_jit
 from anticipate.sim.codes import DARK, EV_CRASH, EV_NONE, EV_TARGET, EV_TIMEOUT
+from anticipate.sim.jit import helper
 from anticipate.sim.lanes import (
     LANES,
     R_C,
@@ -60,6 +59,7 @@ from anticipate.sim.lanes import (
     R_Y,
     at,
 )
+from anticipate.sim.math import PRECISIONS, like
 from anticipate.sim.rng import NORMAL_TABLES, pcg_double, pcg_key, pcg_normal
 from anticipate.sim.sensing import MODEL_CURVE, table_sensor
 
@@ -70,7 +70,7 @@ ACTION_RULE = ("actions outside [-1, 1] are clipped (+-inf included); an action 
                "a NaN is refused")
 
 
-@_jit.kernel
+@sim_jit.kernel
 def wheel_rows(a, max_speed, SS, r_left, r_right):
     """Motor actions (N, 2) -> wheel speeds ``max_speed * clip(a, -1, 1)`` in the motor rows
     of the lane buffers, rounded as the single env always rounded them (the action to the
@@ -431,14 +431,14 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
     ctrl = controllers.get(controller) if controller else None
     tag = (f"{controller or 'motors'}_m{model}_{precision}_{task}_"
            f"{source_tag(ctrl or controllers.get('reactive'), the_task)}{_own_tag()}")
-    jit = _jit.kernel
+    jit = sim_jit.kernel
     consts = {"MODEL": model, "REAL": PRECISIONS[precision], "FULL": True,
               "NORMAL_TABLE": NORMAL_TABLES[precision], "TASK_START": the_task.start,
               "TASK_UPDATE": the_task.update, "TASK_SENSE": the_task.sense,
               "TASK_TABLE_SENSE": the_task.table_sense, "SEES_OBJECT": the_task.sees_object,
               "IS_TARGET": task == "target", "HAS_STEP": ctrl is not None,
               "STEP": ctrl.step if ctrl else None,
-              "TASK_START_DRAWN": _jit.helper(bind(the_task.start.py_func,
+              "TASK_START_DRAWN": sim_jit.helper(bind(the_task.start.py_func,
                                                    f"_vstart_drawn_{tag}",
                                                    {"uniform": _drawn_uniform}))}
     sense_keyed = jit(bind(sense_template, f"_vsense_keyed_{tag}", consts))
@@ -449,7 +449,7 @@ def variant(task: str, model: int, precision: str, controller: str | None) -> Co
                          {**consts, "wheel_speeds": _given_speeds}))
     parts = {**consts, "SENSE_KEYED": sense_keyed, "SENSE_DRAWN": sense_drawn,
              "ACT_STEP": act_step, "ACT_GIVEN": act_given}
-    inline = _jit.helper  # inlined into the units' loops: no call passing the Run per robot
+    inline = sim_jit.helper  # inlined into the units' loops: no call passing the Run per robot
     begin = inline(bind(_begin, f"_vbegin_{tag}", parts))
     pad = inline(bind(_pad_keys, f"_vpad_{tag}", parts))
     copy = inline(bind(_copy_lanes, f"_vcopy_{tag}", parts))

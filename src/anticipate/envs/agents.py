@@ -29,7 +29,7 @@ from anticipate.controllers.base import (
     new_buffer,
 )
 from anticipate.kernel import compiled_step
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim.math import PRECISIONS
 
 __all__ = ["ControllerAgent", "load_champion", "random_genome"]
 

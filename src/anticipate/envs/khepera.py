@@ -21,7 +21,7 @@ from anticipate import tasks
 from anticipate.config import Config, preset
 from anticipate.envs import _lanes
 from anticipate.sim import codes, lanes, sensors, world
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim.math import PRECISIONS
 from anticipate.sim.rng import pcg_set_state, pcg_state
 from anticipate.viz.drawing import RENDER_BORDER, draw_arena, update_arena
 

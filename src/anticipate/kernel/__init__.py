@@ -49,7 +49,6 @@ from anticipate.kernel.loop import _act as act_template
 from anticipate.kernel.loop import _sense as sense_template
 from anticipate.kernel.settings import batch_key, check_data_files, data_files
 from anticipate.kernel.settings import variants as config_variants
-from anticipate.sim._math import PRECISIONS
 from anticipate.sim.codes import (
     CRASH,
     EV_CRASH,
@@ -60,6 +59,7 @@ from anticipate.sim.codes import (
     TARGET,
     TIMEOUT,
 )
+from anticipate.sim.math import PRECISIONS
 from anticipate.sim.traces import N_TRACE, TRACE_FIELDS
 
 __all__ = [

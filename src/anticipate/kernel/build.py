@@ -47,7 +47,7 @@ from anticipate.kernel.loop import (
     _weight_norm,
 )
 from anticipate.sim import _jit, _math, codes, fitted, lanes, rng, sensing, sensors, traces, world
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim.math import PRECISIONS
 from anticipate.sim.rng import NORMAL_TABLES
 from anticipate.sim.sensing import (
     MODEL_CURVE,

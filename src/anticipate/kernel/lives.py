@@ -43,8 +43,8 @@ from anticipate.kernel.loop import (
     LifeOutputs,
     TaskInputs,
 )
-from anticipate.sim import _jit, fitted, rng, sensing, sensors
-from anticipate.sim._math import PRECISIONS
+from anticipate.sim import fitted, rng, sensing, sensors
+from anticipate.sim import jit as sim_jit
 from anticipate.sim.lanes import (
     LANES,
     R_TH,
@@ -55,6 +55,7 @@ from anticipate.sim.lanes import (
     W0,
     row,
 )
+from anticipate.sim.math import PRECISIONS
 from anticipate.sim.traces import N_TRACE
 
 # --------------------------------------------------------------------------------------------
@@ -457,10 +458,10 @@ _STEPS: dict[str, object] = {}
 
 
 def compiled_step(controller: Controller):
-    """``controller.step`` compiled as the kernel compiles it (``_jit.KERNEL``:
+    """``controller.step`` compiled as the kernel compiles it (``sim.jit.KERNEL``:
     multiply-adds may fuse), so that a step driven from Python computes the kernel's bits."""
     if controller.name not in _STEPS:
         name = f"_step_{controller.name}_{source_tag(controller)}"
-        _STEPS[controller.name] = _jit.kernel(
+        _STEPS[controller.name] = sim_jit.kernel(
             bind(_step_template, name, {"STEP": controller.step}))
     return _STEPS[controller.name]

@@ -42,7 +42,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from anticipate.sim._math import like
 from anticipate.sim.codes import (
     DARK,
     EV_CRASH,
@@ -80,6 +79,7 @@ from anticipate.sim.lanes import (
     at,
     row,
 )
+from anticipate.sim.math import like
 from anticipate.sim.rng import NORMAL_TABLES
 from anticipate.sim.sensing import (
     MODEL_CURVE,

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from anticipate.sim._jit import helper
+from anticipate.sim.jit import helper
 from anticipate.sim.lanes import LANES, R_SCORE, R_TH, R_TX, R_TY, R_X, R_Y, row
 from anticipate.sim.rng import counter, uniform
 from anticipate.sim.world import start_pose

@@ -43,8 +43,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from anticipate.sim._jit import plain
 from anticipate.sim.codes import CRASH
+from anticipate.sim.jit import plain
 
 
 class TaskData(NamedTuple):

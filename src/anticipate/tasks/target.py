@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from anticipate.sim._jit import helper
 from anticipate.sim.codes import EV_CRASH, EV_NONE, EV_TARGET, TARGET
+from anticipate.sim.jit import helper
 from anticipate.sim.lanes import R_EVENT, R_TH, R_TX, R_TY, R_X, R_Y, at, row
 from anticipate.sim.rng import counter, uniform
 from anticipate.sim.world import MAX_START_ATTEMPTS, in_target, start_pose, target_position

@@ -33,10 +33,10 @@ from __future__ import annotations
 import numpy as np
 
 from anticipate.sim import sensors
-from anticipate.sim._jit import helper, plain
-from anticipate.sim._math import like
 from anticipate.sim.codes import EV_CRASH, EV_NONE
+from anticipate.sim.jit import helper, plain
 from anticipate.sim.lanes import R_EVENT, R_SCORE, R_T, R_TH, R_TX, R_TY, R_X, R_Y, at, row
+from anticipate.sim.math import like
 from anticipate.sim.rng import counter, uniform
 from anticipate.sim.sensing import object_sensor, object_table_sensor
 from anticipate.sim.world import MAX_START_ATTEMPTS, start_pose
