@@ -108,18 +108,21 @@ def test_trial_seeds_differ_and_depend_on_the_file_seed():
     assert trial_seed(1, 0) != trial_seed(2, 0) and trial_seed(1, 5) == trial_seed(1, 5)
 
 
-def test_packaged_calibrations_are_found_by_name_and_listed(capsys):
-    """``calibrate paper`` is the packaged file, ``calibrate --list`` names it with its first
-    comment line; a path works as before, and an unknown name gets the closest one."""
+def test_packaged_calibrations_are_found_by_name_and_listed(capsys, tmp_path):
+    """``calibrate paper`` is the packaged file, ``calibrate --list`` names each with its
+    first comment line; a path works as before, and an unknown name gets the closest one."""
     shipped = spec.packaged_calibrations()
-    assert "paper" in shipped and shipped["paper"].is_file()
+    assert {"paper", "paper-single-rung"} <= set(shipped) and shipped["paper"].is_file()
     assert spec.calibration_path("paper") == shipped["paper"]
     assert spec.load_calibration("paper").name == "calibrate-paper"
-    old = Path(__file__).resolve().parents[1] / "calibrations" / "paper.toml"
-    assert spec.load_calibration(str(old)).text == shipped["paper"].read_text()
+    assert spec.load_calibration("paper-single-rung").name == "calibrate-paper-single-rung"
+    copy = tmp_path / "mine.toml"
+    copy.write_text(shipped["paper"].read_text())
+    assert spec.load_calibration(str(copy)).text == shipped["paper"].read_text()
     assert main(["calibrate", "--list"]) == 0
-    out = capsys.readouterr().out
-    assert out.startswith("paper  Under which reading") and out.count("\n") == len(shipped)
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == sorted(shipped)
+    assert lines[0].split(None, 1)[1].startswith("Under which reading")
     with pytest.raises(ConfigError, match="did you mean 'paper'"):
         spec.calibration_path("papr")
     assert main(["calibrate", "--list", "--out", "x"]) == 2

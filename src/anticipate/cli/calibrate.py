@@ -96,7 +96,9 @@ def _run(args: argparse.Namespace) -> int:
     from anticipate.studies import executors
 
     check_count("--trials", args.trials, 1, spec.MAX_TRIALS)
-    cal = spec.load_calibration(args.file, trials=args.trials, overrides=args.overrides)
+    check_count("--budget", args.budget, 1, None)
+    cal = spec.load_calibration(args.file, trials=args.trials, overrides=args.overrides,
+                                budget=args.budget)
     from anticipate.calibration.search import CalibrationRun
 
     try:
@@ -108,7 +110,7 @@ def _run(args: argparse.Namespace) -> int:
             try:
                 path = run.run()
             except KeyboardInterrupt:
-                return interrupted(f"{run.done} of {cal.trials} trials finished, kept in "
+                return interrupted(f"{run.progress_words()}, kept in "
                                    f"{run.out / 'optuna.db'} (an unfinished trial keeps its "
                                    "finished jobs)", resume_command(args.argv))
     except executors.ExecutorError as e:
@@ -130,6 +132,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                                            "packaged one (see --list), e.g. paper")
     p.add_argument("--out", help="calibration directory (rerunning the command resumes it)")
     p.add_argument("--trials", type=int, help="trials of the search, instead of the file's")
+    p.add_argument("--budget", type=int, help="the most runs of a racing search (all trials "
+                                              "and architectures), instead of the file's; a "
+                                              "larger one extends a finished search")
     p.add_argument("--executor", default="local",
                    help="local (worker processes), inline (this process, one batch at a "
                         "time on every core: small studies, debugging) or ray (Ray tasks); "

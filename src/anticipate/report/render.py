@@ -17,6 +17,7 @@ report:NAME -->``:
 ``STUDY/cell-archs``      every cell's per-architecture table
 ``STUDY/comparisons``     every cell's two architectures compared
 ``STUDY/fitness``         on-line best and re-evaluation score per cell and architecture
+``STUDY/registered``      a pre-registered study's file: the packaged one is the one that ran
 ``STUDY/sensitivity``     a one-at-a-time study: each setting down and up, keeps or breaks
 ``RUN/reproduce``         a reproduction's summary (``summary.csv``, ``longlife/ARCH.csv``)
 ``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
@@ -35,6 +36,7 @@ from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
 from anticipate.report.plausible import plausibility_region
+from anticipate.report.registered import registered_region
 from anticipate.report.sensitivity import sensitivity_region
 from anticipate.report.tables import StoredStudy, load_study, read_rows
 from anticipate.studies.jobs import SCENARIO_SWITCH
@@ -410,7 +412,8 @@ def render(ctx: Context, name: str, where: str) -> str:
         return _reproduce(ctx, study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
               "cells": _cells, "effects": _effects, "cell-archs": _cell_archs,
-              "comparisons": _comparisons, "fitness": _fitness, "sensitivity": sensitivity_region}
+              "comparisons": _comparisons, "fitness": _fitness, "sensitivity": sensitivity_region,
+              "registered": registered_region}
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
