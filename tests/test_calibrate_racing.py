@@ -119,7 +119,7 @@ def test_the_fig5_fall_is_read_from_the_scenarios(raced):
     assert len(lives) == 4
     after = [v.crashes_in(SCENARIO_SWITCH, SCENARIO_SWITCH + COMPARE) for v in lives]
     last = [v.crashes_in(v.epochs - COMPARE, v.epochs) for v in lives]
-    fall = sum(a - b for a, b in zip(after, last)) / 4
+    fall = sum(a - b for a, b in zip(after, last, strict=True)) / 4
     ref = rows(out)[0]
     assert float(ref["aaa.fig5_fall_mean"]) == pytest.approx(fall)
     want = fall / (sum(after) / 4) if sum(after) else math.nan

@@ -48,8 +48,9 @@ def check_shipped_studies() -> None:
     AAA-only and auto-teaching-only learning rates shared by the other architecture, the
     last cell the real wall table by name (skipped, and its jobs not planned, when
     anticipate.data does not find it); smoke: 2 x 2 x 3.  (tests/test_data.py runs this with
-    no data folder at all.)  interactions: the 2 x 2 x 2 factorial of wheel speed, AAA's
-    step and start margin at 30 runs, auto-teaching run once per (speed, margin)."""
+    no data folder at all.)  interactions: the 2 x 2 x 2 x 2 factorial of how the champion is
+    chosen, wheel speed, AAA's step and start margin at 30 runs with 50,000-epoch lives,
+    auto-teaching run once per (champion, speed, margin)."""
     assert list(spec.packaged_studies()) == ["assumptions", "closest-reading", "interactions",
                                              "optimizers", "paper-100", "smoke"]
     paper = spec.load_study("paper-100")
@@ -73,10 +74,14 @@ def check_shipped_studies() -> None:
     assert len(rows) == n * 2 * 30 and len(jobs) == (n * 2 - 5) * 30
 
     inter = spec.load_study("interactions")
-    assert inter.runs == 30 and len(inter.cells) == 8 and inter.cells[0].overrides == {
-        "world.max_speed": 0.08, "controller.aaa_learning_rate": 0.1, "world.start_margin": 0.001}
+    assert inter.runs == 30 and len(inter.cells) == 16 and inter.cells[0].overrides == {
+        "evolution.champion_by": "mean", "world.max_speed": 0.08,
+        "controller.aaa_learning_rate": 0.1, "world.start_margin": 0.001}
+    assert inter.extended_epochs == 50_000
+    assert inter.cells[3].overrides["controller.aaa_learning_rate"] == 0.3  # c03 as before
+    assert inter.cells[8].overrides["evolution.champion_by"] == "max"
     rows, jobs = runner.plan(inter, Path("/nowhere"))
-    assert len(rows) == 8 * 2 * 30 and len(jobs) == (8 + 4) * 30
+    assert len(rows) == 16 * 2 * 30 and len(jobs) == (16 + 8) * 30
 
     closest = spec.load_study("closest-reading")
     assert (closest.runs, list(closest.seeds)[0], closest.extended_epochs, closest.scenarios) == \

@@ -430,7 +430,7 @@ def predictive_mean_in(x, n: int, low: float, high: float, n_draws: int = 20_000
         cum = np.cumsum(w, axis=1)
         cum[:, -1] = 1.0
         u = rng.random((size, int(n)))
-        idx = np.stack([np.searchsorted(c, r, side="right") for c, r in zip(cum, u)])
+        idx = np.stack([np.searchsorted(c, r, side="right") for c, r in zip(cum, u, strict=True)])
         means = v[np.minimum(idx, v.size - 1)].mean(axis=1)
         hits += int(((means >= low) & (means <= high)).sum())
     return max(hits / int(n_draws), 0.5 / int(n_draws))

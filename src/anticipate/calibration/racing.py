@@ -40,7 +40,7 @@ class Racing:
     reference: bool = False         # trial 0 (the defaults) goes to the top rung, always
 
     def __post_init__(self) -> None:
-        if not self.rungs or any(b <= a for a, b in zip(self.rungs, self.rungs[1:])):
+        if not self.rungs or any(b <= a for a, b in zip(self.rungs, self.rungs[1:], strict=False)):
             raise ValueError(f"rungs must be increasing, got {self.rungs}")
         if self.rungs[0] < 1 or self.promote < 2 or self.trials < 1 or self.archs < 1:
             raise ValueError("rungs >= 1, promote >= 2, trials >= 1 and archs >= 1")

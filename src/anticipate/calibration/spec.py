@@ -54,9 +54,9 @@ from pathlib import Path
 from typing import Any
 
 from anticipate import config as config_mod
+from anticipate.calibration.racing import Racing
 from anticipate.config import Config, ConfigError
 from anticipate.console import closest
-from anticipate.calibration.racing import Racing
 from anticipate.studies import spec as study_spec
 from anticipate.studies.plausibility import Observed, parse_observed
 from anticipate.studies.spec import Cell, Study
@@ -328,7 +328,7 @@ def _target(name: str, spec: Any, study: Study, src: str, top_extended: int = 0)
                           f"the file's archs ({', '.join(study.archs)})", key=name, source=where)
     if stat not in STATISTICS + DERIVED:
         close = closest(stat, STATISTICS + DERIVED)
-        hint = f"did you mean {arch}.{close!r}? " if close else ""
+        hint = f"did you mean {arch + '.' + close!r}? " if close else ""
         raise ConfigError(f"unknown statistic {name!r}", f"{hint}allowed: {arch}.STAT with "
                           f"STAT one of {', '.join(STATISTICS + DERIVED)}", key=name,
                           source=where)
@@ -460,7 +460,7 @@ def _racing(d: Mapping, study: Study, trials: int, src: str) -> Racing:
     ok = (isinstance(rungs, list) and rungs
           and all(isinstance(r, int) and not isinstance(r, bool) for r in rungs)
           and all(1 <= r <= study_spec.MAX_RUNS for r in rungs)
-          and all(b > a for a, b in zip(rungs, rungs[1:])))
+          and all(b > a for a, b in zip(rungs, rungs[1:], strict=False)))
     if not ok:
         raise _bad("rungs", rungs, CALIBRATION_KEYS["rungs"], src)
     if rungs[0] != study.runs:

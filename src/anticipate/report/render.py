@@ -412,11 +412,11 @@ def render(ctx: Context, name: str, where: str) -> str:
         return _reproduce(ctx, study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
               "cells": _cells, "effects": _effects, "cell-archs": _cell_archs,
-              "comparisons": _comparisons, "fitness": _fitness, "sensitivity": sensitivity_region,
-              "registered": registered_region}
+              "comparisons": _comparisons, "fitness": _fitness,
+              "sensitivity": sensitivity_region, "registered": registered_region}
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
-                      f"fig5, plausibility, calibration/best, STUDY/{{{', '.join(tables)}}} with STUDY a "
-                      f"folder under {ctx.results})")
+                      f"fig5, plausibility, calibration/best, STUDY/{{{', '.join(tables)}}} "
+                      f"with STUDY a folder under {ctx.results})")
 
