@@ -271,3 +271,23 @@ def test_a_predictive_mean_is_certain_or_impossible_at_the_extremes():
     lo, hi = stats.resampled_statistic_interval(y, 11, seed=4)
     inside = stats.predictive_mean_in(y, 11, lo, hi, 20_000, seed=4)
     assert 0.80 < inside < 0.95
+
+
+def test_the_race_region_lists_the_top_rung_best_first(tmp_path: Path):
+    """A raced search's trials.csv: the counts per rung, the runs spent, and the top-rung
+    trials best first with their Bayes factor against the reference."""
+    from anticipate.report.race import race_region
+
+    header = ("trial,controller.aaa_learning_rate,rung,runs,spent,aaa.crash_free_fraction,"
+              "distance_at_5,distance_at_15,distance,log10_plausibility,log10_bayes_factor")
+    rows = ["0,0.1,1,15,30,0.2,0.7,0.6,0.6,-5,0",
+            "1,0.3,1,15,30,0.6,0.5,0.3,0.3,-3,2",
+            "2,0.05,0,5,10,0.0,0.9,,0.9,,"]
+    (tmp_path / "trials.csv").write_text("\n".join([header, *rows]) + "\n")
+    text = race_region(tmp_path)
+    assert text.startswith("3 trials, 70 runs spent; trials that reached each rung: "
+                           "3 at 5 runs, 2 at 15 runs.")
+    table = [line for line in text.splitlines() if line.startswith("| ")]
+    assert table[1].startswith("| 1 | 0.3 | 0.6 | 0.3 | 1e+02 |")
+    assert table[2].startswith("| 0 (defaults) | 0.1 | 0.2 | 0.6 | 1 |")
+    assert len(table) == 3

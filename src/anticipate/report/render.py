@@ -21,6 +21,7 @@ report:NAME -->``:
 ``STUDY/sensitivity``     a one-at-a-time study: each setting down and up, keeps or breaks
 ``RUN/reproduce``         a reproduction's summary (``summary.csv``, ``longlife/ARCH.csv``)
 ``calibration/best``      the calibration's best trial, in-sample, beside its confirmation
+``FOLDER/race``           a racing search's rungs and its top-rung trials (its trials.csv)
 ========================  ====================================================================
 """
 
@@ -36,6 +37,7 @@ from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
 from anticipate.report.plausible import plausibility_region
+from anticipate.report.race import race_region
 from anticipate.report.registered import registered_region
 from anticipate.report.sensitivity import sensitivity_region
 from anticipate.report.tables import StoredStudy, load_study, read_rows
@@ -410,6 +412,8 @@ def render(ctx: Context, name: str, where: str) -> str:
     study, _, table = name.rpartition("/")
     if table == "reproduce" and (ctx.results / study).is_dir():
         return _reproduce(ctx, study)
+    if table == "race" and (ctx.results / study).is_dir():
+        return race_region(ctx.results / study)
     tables = {"archs": _archs, "comparison": _comparison, "scenarios": _scenarios,
               "cells": _cells, "effects": _effects, "cell-archs": _cell_archs,
               "comparisons": _comparisons, "fitness": _fitness,
@@ -417,6 +421,7 @@ def render(ctx: Context, name: str, where: str) -> str:
     if study and table in tables and (ctx.results / study).is_dir():
         return tables[table](ctx.study(study))
     raise ReportError(f"{where}: unknown region report:{name} (known: claims, headline, rule, "
-                      f"fig5, plausibility, calibration/best, STUDY/{{{', '.join(tables)}}} "
+                      f"fig5, plausibility, calibration/best, FOLDER/race, "
+                      f"STUDY/{{{', '.join(tables)}}} "
                       f"with STUDY a folder under {ctx.results})")
 
