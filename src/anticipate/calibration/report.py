@@ -253,7 +253,9 @@ def _figures(run: Trials, fig_dir: Path) -> list[Path]:
     with warnings.catch_warnings(), matplotlib.rc_context():
         warnings.simplefilter("ignore")
         ax = ovm.plot_optimization_history(run.study, target_name="distance")
-        ax.set_title(f"calibration {run.cal.name}: distance to the targets per trial")
+        ax.set_title(f"calibration {run.cal.name}: " + (
+            "first-rung distance per trial (the best is chosen at the top rung)"
+            if run.cal.raced else "distance to the targets per trial"))
         p = fig_dir / "optimization_history.png"
         save_png(ax.figure, p, tight=True)
         plt.close(ax.figure)
