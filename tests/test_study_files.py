@@ -51,8 +51,9 @@ def check_shipped_studies() -> None:
     no data folder at all.)  interactions: the 2 x 2 x 2 x 2 factorial of how the champion is
     chosen, wheel speed, AAA's step and start margin at 30 runs with 50,000-epoch lives,
     auto-teaching run once per (champion, speed, margin)."""
-    assert list(spec.packaged_studies()) == ["assumptions", "closest-reading", "interactions",
-                                             "optimizers", "paper-100", "smoke"]
+    assert list(spec.packaged_studies()) == ["assumptions", "closest-reading", "confirmation",
+                                             "interactions", "optimizers", "paper-100",
+                                             "sensitivity", "smoke"]
     paper = spec.load_study("paper-100")
     assert (paper.runs, paper.archs, len(paper.cells)) == (100, ("aaa", "autoteaching"), 1)
     assert (paper.long_epochs, paper.switch, paper.frozen_control, paper.extended_epochs) == \
@@ -88,6 +89,17 @@ def check_shipped_studies() -> None:
         (30, 31, 50_000, True)
     assert closest.cells[0].config.controller.aaa_learning_rate == 0.3
     assert closest.cells[0].config.world.start_margin == 0.01
+
+    # the pre-registered confirmation: 100 fresh seeds a side, every life; the sensitivity
+    # map around its reading starts at the same seeds, AAA alone
+    conf = spec.load_study("confirmation")
+    assert (conf.runs, conf.first_seed, conf.frozen_control, conf.extended_epochs,
+            conf.scenarios) == (100, 1001, True, 50_000, True)
+    sens = spec.load_study("sensitivity")
+    assert (sens.archs, sens.runs, sens.first_seed, len(sens.cells)) == (("aaa",), 30, 1001, 14)
+    from anticipate.config import config_hash
+
+    assert config_hash(sens.cells[0].config) == config_hash(conf.cells[0].config)
 
     smoke = spec.load_study("smoke")
     assert (len(smoke.cells), len(smoke.archs), smoke.runs, smoke.extended_epochs) == (2, 2, 3, 0)
