@@ -79,6 +79,8 @@ nav:
       - The assumptions together: results/interactions.md
       - The closest reading at fresh seeds: results/closest-reading.md
       - The calibration search: results/calibration.md
+      - The pre-registered confirmation: results/confirmation.md
+      - The sensitivity map: results/sensitivity.md
       - AAA variants and a recurrent net: results/variants.md
       - Other tasks: results/tasks.md
       - Other optimizers: results/optimizers.md
