@@ -39,11 +39,13 @@ def _json_lines(cmd: list[str]) -> list[dict]:
 
 def first_rung_file(text: str) -> str:
     """The calibration file's text with one trial of its first rung, and no reference,
-    budget or confirmation: its first trial as a search would start it."""
+    budget or confirmation (nor the extended-life target, which the top rung measures): its
+    first trial as a search would start it."""
     drop = ("rungs", "promote", "budget", "top_rung_extended_epochs", "reference", "trials",
             "confirm_runs")
     lines = [line for line in text.splitlines()
-             if not re.match(rf"^({'|'.join(drop)})\s*=", line)]
+             if not re.match(rf"^({'|'.join(drop)})\s*=", line)
+             and not re.match(r'^"\w+\.extended_', line)]  # measured at the top rung only
     return "\n".join(["trials = 1", "confirm_runs = 0", *lines]) + "\n"
 
 
@@ -75,16 +77,19 @@ def main() -> int:
     archs = ",".join(cal.study.archs)
     subprocess.run([*CLI, "compile", "--archs", archs], check=True, capture_output=True)
     ystick = [sys.executable, str(args.yardstick)]
-    bench = [*CLI, "bench", "--arch", archs, "--json"]
+    def bench() -> dict[str, float]:
+        return {a: _json_lines([*CLI, "bench", "--arch", a, "--json"])[-1]["robot_steps_per_s"]
+                for a in cal.study.archs}
+
     y0 = _json_lines(ystick)[-1]["yardstick_robot_steps_per_s"]
-    b0 = {r["arch"]: r["robot_steps_per_s"] for r in _json_lines(bench)}
+    b0 = bench()
     d = args.out / "trial"
     shutil.rmtree(d, ignore_errors=True)
     t0 = time.perf_counter()
     subprocess.run([*CLI, "calibrate", str(f), "--out", str(d), "--quiet", "--workers",
                     str(args.workers)], check=True, capture_output=True)
     wall = time.perf_counter() - t0
-    b1 = {r["arch"]: r["robot_steps_per_s"] for r in _json_lines(bench)}
+    b1 = bench()
     y1 = _json_lines(ystick)[-1]["yardstick_robot_steps_per_s"]
     steps = robot_steps(d)
     rate = {a: statistics.mean((b0[a], b1[a])) for a in steps}
