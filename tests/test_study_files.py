@@ -128,7 +128,8 @@ def test_a_name_is_a_packaged_study_and_a_path_is_a_path(tmp_path, monkeypatch, 
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no study file or packaged study 'paper-10'" in err
     assert "did you mean 'paper-100'?" in err
-    assert "assumptions, closest-reading, interactions" in err
+    assert ("assumptions, closest-reading, confirmation, interactions, optimizers, paper-100, "
+            "sensitivity, smoke") in err
     assert main(["study", "--list"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert [line.split()[0] for line in out] == list(shipped)
