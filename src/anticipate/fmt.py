@@ -10,8 +10,10 @@ replaces.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
-__all__ = ["MISSING", "ci", "fraction", "is_missing", "num", "p_value", "signed", "sig"]
+__all__ = ["MISSING", "ci", "fraction", "is_missing", "markdown_table", "num", "p_value", "signed",
+           "sig"]
 
 #: What an absent value (None, NaN, an empty CSV cell) is written as.
 MISSING = "—"
@@ -83,3 +85,11 @@ def fraction(k: int, n: int, lo: object = None, hi: object = None) -> str:
     if not (is_missing(lo) or is_missing(hi)):
         text += f" [{float(lo):.2f}, {float(hi):.2f}]"  # type: ignore[arg-type]
     return text
+
+
+def markdown_table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown table: ``align`` has a letter a column, ``l`` (left) or ``r`` (right)."""
+    lines = ["| " + " | ".join(header) + " |",
+             "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)

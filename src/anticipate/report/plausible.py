@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from anticipate.fmt import MISSING, sig
+from anticipate.fmt import MISSING, markdown_table, sig
 from anticipate.report.claims import Reading
 from anticipate.studies import plausibility
 from anticipate.studies.plausibility import Observed
@@ -73,10 +73,7 @@ def plausibility_region(ctx) -> str:
     header = ["reading", *(f"P({ARCHS.get(o.arch, o.arch)} {LABELS[o.quantity]}: "
                            f"{o.describe()})" for o in obs),
               "log10 P, 1000 epochs", "× defaults", "log10 P, all", "× defaults"]
-    lines = ["| " + " | ".join(header) + " |",
-             "|---|" + "---:|" * (len(header) - 1)]
-    for r, cells, short, total in rows.values():
-        lines.append("| " + " | ".join([
-            f"{r.label} ({r.kind})", *cells, sig(short, 3), _bf(short, ref_short),
-            MISSING if math.isnan(total) else sig(total, 3), _bf(total, ref_total)]) + " |")
-    return "\n".join(lines)
+    table = [[f"{r.label} ({r.kind})", *cells, sig(short, 3), _bf(short, ref_short),
+              MISSING if math.isnan(total) else sig(total, 3), _bf(total, ref_total)]
+             for r, cells, short, total in rows.values()]
+    return markdown_table(header, "l" + "r" * (len(header) - 1), table)

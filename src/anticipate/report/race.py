@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from anticipate.fmt import MISSING, sig
+from anticipate.fmt import MISSING, markdown_table, sig
 from anticipate.report.claims import ReportError
 from anticipate.report.tables import read_rows
 
@@ -68,8 +68,7 @@ def race_region(folder: Path) -> str:
                     key=lambda t: (float(t["distance"]), int(t["trial"])))
     bf = "log10_bayes_factor" in header
     cols = ["trial", *settings, *targets, "distance"] + (["× defaults"] if bf else [])
-    lines += ["| " + " | ".join(f"`{c}`" if "." in c else c for c in cols) + " |",
-              "|" + "---:|" * len(cols)]
+    table = []
     for t in at_top:
         cells = [t["trial"] + (" (defaults)" if t["trial"] == "0" else ""),
                  *(_cell(t[c]) for c in settings), *(_cell(t[c]) for c in targets),
@@ -77,5 +76,6 @@ def race_region(folder: Path) -> str:
         if bf:
             b = t["log10_bayes_factor"]
             cells.append(MISSING if b in ("", "nan") else f"{10 ** float(b):.2g}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        table.append(cells)
+    header = [f"`{c}`" if "." in c else c for c in cols]
+    return "\n".join(lines) + "\n" + markdown_table(header, "r" * len(cols), table)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from anticipate import stats
-from anticipate.fmt import MISSING, ci, fraction, num, p_value, sig, signed
+from anticipate.fmt import MISSING, ci, fraction, markdown_table, num, p_value, sig, signed
 from anticipate.report.claims import Claim, Reading, ReportError
 from anticipate.report.judge import RULE, judge, paper_cell
 from anticipate.report.plausible import plausibility_region
@@ -74,13 +74,6 @@ class Context:
         return dict(self._studies)
 
 
-def _table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |",
-             "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def _runs(ctx: Context, r: Reading) -> int:
     t = ctx.study(r.study)
     return max((row["n"] for row in t.cells if row["cell"] == r.cell), default=0)
@@ -96,7 +89,7 @@ def _claims(ctx: Context, claims: Sequence[Claim], readings: Sequence[Reading]) 
     for c in claims:
         cells = [judge(c, ctx.study(r.study), r.cell, r.id).text for r in readings]
         rows.append([f"{c.text} ({c.section})", paper_cell(c), *cells])
-    return _table(header, "l" * len(header), rows)
+    return markdown_table(header, "l" * len(header), rows)
 
 
 ARCH_HEADER = ["n", "median crashes [CI]", "mean crashes [CI]", "crash-free [CI]",
@@ -128,7 +121,7 @@ def _arch_cells(r: dict) -> list[str]:
 def _archs(t: StoredStudy, cell: str = "c00") -> str:
     rows = [[arch, *_arch_cells(r)] for arch in t.study.archs
             if (r := t.row(cell, arch)) is not None]
-    return _table(["arch", *ARCH_HEADER], "l" + "r" * len(ARCH_HEADER), rows)
+    return markdown_table(["arch", *ARCH_HEADER], "l" + "r" * len(ARCH_HEADER), rows)
 
 
 def _grid(t: StoredStudy, cell: str) -> list[str]:
@@ -142,8 +135,8 @@ def _cell_archs(t: StoredStudy) -> str:
     rows = [[cell, *_grid(t, cell), arch, *_arch_cells(r)]
             for cell, _ in t.study.cells for arch in t.study.archs
             if (r := t.row(cell, arch)) is not None]
-    return _table(["cell", *keys, "arch", *ARCH_HEADER],
-                  "l" * (len(keys) + 2) + "r" * len(ARCH_HEADER), rows)
+    return markdown_table(["cell", *keys, "arch", *ARCH_HEADER],
+                          "l" * (len(keys) + 2) + "r" * len(ARCH_HEADER), rows)
 
 
 def _comparisons(t: StoredStudy) -> str:
@@ -161,9 +154,9 @@ def _comparisons(t: StoredStudy) -> str:
                      ARCH_NAMES.get(r["fewer_crashes"], r["fewer_crashes"])])
     a, b = (ARCH_NAMES.get(x, x) for x in (t.comparisons[0]["arch_a"],
                                             t.comparisons[0]["arch_b"]))
-    return _table(["cell", *keys, f"median crashes {a} / {b}", "Mann-Whitney U, p",
-                   f"Cliff's δ [CI] (> 0: {a} crashes more)", "fewer crashes"],
-                  "l" * (len(keys) + 1) + "rrrl", rows)
+    return markdown_table(["cell", *keys, f"median crashes {a} / {b}", "Mann-Whitney U, p",
+                           f"Cliff's δ [CI] (> 0: {a} crashes more)", "fewer crashes"],
+                          "l" * (len(keys) + 1) + "rrrl", rows)
 
 
 def _fitness(t: StoredStudy) -> str:
@@ -184,9 +177,9 @@ def _fitness(t: StoredStudy) -> str:
             rows.append([cell, *_grid(t, cell), arch, str(len(runs)),
                          f"{q[0][0]:.0f} [{q[0][1]:.0f}, {q[0][2]:.0f}]", f"{best.mean():.0f}",
                          f"{q[1][0]:.0f} [{q[1][1]:.0f}, {q[1][2]:.0f}]"])
-    return _table(["cell", *keys, "arch", "n", "on-line best at the end: median [IQR]", "mean",
-                   "re-evaluated champion score: median [IQR]"],
-                  "l" * (len(keys) + 2) + "rrrr", rows)
+    header = ["cell", *keys, "arch", "n", "on-line best at the end: median [IQR]", "mean",
+              "re-evaluated champion score: median [IQR]"]
+    return markdown_table(header, "l" * (len(keys) + 2) + "rrrr", rows)
 
 
 def _comparison(t: StoredStudy, cell: str = "c00") -> str:
@@ -241,7 +234,7 @@ def _scenarios(t: StoredStudy, cell: str = "c00") -> str:
     rows = _fig5_rows(t, cell, None)
     if not rows:
         raise ReportError(f"{t.path}: no scenarios.csv, so no scenario table")
-    return _table(FIG5_HEADER, "llrrrrrrrrrrr", rows)
+    return markdown_table(FIG5_HEADER, "llrrrrrrrrrrr", rows)
 
 
 def _fig5(ctx: Context) -> str:
@@ -250,7 +243,7 @@ def _fig5(ctx: Context) -> str:
         t = ctx.study(r.study)
         if t.lives:
             rows += _fig5_rows(t, r.cell, r.label)
-    return _table(["reading", *FIG5_HEADER], "lllrrrrrrrrrrr", rows)
+    return markdown_table(["reading", *FIG5_HEADER], "lllrrrrrrrrrrr", rows)
 
 
 #: a study of more grid keys than this names each cell's changes in words, in one column
@@ -291,7 +284,7 @@ def _cells(t: StoredStudy) -> str:
             ci(comp["cliffs_delta"], comp["cliffs_delta_lo"], comp["cliffs_delta_hi"], signed),
             ARCH_NAMES.get(comp["fewer_crashes"], comp["fewer_crashes"]),
         ])
-    return _table(header, "l" * (len(header) - 7) + "rrrrrrl", rows)
+    return markdown_table(header, "l" * (len(header) - 7) + "rrrrrrl", rows)
 
 
 def _effects(t: StoredStudy) -> str:
@@ -307,7 +300,7 @@ def _effects(t: StoredStudy) -> str:
         word = "clear" if lo > 0 or hi < 0 else "CI holds 0"
         out.append([ARCH_NAMES.get(r["arch"], r["arch"]), r["effect"], r["quantity"],
                     ci(est, lo, hi, lambda v: signed(v, 2)), word])
-    return _table(["arch", "effect", "quantity", "estimate [95 % CI]", ""], "lllrl", out)
+    return markdown_table(["arch", "effect", "quantity", "estimate [95 % CI]", ""], "lllrl", out)
 
 
 def _reproduce(ctx: Context, name: str) -> str:
@@ -337,8 +330,8 @@ def _reproduce(ctx: Context, name: str) -> str:
         out.append([arch, r["n_runs"], num(float(r["mean"])), num(float(r["median"])),
                     num(float(r["min"])), num(float(r["max"])),
                     f"{r['crash_free_runs']} of {r['n_runs']}", dark])
-    return _table(["architecture", "runs", "mean", "median", "min", "max", "no crash",
-                   "crashes on dark walls"], "lrrrrrrr", out)
+    return markdown_table(["architecture", "runs", "mean", "median", "min", "max", "no crash",
+                           "crashes on dark walls"], "lrrrrrrr", out)
 
 
 def stats_row(crashes: np.ndarray) -> dict[str, float]:
@@ -390,8 +383,8 @@ def _calibration_best(ctx: Context) -> str:
         rows.append([label, paper, sig(float(v), 3) if v else MISSING, confirmed()])
     return (f"Trial {best['trial']} (distance {sig(float(best['distance']), 3)}), in-sample "
             f"beside its confirmation at {aaa['n']} fresh seeds:\n\n"
-            + _table(["statistic", "paper", f"trial {best['trial']} (in-sample)",
-                      f"confirmed ({aaa['n']} fresh runs) [95 % CI]"], "lrrr", rows))
+            + markdown_table(["statistic", "paper", f"trial {best['trial']} (in-sample)",
+                              f"confirmed ({aaa['n']} fresh runs) [95 % CI]"], "lrrr", rows))
 
 
 def render(ctx: Context, name: str, where: str) -> str:

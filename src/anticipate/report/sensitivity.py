@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from anticipate.fmt import MISSING, ci, num
+from anticipate.fmt import MISSING, ci, markdown_table, num
 from anticipate.protocol import stats
 from anticipate.report.claims import Claim, ReportError
 from anticipate.report.judge import Judgement, judge
@@ -32,13 +32,6 @@ _K, _N = int(stats.PAPER["aaa_crash_free_runs"]), int(stats.PAPER["n_runs"])
 PAPER_CLAIM = Claim(id="aaa-crash-free", section="§4.2",
                     text=f"{_K} of {_N} AAA champions never crash in 1000 epochs", arch="aaa",
                     test="fraction", paper_text=f"{_K} of {_N}", paper_k=_K, paper_n=_N)
-
-
-def _table(header: Sequence[str], align: str, rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |",
-             "|" + "|".join("---:" if a == "r" else "---" for a in align) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
 
 
 def _mean_crashes(t: StoredStudy, cell: str) -> str:
@@ -109,4 +102,4 @@ def sensitivity_region(t: StoredStudy) -> str:
         rows.append(row)
         lines.append(_verdict(s.name, center, judged))
     align = "lll" + "rrr" + ("rrr" if at else "")
-    return _table(header, align, rows) + "\n\n" + "\n".join(lines)
+    return markdown_table(header, align, rows) + "\n\n" + "\n".join(lines)
