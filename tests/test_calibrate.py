@@ -8,24 +8,20 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import random
 import signal
 import sqlite3
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from anticipate import config as config_mod
-from anticipate import faults
 from anticipate.calibration import spec
 from anticipate.calibration.search import trial_seed
 from anticipate.cli import main
 from anticipate.config import ConfigError
-from support import default_sigint, tiny_calibration
+from support import killed_cli, tiny_calibration
 
 pytest.importorskip("optuna")
 
@@ -273,12 +269,7 @@ def test_a_killed_calibration_resumes_with_no_trial_lost_or_counted_twice(refere
     out = tmp_path / "killed"
     argv = ["calibrate", str(f), "--out", str(out), "--workers", "2", "--quiet"]
     # the driver kills itself once it has taken in its KILL_AFTER_JOBS-th finished job
-    proc = subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, faults.ENV: f"result:{KILL_AFTER_JOBS}:kill"},
-                            preexec_fn=default_sigint)
-    proc.communicate(timeout=600)
-    assert proc.returncode == -signal.SIGKILL
+    assert killed_cli(argv, f"result:{KILL_AFTER_JOBS}:kill") == -signal.SIGKILL
     assert not (out / "summary.md").exists(), "it finished before the kill"
     before = [k for k, s in _trials_in_db(out) if s == "COMPLETE"]
     assert before == list(range(len(before)))

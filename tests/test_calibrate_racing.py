@@ -7,19 +7,15 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from anticipate import faults
 from anticipate.calibration import spec
 from anticipate.cli import main
 from anticipate.config import ConfigError
-from support import default_sigint, tiny_race
+from support import killed_cli, tiny_race
 
 pytest.importorskip("optuna")
 
@@ -131,12 +127,7 @@ def test_a_killed_race_resumes_to_the_same_trials_csv(raced, tmp_path):
     f, ref = raced
     out = tmp_path / "killed"
     argv = ["calibrate", str(f), "--out", str(out), "--workers", "2", "--quiet"]
-    proc = subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, faults.ENV: f"result:{KILL_AFTER_JOBS}:kill"},
-                            preexec_fn=default_sigint)
-    proc.communicate(timeout=600)
-    assert proc.returncode == -signal.SIGKILL
+    assert killed_cli(argv, f"result:{KILL_AFTER_JOBS}:kill") == -signal.SIGKILL
     assert not (out / "trials.csv").exists(), "it finished before the kill"
     assert main(argv) == 0
     assert (out / "trials.csv").read_bytes() == (ref / "trials.csv").read_bytes()

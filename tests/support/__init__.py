@@ -13,8 +13,8 @@ import signal
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["WALL_CLOCK", "byte_tree", "default_sigint", "tiny_calibration", "tiny_race",
-           "tiny_study"]
+__all__ = ["WALL_CLOCK", "byte_tree", "default_sigint", "killed_cli", "tiny_calibration",
+           "tiny_race", "tiny_study"]
 
 #: the files that hold wall-clock seconds (or the executor's name): the one difference
 #: between two runs that must otherwise be byte-identical
@@ -35,6 +35,22 @@ def default_sigint() -> None:
     """``preexec_fn`` of a child that must stop on Ctrl-C: a background shell starts its
     children with SIGINT ignored."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def killed_cli(argv: Iterable[str], kill_at: str, timeout: float = 600) -> int:
+    """``python -m anticipate.cli ARGV`` in a child that SIGKILLs itself at the named fault
+    point ``kill_at`` (:mod:`anticipate.faults`, e.g. ``result:3:kill``); its return code."""
+    import os
+    import subprocess
+    import sys
+
+    from anticipate import faults
+
+    proc = subprocess.Popen([sys.executable, "-m", "anticipate.cli", *argv],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, faults.ENV: kill_at}, preexec_fn=default_sigint)
+    proc.communicate(timeout=timeout)
+    return proc.returncode
 
 
 def _toml_list(values: Iterable[str]) -> str:
